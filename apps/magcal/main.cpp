@@ -1,0 +1,36 @@
+// magcal command-line tool: registers the subcommands and maps every error to
+// a message and an exit code, in this one place.
+#include "errors.hpp"
+
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <exception>
+#include <iostream>
+
+int main(int argc, char** argv) {
+  using namespace magcal::cli;
+  CLI::App app{"magcal: fast magnetometer calibration with little space coverage\n"
+               "(Wahdan et al.): reference-aided per-axis and soft-iron calibration, heading,\n"
+               "earth-field models (WMM2025, IGRF-14)."};
+  app.set_version_flag("--version", std::string("magcal ") + MAGCAL_VERSION);
+  app.require_subcommand(1);
+  // Subcommands (one setup_x per cmd_x.hpp):
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? exit_ok : exit_usage;
+  } catch (const InputError& e) {
+    std::cerr << "magcal: error: " << e.located() << "\n";
+    return exit_input;
+  } catch (const CliError& e) {
+    std::cerr << "magcal: error: " << e.what() << "\n";
+    return e.exit_code;
+  } catch (const std::exception& e) {
+    std::cerr << "magcal: internal error: " << e.what() << "\n";
+    return exit_internal;
+  }
+  return exit_ok;
+}

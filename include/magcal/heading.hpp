@@ -1,0 +1,77 @@
+#pragma once
+/// @file heading.hpp
+/// @brief Magnetic heading from a (calibrated) body-frame field: paper eq. 1, generalised.
+///
+/// Frames and angle conventions: see frames.hpp.
+///
+/// Paper eq. 1 is ψ = −atan(h_y / h_x) ± D with h_x, h_y the *levelled*
+/// components. Here the body-frame field is levelled with the tilt (pitch, roll)
+/// only, h_h = Ry(θ) · Rx(φ) · h_b, and the four-quadrant form
+/// ψ = atan2(−h_h,y, h_h,x) + D is used (D = declination, east positive).
+///
+/// Near pitch ±90° the Euler heading itself is ill-defined. The quaternion forms
+/// below use the full attitude instead: heading_error() is the rotation about the
+/// vertical that takes the measured horizontal field onto the model's magnetic
+/// north, which stays well defined at any pitch as long as the field has a
+/// horizontal part in NED. magcal evaluates heading errors this way.
+
+#include "magcal/frames.hpp"
+
+#include <cmath>
+
+namespace magcal {
+
+/// Tilt-compensated magnetic heading (radians, [0, 2π), from true north).
+/// @param field_body the calibrated field in the body frame (any unit)
+/// @param pitch_rad, roll_rad the device tilt (ZYX, frames.hpp)
+/// @param declination_rad magnetic declination D, east positive
+/// If the levelled field has no horizontal part the result is D (never NaN).
+template <class Scalar>
+Scalar heading_from_field(const Vector3<Scalar>& field_body, Scalar pitch_rad, Scalar roll_rad,
+                          Scalar declination_rad) {
+  using std::cos;
+  using std::sin;
+  const Scalar cp = cos(pitch_rad), sp = sin(pitch_rad);
+  const Scalar cr = cos(roll_rad), sr = sin(roll_rad);
+  // h_h = Ry(θ) Rx(φ) h_b: only the two horizontal components are needed.
+  const Scalar hy = cr * field_body.y() - sr * field_body.z();
+  const Scalar hx = cp * field_body.x() + sp * (sr * field_body.y() + cr * field_body.z());
+  return wrap_two_pi(std::atan2(-hy, hx) + declination_rad);
+}
+
+/// The measured field's azimuth error: ψ_mag − ψ_ref (radians, (−π, π]), where
+/// ψ_ref is the heading of the attitude q_nb and ψ_mag the magnetometer heading
+/// with the same tilt. Positive: the magnetometer says the device points further
+/// clockwise than the reference. Uses the whole quaternion (no Euler angles), so
+/// it is well conditioned at any pitch. Returns 0 when the field rotated into NED
+/// has no horizontal part.
+template <class Scalar>
+Scalar heading_error(const Vector3<Scalar>& field_body, const Quaternion<Scalar>& q_nb,
+                     Scalar declination_rad) {
+  const Vector3<Scalar> h_ned = q_nb.normalized() * field_body;
+  if (h_ned.x() == Scalar(0) && h_ned.y() == Scalar(0)) return Scalar(0);
+  return wrap_pi(declination_rad - std::atan2(h_ned.y(), h_ned.x()));
+}
+
+/// Magnetometer heading (radians, [0, 2π)) using a quaternion attitude for the
+/// tilt: the reference heading of q_nb corrected by heading_error(). Equal to
+/// heading_from_field(field_body, pitch, roll, D) away from pitch ±90°.
+template <class Scalar>
+Scalar heading_from_field(const Vector3<Scalar>& field_body, const Quaternion<Scalar>& q_nb,
+                          Scalar declination_rad) {
+  const Matrix3<Scalar> R = q_nb.normalized().toRotationMatrix();
+  const Scalar heading_ref = std::atan2(R(1, 0), R(0, 0));
+  return wrap_two_pi(heading_ref + heading_error(field_body, q_nb, declination_rad));
+}
+
+/// Declination of a NED field (radians, east positive): atan2(E, N).
+template <class Scalar> Scalar declination_of(const Vector3<Scalar>& field_ned) {
+  return std::atan2(field_ned.y(), field_ned.x());
+}
+
+/// Inclination (dip) of a NED field (radians, down positive): atan2(D, |(N, E)|).
+template <class Scalar> Scalar inclination_of(const Vector3<Scalar>& field_ned) {
+  return std::atan2(field_ned.z(), std::hypot(field_ned.x(), field_ned.y()));
+}
+
+}  // namespace magcal

@@ -1,0 +1,8 @@
+#pragma once
+/// @file magcal.hpp
+/// @brief Umbrella header: includes every magcal header (nothing else).
+#include "magcal/frames.hpp"
+#include "magcal/heading.hpp"
+#include "magcal/status.hpp"
+#include "magcal/sample.hpp"
+#include "magcal/calibration.hpp"

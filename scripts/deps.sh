@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Installs the Debian packages magcal needs, only those that are missing.
+set -euo pipefail
+pkgs=(cmake ninja-build g++ libeigen3-dev libgeographiclib-dev libcli11-dev catch2
+      nlohmann-json3-dev libbenchmark-dev)
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "magcal: installing missing packages: ${missing[*]}"
+  sudo=""; [ "$(id -u)" = 0 ] || sudo="sudo"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi

@@ -1,0 +1,25 @@
+# One Catch2 executable for the library and CLI tests; each TEST_CASE becomes a
+# ctest test. Files are tests/test_<header>.cpp mirroring include/magcal/ and
+# tests/cli/test_cli_<command>.cpp running the built binary.
+find_package(Catch2 2 REQUIRED CONFIG)
+include(Catch)
+file(GLOB MAGCAL_TEST_SOURCES CONFIGURE_DEPENDS
+  "${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp"
+  "${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.cpp")
+add_executable(magcal_tests main.cpp ${MAGCAL_TEST_SOURCES})
+find_package(nlohmann_json 3.2 REQUIRED CONFIG)
+target_link_libraries(magcal_tests PRIVATE magcal::magcal magcal_warnings Catch2::Catch2
+                      nlohmann_json::nlohmann_json)
+target_include_directories(magcal_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}"
+                           "${PROJECT_SOURCE_DIR}/apps/magcal")
+get_filename_component(MAGCAL_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
+target_compile_definitions(magcal_tests PRIVATE
+  MAGCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  MAGCAL_SHARED_DIR="${MAGCAL_SHARED_DIR}"
+  MAGCAL_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/tmp"
+  $<$<TARGET_EXISTS:magcal_cli>:MAGCAL_CLI="$<TARGET_FILE:magcal_cli>">)
+if(TARGET magcal_cli)
+  add_dependencies(magcal_tests magcal_cli)
+endif()
+file(MAKE_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/tmp")
+catch_discover_tests(magcal_tests)
