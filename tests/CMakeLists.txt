@@ -7,11 +7,11 @@ file(GLOB MAGCAL_TEST_SOURCES CONFIGURE_DEPENDS
   "${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp"
   "${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.cpp")
 add_executable(magcal_tests main.cpp ${MAGCAL_TEST_SOURCES})
-find_package(nlohmann_json 3.2 REQUIRED CONFIG)
-target_link_libraries(magcal_tests PRIVATE magcal::magcal magcal_warnings Catch2::Catch2
-                      nlohmann_json::nlohmann_json)
-target_include_directories(magcal_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}"
-                           "${PROJECT_SOURCE_DIR}/apps/magcal")
+target_link_libraries(magcal_tests PRIVATE magcal::magcal magcal_warnings Catch2::Catch2)
+if(TARGET magcal_app)
+  target_link_libraries(magcal_tests PRIVATE magcal_app)
+endif()
+target_include_directories(magcal_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
 get_filename_component(MAGCAL_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
 target_compile_definitions(magcal_tests PRIVATE
   MAGCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -1,15 +1,22 @@
-# The magcal CLI: a thin layer over the library (one file pair per subcommand).
+# The magcal CLI: a thin layer over the library (one cmd_<name>.{hpp,cpp} pair per
+# subcommand, plus shared I/O). Everything but main.cpp goes into a static
+# library so the tests can call the CLI's I/O code directly.
 file(GLOB MAGCAL_APP_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
-add_executable(magcal_cli ${MAGCAL_APP_SOURCES})
-set_target_properties(magcal_cli PROPERTIES OUTPUT_NAME magcal)
-target_include_directories(magcal_cli PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
+list(REMOVE_ITEM MAGCAL_APP_SOURCES "${CMAKE_CURRENT_SOURCE_DIR}/main.cpp")
 find_package(CLI11 REQUIRED CONFIG)
 find_package(nlohmann_json 3.2 REQUIRED CONFIG)
 find_package(Threads REQUIRED)
-target_link_libraries(magcal_cli PRIVATE magcal::magcal magcal_warnings CLI11::CLI11
-                      nlohmann_json::nlohmann_json Threads::Threads)
-target_compile_definitions(magcal_cli PRIVATE
+
+add_library(magcal_app STATIC ${MAGCAL_APP_SOURCES} "${CMAKE_CURRENT_SOURCE_DIR}/errors.hpp")
+target_include_directories(magcal_app PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(magcal_app PUBLIC magcal::magcal CLI11::CLI11 nlohmann_json::nlohmann_json
+                      Threads::Threads PRIVATE magcal_warnings)
+target_compile_definitions(magcal_app PUBLIC
   MAGCAL_VERSION="${PROJECT_VERSION}"
   MAGCAL_SOURCE_DATA_DIR="${MAGCAL_SOURCE_DATA_DIR}"
   MAGCAL_RELATIVE_DATA_DIR="${MAGCAL_INSTALL_DATADIR}")
+
+add_executable(magcal_cli main.cpp)
+set_target_properties(magcal_cli PROPERTIES OUTPUT_NAME magcal)
+target_link_libraries(magcal_cli PRIVATE magcal_app magcal_warnings)
 install(TARGETS magcal_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
