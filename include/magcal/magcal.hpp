@@ -6,3 +6,4 @@
 #include "magcal/status.hpp"
 #include "magcal/sample.hpp"
 #include "magcal/calibration.hpp"
+#include "magcal/date.hpp"
