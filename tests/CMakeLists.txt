@@ -23,3 +23,15 @@ if(TARGET magcal_cli)
 endif()
 file(MAKE_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/tmp")
 catch_discover_tests(magcal_tests)
+
+# Consumers of the package, built by ctest: installed (find_package, relocated
+# prefix), add_subdirectory, and math-only with -fno-exceptions.
+if(TARGET magcal_cli)
+  foreach(mode install add_subdirectory)
+    add_test(NAME package_consumer_${mode}
+             COMMAND ${CMAKE_COMMAND} -DMODE=${mode} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+                     -DBUILD_DIR=${PROJECT_BINARY_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/package_${mode}
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/package/run_package_test.cmake)
+  endforeach()
+  set_tests_properties(package_consumer_install PROPERTIES RESOURCE_LOCK cmake_install)
+endif()
