@@ -68,6 +68,8 @@ configure_package_config_file(cmake/magcalConfig.cmake.in
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal)
 write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/magcalConfigVersion.cmake"
   COMPATIBILITY SameMajorVersion ARCH_INDEPENDENT)
+configure_file(cmake/magcal.pc.in "${CMAKE_CURRENT_BINARY_DIR}/magcal.pc" @ONLY)
+install(FILES "${CMAKE_CURRENT_BINARY_DIR}/magcal.pc" DESTINATION ${CMAKE_INSTALL_DATADIR}/pkgconfig)
 install(FILES "${CMAKE_CURRENT_BINARY_DIR}/magcalConfig.cmake"
               "${CMAKE_CURRENT_BINARY_DIR}/magcalConfigVersion.cmake"
               cmake/magcalGeographicLib.cmake

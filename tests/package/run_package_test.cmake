@@ -21,7 +21,7 @@ if(MODE STREQUAL "install")
   file(RENAME "${prefix}" "${WORK_DIR}/moved")
   set(prefix "${WORK_DIR}/moved")
   foreach(f include/magcal/magcal.hpp share/magcal/magnetic lib/cmake/magcal/magcalConfig.cmake
-            lib/cmake/magcal/magcalConfigVersion.cmake bin/magcal)
+            lib/cmake/magcal/magcalConfigVersion.cmake share/pkgconfig/magcal.pc bin/magcal)
     if(NOT EXISTS "${prefix}/${f}")
       message(FATAL_ERROR "not installed: ${f}")
     endif()
