@@ -7,3 +7,5 @@
 #include "magcal/sample.hpp"
 #include "magcal/calibration.hpp"
 #include "magcal/date.hpp"
+#include "magcal/reference_field.hpp"
+#include "magcal/field_cache.hpp"

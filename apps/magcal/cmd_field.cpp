@@ -1,0 +1,257 @@
+#include "cmd_field.hpp"
+
+#include "atomic_file.hpp"
+#include "errors.hpp"
+
+#include <magcal/date.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <memory>
+
+namespace magcal::cli {
+
+namespace {
+
+bool parse_double(const std::string& s, double& out) {
+  const char* b = s.data();
+  const char* e = b + s.size();
+  if (b != e && *b == '+') ++b;
+  const auto r = std::from_chars(b, e, out);
+  return r.ec == std::errc() && r.ptr == e && std::isfinite(out);
+}
+
+std::string shortest(double x) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, x);
+  return std::string(buf, r.ptr);
+}
+
+std::string fixed(double x, int decimals) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, x);
+  return buf;
+}
+
+FieldValue evaluate_or_throw(const ReferenceField& field, double t, double lat, double lon, double h) {
+  try {
+    return field.evaluate(t, lat, lon, h);
+  } catch (const ReferenceFieldError& e) {
+    throw CliError(exit_usage, e.what());
+  }
+}
+
+void print_text(std::ostream& o, const ReferenceField& f, double t, const FieldOptions& opt, const FieldValue& v) {
+  o << "model " << f.name() << " (" << f.description() << "), valid " << fixed(f.min_year(), 1) << " to "
+    << fixed(f.max_year(), 1) << ", " << fixed(f.min_height_m(), 0) << " to " << fixed(f.max_height_m(), 0)
+    << " m\n";
+  o << "at " << fixed(t, 6) << " (decimal year), lat " << shortest(opt.lat_deg) << " deg, lon "
+    << shortest(opt.lon_deg) << " deg, " << shortest(opt.alt_m) << " m above the WGS84 ellipsoid\n";
+  char line[256];
+  std::snprintf(line, sizeof line, "%-10s %12s %12s %12s %12s %12s %11s %11s\n", "", "North(nT)", "East(nT)",
+                "Down(nT)", "H(nT)", "F(nT)", "Decl(deg)", "Incl(deg)");
+  o << line;
+  std::snprintf(line, sizeof line, "%-10s %12.4f %12.4f %12.4f %12.4f %12.4f %11.6f %11.6f\n", "field",
+                v.ned_nT.x(), v.ned_nT.y(), v.ned_nT.z(), v.horizontal_nT, v.total_nT, v.declination_deg,
+                v.inclination_deg);
+  o << line;
+  std::snprintf(line, sizeof line, "%-10s %12.4f %12.4f %12.4f %12.4f %12.4f %11.6f %11.6f\n", "rate/yr",
+                v.ned_rate_nT_per_year.x(), v.ned_rate_nT_per_year.y(), v.ned_rate_nT_per_year.z(),
+                v.horizontal_rate_nT_per_year, v.total_rate_nT_per_year, v.declination_rate_deg_per_year,
+                v.inclination_rate_deg_per_year);
+  o << line;
+}
+
+void print_json(std::ostream& o, const ReferenceField& f, double t, const FieldOptions& opt, const FieldValue& v) {
+  nlohmann::ordered_json j;
+  j["model"] = f.name();
+  j["description"] = f.description();
+  j["decimal_year"] = t;
+  j["lat_deg"] = opt.lat_deg;
+  j["lon_deg"] = opt.lon_deg;
+  j["alt_m"] = opt.alt_m;
+  j["north_nT"] = v.ned_nT.x();
+  j["east_nT"] = v.ned_nT.y();
+  j["down_nT"] = v.ned_nT.z();
+  j["horizontal_nT"] = v.horizontal_nT;
+  j["total_nT"] = v.total_nT;
+  j["declination_deg"] = v.declination_deg;
+  j["inclination_deg"] = v.inclination_deg;
+  j["north_rate_nT_per_year"] = v.ned_rate_nT_per_year.x();
+  j["east_rate_nT_per_year"] = v.ned_rate_nT_per_year.y();
+  j["down_rate_nT_per_year"] = v.ned_rate_nT_per_year.z();
+  j["horizontal_rate_nT_per_year"] = v.horizontal_rate_nT_per_year;
+  j["total_rate_nT_per_year"] = v.total_rate_nT_per_year;
+  j["declination_rate_deg_per_year"] = v.declination_rate_deg_per_year;
+  j["inclination_rate_deg_per_year"] = v.inclination_rate_deg_per_year;
+  j["time_in_range"] = v.time_in_range;
+  j["height_in_range"] = v.height_in_range;
+  o << j.dump(2) << "\n";
+}
+
+void run_batch(const FieldOptions& opt) {
+  const ReferenceField field = load_model(opt.model);
+  const std::vector<FieldPoint> points = read_field_points(opt.input);
+  std::string out = field_csv_header() + "\n";
+  long outside = 0;
+  std::string first_problem;
+  for (const FieldPoint& p : points) {
+    const std::string where = opt.input + ":" + std::to_string(p.line) + ": ";
+    if (check_validity(field, opt.model, p.decimal_year, p.alt_m, where)) {
+      if (outside++ == 0) first_problem = where + validity_problem(field, p.decimal_year, p.alt_m);
+    }
+    const FieldValue v = evaluate_or_throw(field, p.decimal_year, p.lat_deg, p.lon_deg, p.alt_m);
+    out += field_csv_row(p, v);
+    out += '\n';
+  }
+  if (outside > 0)
+    std::cerr << "magcal: warning: " << outside << " point(s) outside the model's validity, extrapolated (first: "
+              << first_problem << ")\n";
+  if (opt.output.empty() || opt.output == "-") {
+    std::cout << out;
+  } else {
+    write_file_atomically(opt.output, out);
+  }
+}
+
+}  // namespace
+
+bool parse_date_or_decimal_year(const std::string& text, double& decimal_year_out) {
+  if (parse_iso_date(text.data(), text.size(), decimal_year_out)) return true;
+  // A bare 4-digit "2025" parses as a decimal year too; "2025-13-01" must not.
+  if (text.find('-', 1) != std::string::npos) return false;
+  return parse_double(text, decimal_year_out);
+}
+
+std::vector<FieldPoint> read_field_points(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw CliError(exit_io, "cannot open " + path);
+  static const char* const names[4] = {"decimal_year", "lat_deg", "lon_deg", "alt_m"};
+  std::vector<FieldPoint> points;
+  std::string line;
+  long line_no = 0;
+  bool first_content = true;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    const auto first = line.find_first_not_of(" \t");
+    if (first == std::string::npos || line[first] == '#') continue;
+    if (first_content && line.compare(first, 12, "decimal_year") == 0) {
+      first_content = false;
+      continue;
+    }
+    first_content = false;
+    double values[4];
+    std::size_t pos = 0;
+    for (int k = 0; k < 4; ++k) {
+      if (k > 0) {
+        if (pos >= line.size())
+          throw InputError(path, line_no, static_cast<long>(line.size() + 1),
+                           std::string("expected 4 columns decimal_year,lat_deg,lon_deg,alt_m; missing ") + names[k]);
+        ++pos;  // the comma
+      }
+      const std::size_t end = std::min(line.find(',', pos), line.size());
+      std::size_t b = pos, e = end;
+      while (b < e && (line[b] == ' ' || line[b] == '\t')) ++b;
+      while (e > b && (line[e - 1] == ' ' || line[e - 1] == '\t')) --e;
+      const std::string field = line.substr(b, e - b);
+      const long column = static_cast<long>(b + 1);
+      const bool ok = k == 0 ? parse_date_or_decimal_year(field, values[k]) : parse_double(field, values[k]);
+      if (!ok)
+        throw InputError(path, line_no, column,
+                         std::string("expected ") + names[k] +
+                             (k == 0 ? " (a decimal year or YYYY-MM-DD)" : " (a number)") + ", got '" + field + "'");
+      if (k == 1 && !(values[1] >= -90.0 && values[1] <= 90.0))
+        throw InputError(path, line_no, column, "latitude " + field + " deg is outside [-90, 90]");
+      pos = end;
+    }
+    if (pos < line.size())
+      throw InputError(path, line_no, static_cast<long>(pos + 2),
+                       "expected 4 columns decimal_year,lat_deg,lon_deg,alt_m; found more");
+    points.push_back({values[0], values[1], values[2], values[3], line_no});
+  }
+  if (in.bad()) throw CliError(exit_io, "cannot read " + path);
+  return points;
+}
+
+std::string field_csv_header() {
+  return "decimal_year,lat_deg,lon_deg,alt_m,north_nT,east_nT,down_nT,horizontal_nT,total_nT,declination_deg,"
+         "inclination_deg";
+}
+
+std::string field_csv_row(const FieldPoint& p, const FieldValue& v) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "%s,%s,%s,%s,%.4f,%.4f,%.4f,%.4f,%.4f,%.6f,%.6f", shortest(p.decimal_year).c_str(),
+                shortest(p.lat_deg).c_str(), shortest(p.lon_deg).c_str(), shortest(p.alt_m).c_str(), v.ned_nT.x(),
+                v.ned_nT.y(), v.ned_nT.z(), v.horizontal_nT, v.total_nT, v.declination_deg, v.inclination_deg);
+  return buf;
+}
+
+void setup_field(CLI::App& app) {
+  auto opt = std::make_shared<FieldOptions>();
+  CLI::App* sub = app.add_subcommand(
+      "field",
+      "Print the model earth field (north, east, down, H, F, declination, inclination and their\n"
+      "rates) at a point, or for every line of a CSV file (--input).");
+  sub->add_option("--lat", opt->lat_deg, "geodetic latitude, deg (-90..90)");
+  sub->add_option("--lon", opt->lon_deg, "longitude, deg east");
+  sub->add_option("--alt", opt->alt_m, "height above the WGS84 ellipsoid, m (default 0)");
+  sub->add_option("--date", opt->date, "date YYYY-MM-DD[THH:MM[:SS]] (UTC) or a decimal year");
+  sub->add_option("--format", opt->format, "single-point output: text, json or csv")
+      ->check(CLI::IsMember({"text", "json", "csv"}))
+      ->capture_default_str();
+  sub->add_option("--input", opt->input, "batch: CSV with decimal_year,lat_deg,lon_deg,alt_m per line")
+      ->check(CLI::ExistingFile);
+  sub->add_option("-o,--output", opt->output, "batch: output CSV (written atomically; default stdout)");
+  add_model_options(*sub, opt->model);
+  sub->callback([opt, sub]() {
+    FieldOptions o = *opt;
+    o.have_lat = sub->count("--lat") > 0;
+    o.have_lon = sub->count("--lon") > 0;
+    if (!o.input.empty() && (o.have_lat || o.have_lon || sub->count("--date") || sub->count("--alt")))
+      throw CliError(exit_usage, "--input cannot be combined with --lat/--lon/--alt/--date");
+    run_field(o);
+  });
+}
+
+void run_field(const FieldOptions& opt) {
+  if (!opt.input.empty()) {
+    run_batch(opt);
+    return;
+  }
+  if (!opt.output.empty()) throw CliError(exit_usage, "-o/--output is for batch mode (--input)");
+  if (!opt.have_lat || !opt.have_lon || opt.date.empty())
+    throw CliError(exit_usage, "need --lat, --lon and --date (or --input FILE)");
+  if (!(opt.lat_deg >= -90.0 && opt.lat_deg <= 90.0))
+    throw CliError(exit_usage, "latitude " + shortest(opt.lat_deg) + " deg is outside [-90, 90]");
+  double t = 0;
+  if (!parse_date_or_decimal_year(opt.date, t))
+    throw CliError(exit_usage, "bad date '" + opt.date + "': expected YYYY-MM-DD[THH:MM[:SS]] or a decimal year");
+  const ReferenceField field = load_model(opt.model);
+  if (check_validity(field, opt.model, t, opt.alt_m))
+    std::cerr << "magcal: warning: " << validity_problem(field, t, opt.alt_m) << "; extrapolating\n";
+  const FieldValue v = evaluate_or_throw(field, t, opt.lat_deg, opt.lon_deg, opt.alt_m);
+  if (opt.format == "json") {
+    print_json(std::cout, field, t, opt, v);
+  } else if (opt.format == "csv") {
+    const FieldPoint p{t, opt.lat_deg, opt.lon_deg, opt.alt_m, 0};
+    std::cout << field_csv_header()
+              << ",north_rate_nT_per_year,east_rate_nT_per_year,down_rate_nT_per_year,horizontal_rate_nT_per_year,"
+                 "total_rate_nT_per_year,declination_rate_deg_per_year,inclination_rate_deg_per_year\n"
+              << field_csv_row(p, v);
+    char buf[256];
+    std::snprintf(buf, sizeof buf, ",%.4f,%.4f,%.4f,%.4f,%.4f,%.6f,%.6f\n", v.ned_rate_nT_per_year.x(),
+                  v.ned_rate_nT_per_year.y(), v.ned_rate_nT_per_year.z(), v.horizontal_rate_nT_per_year,
+                  v.total_rate_nT_per_year, v.declination_rate_deg_per_year, v.inclination_rate_deg_per_year);
+    std::cout << buf;
+  } else {
+    print_text(std::cout, field, t, opt, v);
+  }
+}
+
+}  // namespace magcal::cli
