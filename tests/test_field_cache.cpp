@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <new>
 #include <random>
+#include <sstream>
 
 namespace {
 std::atomic<long> g_allocations{0};
@@ -93,6 +94,7 @@ TEST_CASE("Default gradient bounds are at least 1.5x the measured maxima", "[fie
 }
 
 TEST_CASE("Cached values stay within tolerance of fresh evaluations on random walks", "[field_cache]") {
+  std::ostringstream summary;
   for (const char* name : {"wmm2025", "igrf14"}) {
     const ReferenceField f = load(name);
     for (double tol : {1.0, 10.0, 50.0}) {
@@ -122,10 +124,14 @@ TEST_CASE("Cached values stay within tolerance of fresh evaluations on random wa
       }
       INFO(name << " tol " << tol << ": worst " << worst << " nT, " << cache.evaluations() << " evaluations / " << n);
       CHECK(worst <= tol);
+      CHECK(worst > 0.05 * tol);  // the walks do exercise the tolerance
       CHECK(cache.evaluations() < static_cast<std::size_t>(n));  // the cache does hit
       CHECK(cache.calls() == static_cast<std::size_t>(n));
+      summary << name << " tol " << tol << " nT: worst " << worst << " nT, " << cache.evaluations() << "/" << n
+              << " evaluated; ";
     }
   }
+  WARN(summary.str());
 }
 
 TEST_CASE("Evaluations scale with distance travelled, not with samples", "[field_cache]") {
