@@ -35,7 +35,9 @@ AtomicOutputFile::~AtomicOutputFile() {
   if (!committed_ && !tmp_path_.empty()) ::unlink(tmp_path_.c_str());
 }
 
-void AtomicOutputFile::write(const char* data, std::size_t size) {
+void AtomicOutputFile::write(std::string_view text) {
+  const char* data = text.data();
+  std::size_t size = text.size();
   while (size > 0) {
     const ssize_t n = ::write(fd_, data, size);
     if (n < 0) {
@@ -57,7 +59,7 @@ void AtomicOutputFile::commit() {
   committed_ = true;
 }
 
-void write_file_atomically(const std::string& path, const std::string& contents) {
+void write_file_atomically(const std::string& path, std::string_view contents) {
   AtomicOutputFile f(path);
   f.write(contents);
   f.commit();

@@ -3,7 +3,15 @@
 // file in the destination's directory and renamed over the destination on
 // commit(). A file that is never committed is removed, so a failure part-way
 // leaves nothing behind.
+//
+// NOTE for integration: branch `io` has apps/magcal/atomic_output.hpp with the
+// same class name and a superset of this API (AtomicOutputFile(path),
+// write(string_view), commit(), path(), write_file_atomically(path, content)).
+// Both cannot be linked together: when io lands, delete this pair and include
+// "atomic_output.hpp" instead (model_convert.cpp, cmd_field.cpp, and sim's
+// cmd_simulate.cpp use only the common subset).
 #include <string>
+#include <string_view>
 
 namespace magcal::cli {
 
@@ -19,8 +27,7 @@ class AtomicOutputFile {
   /// Removes the temporary file unless commit() succeeded.
   ~AtomicOutputFile();
   /// Appends bytes to the temporary file.
-  void write(const char* data, std::size_t size);
-  void write(const std::string& text) { write(text.data(), text.size()); }
+  void write(std::string_view data);
   /// Flushes, syncs and renames the temporary file to the destination.
   void commit();
   /// The destination path.
@@ -34,6 +41,6 @@ class AtomicOutputFile {
 };
 
 /// Writes @p contents to @p path atomically (see AtomicOutputFile).
-void write_file_atomically(const std::string& path, const std::string& contents);
+void write_file_atomically(const std::string& path, std::string_view contents);
 
 }  // namespace magcal::cli
