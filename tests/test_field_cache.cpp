@@ -16,15 +16,30 @@ namespace {
 std::atomic<long> g_allocations{0};
 }  // namespace
 
-// Counting replacements of the global allocation functions (for the whole test
-// binary; they only count).
-void* operator new(std::size_t size) {
+// Counting replacements of the global (non-aligned) allocation functions, all
+// of them so that every new/delete pair matches (sanitizers check); they only count.
+namespace {
+void* counted_alloc(std::size_t size) noexcept {
   ++g_allocations;
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  return std::malloc(size == 0 ? 1 : size);
+}
+}  // namespace
+void* operator new(std::size_t size) {
+  if (void* p = counted_alloc(size)) return p;
   throw std::bad_alloc();
 }
+void* operator new[](std::size_t size) {
+  if (void* p = counted_alloc(size)) return p;
+  throw std::bad_alloc();
+}
+void* operator new(std::size_t size, const std::nothrow_t&) noexcept { return counted_alloc(size); }
+void* operator new[](std::size_t size, const std::nothrow_t&) noexcept { return counted_alloc(size); }
 void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
+void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
 
 using magcal::CachedReferenceField;
 using magcal::FieldChangeBounds;
