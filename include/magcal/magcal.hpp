@@ -7,3 +7,4 @@
 #include "magcal/sample.hpp"
 #include "magcal/calibration.hpp"
 #include "magcal/date.hpp"
+#include "magcal/simulate.hpp"
