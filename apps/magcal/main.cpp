@@ -1,5 +1,6 @@
 // magcal command-line tool: registers the subcommands and maps every error to
 // a message and an exit code, in this one place.
+#include "cmd_simulate.hpp"
 #include "errors.hpp"
 
 #include <CLI/CLI.hpp>
@@ -16,6 +17,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("magcal ") + MAGCAL_VERSION);
   app.require_subcommand(1);
   // Subcommands (one setup_x per cmd_x.hpp):
+  setup_simulate(app);
 
   try {
     app.parse(argc, argv);
