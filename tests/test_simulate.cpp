@@ -205,8 +205,8 @@ TEST_CASE("dangling covers the configured turn and swing", "[simulate]") {
   c.trajectory.swing_deg = 15;
   const Spans sp = euler_spans(simulate(c, kCalgary, 1));
   CHECK(sp.heading_deg == Approx(90 + 2 * 2.0).margin(1.0));  // turn + the ±2° step wobble
-  CHECK(sp.pitch_deg == Approx(30).margin(0.5));
-  CHECK(sp.roll_deg == Approx(30).margin(1.0));
+  CHECK(sp.pitch_deg == Approx(15).margin(0.5));
+  CHECK(sp.roll_deg == Approx(15).margin(1.0));
 }
 
 TEST_CASE("handheld: rectangular loops, tilt changed per loop pair", "[simulate]") {

@@ -285,8 +285,8 @@ void setup_simulate(CLI::App& app) {
                   "heading turn (deg): dangling/pocket one turn, handheld each corner")
       ->check(CLI::Range(-720.0, 720.0));
   sub->add_option("--swing-deg", opt->swing_deg,
-                  "pitch/roll swing amplitude (deg; dangling/pocket/validation ±, handheld tilt)")
-      ->check(CLI::Range(0.0, 90.0));
+                  "pitch/roll change, peak to peak (deg; handheld: tilt of the tilted loops)")
+      ->check(CLI::Range(0.0, 180.0));
   sub->add_option("--step-hz", opt->step_hz, "walking step frequency (Hz; default 1.8)")->check(CLI::Range(0.0, 10.0));
   sub->add_option("--initial-heading-deg", opt->initial_heading_deg, "heading at t = 0 (deg)");
   sub->add_option("--heading-wobble-deg", opt->heading_wobble_deg, "heading sway at the step frequency (deg)")

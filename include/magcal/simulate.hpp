@@ -245,7 +245,7 @@ inline Eigen::Quaterniond reference_attitude(const Eigen::Quaterniond& q_true, d
 enum class Scenario {
   handheld,    ///< hand-held walk in loops of corner turns; tilt changed per loop pair
   dangling,    ///< hand dangling: pitch/roll swing at the arm-swing frequency, one heading turn
-  pocket,      ///< trousers pocket: near vertical (pitch 80° ± swing), swinging with the leg
+  pocket,      ///< trousers pocket: near vertical (pitch 80° ± swing/2), swinging with the leg
   tumble,      ///< all orientations (continuous rotation about three incommensurate axes)
   validation,  ///< walk through 8 headings 45° apart with small tilt (for cross-validation)
 };
@@ -274,21 +274,22 @@ inline bool parse_scenario(const char* name, Scenario& out) {
   return false;
 }
 
-/// Parameters of a trajectory. What `heading_turn_deg` and `swing_deg` mean
-/// per scenario (the spans a test can expect):
+/// Parameters of a trajectory. `swing_deg` is always the peak-to-peak change
+/// of pitch (and of roll), i.e. the span a coverage check sees (the paper's
+/// "change pitch and roll by 20°"). Per scenario:
 ///  - handheld: loops of corner turns of heading_turn_deg (90° = rectangles;
 ///    4 corners per loop); loop pairs alternate between level and tilted by
-///    pitch = roll = swing_deg (pitch and roll span = swing_deg; with more than
-///    two loop pairs the tilt cycles (0,0), (s,s), (s,0), (0,s));
+///    pitch = roll = swing_deg (with more than two loop pairs the tilt cycles
+///    (0,0), (s,s), (s,0), (0,s));
 ///  - dangling: one smooth turn of heading_turn_deg in the middle of the walk;
-///    pitch and roll swing ± swing_deg (span 2·swing_deg) at the arm-swing
-///    frequency (step_hz / 2), roll with a quarter-period lag;
-///  - pocket: one turn as in dangling; pitch = pocket_pitch_deg ± swing_deg
+///    pitch and roll swing ± swing_deg/2 at the arm-swing frequency
+///    (step_hz / 2), roll a quarter period behind;
+///  - pocket: one turn as in dangling; pitch = pocket_pitch_deg ± swing_deg/2
 ///    (through vertical when that exceeds 90°) at the stride frequency
-///    (step_hz / 2), roll ± swing_deg / 4;
+///    (step_hz / 2), roll ± swing_deg/8;
 ///  - tumble: heading_turn_deg and swing_deg are unused; all orientations;
 ///  - validation: headings 0, 45, …, 315° (+ initial) held for duration/8
-///    each; pitch and roll ± swing_deg at the step frequency.
+///    each; pitch and roll ± swing_deg/2 at the step frequency.
 /// All walking scenarios add a heading wobble ± heading_wobble_deg at the step
 /// frequency (the body's sway).
 struct TrajectoryConfig {
@@ -296,7 +297,7 @@ struct TrajectoryConfig {
   double duration_s{60};         ///< length of the log (s), > 0
   double rate_hz{50};            ///< sample rate (Hz), > 0
   double heading_turn_deg{90};   ///< size of the heading turn(s) (degrees)
-  double swing_deg{20};          ///< pitch/roll swing or tilt (degrees), see above
+  double swing_deg{20};          ///< pitch/roll change, peak to peak (degrees), see above
   double step_hz{1.8};           ///< walking step frequency (Hz)
   double initial_heading_deg{0}; ///< heading at t = 0 (degrees from true north)
   double heading_wobble_deg{2};  ///< sway of the heading at the step frequency (degrees)
@@ -312,18 +313,19 @@ struct TrajectoryConfig {
 };
 
 /// The default trajectory of a scenario (the paper's use cases; swing and turn
-/// as in the accuracy anchors): handheld 90° corners, 20° tilt, 4 loops in
-/// 120 s; dangling 70° turn, ± 20° swing, 60 s; pocket 70° turn, 80° ± 20°,
-/// 60 s; tumble 60 s; validation 8 headings, ± 5° tilt, 80 s.
+/// as in the accuracy anchors, ANCHORS.md): handheld 90° corners, 20° tilt,
+/// 4 loops in 120 s; dangling 70° turn, 20° swing (± 10°), 60 s; pocket 70°
+/// turn, pitch 80° ± 20° (swing 40°), 60 s; tumble 60 s; validation 8 headings,
+/// ± 5° tilt (swing 10°), 80 s.
 inline TrajectoryConfig default_trajectory(Scenario s) {
   TrajectoryConfig c;
   c.scenario = s;
   switch (s) {
     case Scenario::handheld: c.duration_s = 120; c.heading_turn_deg = 90; c.swing_deg = 20; c.turn_duration_s = 2; break;
     case Scenario::dangling: c.duration_s = 60; c.heading_turn_deg = 70; c.swing_deg = 20; break;
-    case Scenario::pocket: c.duration_s = 60; c.heading_turn_deg = 70; c.swing_deg = 20; break;
+    case Scenario::pocket: c.duration_s = 60; c.heading_turn_deg = 70; c.swing_deg = 40; break;
     case Scenario::tumble: c.duration_s = 60; c.heading_wobble_deg = 0; break;
-    case Scenario::validation: c.duration_s = 80; c.heading_turn_deg = 45; c.swing_deg = 5; c.turn_duration_s = 2; break;
+    case Scenario::validation: c.duration_s = 80; c.heading_turn_deg = 45; c.swing_deg = 10; c.turn_duration_s = 2; break;
   }
   return c;
 }
@@ -352,7 +354,8 @@ inline Eigen::Quaterniond true_attitude(const TrajectoryConfig& c, double t_s) {
   const double two_pi = 2.0 * pi<double>();
   const double psi0 = deg_to_rad(c.initial_heading_deg);
   const double turn = deg_to_rad(c.heading_turn_deg);
-  const double swing = deg_to_rad(c.swing_deg);
+  const double swing = deg_to_rad(c.swing_deg);  // peak to peak
+  const double amp = 0.5 * swing;
   const double wobble = deg_to_rad(c.heading_wobble_deg) * std::sin(two_pi * c.step_hz * t_s);
   const double arm = two_pi * 0.5 * c.step_hz * t_s;  // arm swing / stride phase
   switch (c.scenario) {
@@ -379,15 +382,15 @@ inline Eigen::Quaterniond true_attitude(const TrajectoryConfig& c, double t_s) {
     case Scenario::dangling: {
       const double psi = psi0 + wobble +
                          turn * detail::smooth_step(t_s, 0.5 * (c.duration_s - c.turn_duration_s), c.turn_duration_s);
-      const double pitch = swing * std::sin(arm);
-      const double roll = swing * std::sin(arm - 0.5 * pi<double>());
+      const double pitch = amp * std::sin(arm);
+      const double roll = amp * std::sin(arm - 0.5 * pi<double>());
       return detail::zyx(psi, pitch, roll);
     }
     case Scenario::pocket: {
       const double psi = psi0 + wobble +
                          turn * detail::smooth_step(t_s, 0.5 * (c.duration_s - c.turn_duration_s), c.turn_duration_s);
-      const double pitch = deg_to_rad(c.pocket_pitch_deg) + swing * std::sin(arm);
-      const double roll = 0.25 * swing * std::sin(arm + 0.5 * pi<double>());
+      const double pitch = deg_to_rad(c.pocket_pitch_deg) + amp * std::sin(arm);
+      const double roll = 0.25 * amp * std::sin(arm + 0.5 * pi<double>());
       // Leg swing is a rotation about the walker's lateral axis: Ry right after Rz.
       return detail::zyx(psi, pitch, roll);
     }
@@ -406,7 +409,7 @@ inline Eigen::Quaterniond true_attitude(const TrajectoryConfig& c, double t_s) {
       for (int k = 1; k < 8; ++k)
         psi += deg_to_rad(45.0) * detail::smooth_step(t_s, k * hold_s - 0.5 * c.turn_duration_s, c.turn_duration_s);
       const double step = two_pi * c.step_hz * t_s;
-      return detail::zyx(psi, swing * std::sin(step), swing * std::sin(0.5 * step + 1.0));
+      return detail::zyx(psi, amp * std::sin(step), amp * std::sin(0.5 * step + 1.0));
     }
   }
   return Eigen::Quaterniond::Identity();
