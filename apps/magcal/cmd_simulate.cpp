@@ -1,5 +1,6 @@
 #include "cmd_simulate.hpp"
 
+#include "atomic_file.hpp"
 #include "errors.hpp"
 
 #include <magcal/date.hpp>
@@ -7,18 +8,12 @@
 
 #include <nlohmann/json.hpp>
 
-#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
-#include <filesystem>
-#include <fstream>
 #include <memory>
+#include <optional>
 #include <system_error>
-
-#include <stdlib.h>  // mkstemp
-#include <unistd.h>  // close
 
 namespace magcal::cli {
 
@@ -65,38 +60,6 @@ void appendf(std::string& out, const char* fmt, double v) {
   char buf[64];
   const int n = std::snprintf(buf, sizeof buf, fmt, v == 0.0 ? 0.0 : v);  // no "-0.000000"
   out.append(buf, static_cast<std::size_t>(n));
-}
-
-/// Writes `contents` to `path` atomically: a temporary file in the same
-/// directory, flushed and closed, then renamed over `path`. On failure the
-/// temporary file is removed and CliError(exit_io) is thrown.
-void write_atomically(const std::string& path, const std::string& contents) {
-  namespace fs = std::filesystem;
-  const fs::path dest(path);
-  const fs::path dir = dest.has_parent_path() ? dest.parent_path() : fs::path(".");
-  std::string tmpl = (dir / ("." + dest.filename().string() + ".tmp.XXXXXX")).string();
-  std::vector<char> name(tmpl.begin(), tmpl.end());
-  name.push_back('\0');
-  const int fd = ::mkstemp(name.data());
-  if (fd < 0) throw CliError(exit_io, "cannot create a temporary file in " + dir.string() + ": " + std::strerror(errno));
-  const std::string tmp(name.data());
-  std::FILE* f = ::fdopen(fd, "wb");
-  bool ok = f != nullptr;
-  if (ok) ok = std::fwrite(contents.data(), 1, contents.size(), f) == contents.size();
-  if (f) ok = (std::fclose(f) == 0) && ok;
-  else ::close(fd);
-  std::error_code ec;
-  if (ok) {
-    fs::permissions(tmp, fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read |
-                             fs::perms::others_read, ec);
-    fs::rename(tmp, dest, ec);
-    ok = !ec;
-  }
-  if (!ok) {
-    const std::string why = ec ? ec.message() : std::strerror(errno);
-    fs::remove(tmp, ec);
-    throw CliError(exit_io, "cannot write " + path + ": " + why);
-  }
 }
 
 nlohmann::ordered_json vec_json(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
@@ -339,8 +302,14 @@ void run_simulate(const SimulateOptions& o) {
   // Build both outputs first so that a failure leaves neither half-written.
   const std::string csv = sim_log_csv(log, o.lat_deg, o.lon_deg, o.alt_m, decimal_year);
   const std::string truth = o.truth.empty() ? std::string() : truth_json(log, o, src);
-  write_atomically(o.output, csv);
-  if (!o.truth.empty()) write_atomically(o.truth, truth);
+  // Both temporary files exist before either is renamed into place.
+  AtomicOutputFile csv_file(o.output);
+  std::optional<AtomicOutputFile> truth_file;
+  if (!o.truth.empty()) truth_file.emplace(o.truth);
+  csv_file.write(csv);
+  if (truth_file) truth_file->write(truth);
+  csv_file.commit();
+  if (truth_file) truth_file->commit();
 }
 
 }  // namespace magcal::cli
