@@ -11,6 +11,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <iostream>
 #include <memory>
 #include <optional>
 #include <system_error>
@@ -277,6 +278,7 @@ void setup_simulate(CLI::App& app) {
   sub->add_option("--lon", opt->lon_deg, "longitude (deg, east positive)")->check(CLI::Range(-360.0, 360.0))->capture_default_str();
   sub->add_option("--alt", opt->alt_m, "height above the WGS84 ellipsoid (m)")->check(CLI::Range(-1e4, 1e6))->capture_default_str();
   sub->add_option("--date", opt->date, "date, ISO YYYY-MM-DD[THH:MM[:SS]]")->capture_default_str();
+  add_model_options(*sub, opt->model);
   sub->add_option("--field-ned-uT", opt->field_ned_uT, "earth field N,E,D (uT) instead of the model");
   sub->add_option("-o,--output", opt->output, "log CSV to write")->required();
   sub->add_option("--truth", opt->truth, "truth JSON to write");
@@ -294,9 +296,15 @@ void run_simulate(const SimulateOptions& o) {
     src.model = "fixed";
     src.field_ned_uT = parse_vector3(o.field_ned_uT, "--field-ned-uT");
   } else {
-    // Calgary-like field (no model available in this build of the command).
-    src.model = "fixed";
-    src.field_ned_uT = Eigen::Vector3d(16.3, 0.0, 52.6);
+    const ReferenceField model = load_model(o.model);
+    if (check_validity(model, o.model, decimal_year, o.alt_m))
+      std::cerr << "magcal: warning: " << validity_problem(model, decimal_year, o.alt_m) << "\n";
+    try {
+      src.field_ned_uT = model.evaluate(decimal_year, o.lat_deg, o.lon_deg, o.alt_m).ned_nT * 1e-3;
+    } catch (const ReferenceFieldError& e) {
+      throw CliError(exit_model, e.what());
+    }
+    src.model = model.name();
   }
   const SimLog log = simulate(config, src.field_ned_uT, o.seed);
   // Build both outputs first so that a failure leaves neither half-written.

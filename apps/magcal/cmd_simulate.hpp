@@ -2,6 +2,8 @@
 // `magcal simulate`: writes a simulated walk (library: magcal/simulate.hpp) as a
 // magcal log CSV plus a truth JSON (sensor errors and the calibration that
 // inverts them), for tests, benchmarks and the sample logs.
+#include "model_options.hpp"
+
 #include <magcal/simulate.hpp>
 
 #include <CLI/CLI.hpp>
@@ -35,6 +37,8 @@ struct SimulateOptions {
   double lon_deg{-114.13};
   double alt_m{1100.0};
   std::string date{"2026-06-01"};
+  /// The model the earth field comes from (--model, --model-dir, --allow-extrapolation).
+  ModelOptions model;
   /// The earth field [N, E, D] (µT) instead of the model, e.g. "16.3,0,52.6".
   std::string field_ned_uT;
   std::string output;
@@ -62,7 +66,11 @@ std::string sim_log_csv(const SimLog& log, double lat_deg, double lon_deg, doubl
 /// Registers the `simulate` subcommand.
 void setup_simulate(CLI::App& app);
 
-/// Runs it: simulates, writes the CSV and the truth JSON atomically.
+/// Runs it: takes the earth field from the model at (lat, lon, alt, date), or
+/// from --field-ned-uT; simulates; writes the CSV and the truth JSON atomically.
+/// @throws CliError(exit_model) if the model is missing or the point outside its
+///   validity (unless --allow-extrapolation), CliError(exit_usage) for bad
+///   options, CliError(exit_io) if an output cannot be written.
 void run_simulate(const SimulateOptions& options);
 
 }  // namespace magcal::cli

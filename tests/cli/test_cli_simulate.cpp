@@ -4,6 +4,7 @@
 
 #include <magcal/date.hpp>
 #include <magcal/frames.hpp>
+#include <magcal/reference_field.hpp>
 
 #include <nlohmann/json.hpp>
 
@@ -149,3 +150,34 @@ TEST_CASE("parse_disturbance reads transient and persistent disturbances", "[cli
   CHECK_THROWS_WITH(parse_disturbance("1,-2,3,4,5"), Catch::Contains("> 0"));
   CHECK_THROWS_WITH(parse_disturbance("1,2,3,nan,5"), Catch::Contains("finite number"));
 }
+
+#ifdef MAGCAL_CLI
+TEST_CASE("magcal simulate: the earth field comes from the model at the location and date", "[cli][simulate]") {
+  const fs::path d = fresh_dir("cli_simulate_model");
+  const std::string out = " -o " + (d / "m.csv").string() + " --truth " + (d / "m.json").string();
+  REQUIRE(run_cli("simulate --scenario dangling --seed 2 --duration-s 1 --lat 51.08 --lon -114.13 --alt 1100 "
+                  "--date 2026-06-01 --model wmm2025" + out, d / "err") == 0);
+  const nlohmann::json truth = nlohmann::json::parse(slurp(d / "m.json"));
+  const magcal::ReferenceField model =
+      magcal::ReferenceField::load("wmm2025", {(magcal::test::source_dir() / "data" / "magnetic").string()});
+  const magcal::FieldValue v = model.evaluate(magcal::decimal_year(2026, 6, 1), 51.08, -114.13, 1100.0);
+  for (int i = 0; i < 3; ++i)
+    CHECK(truth["reference_field"]["field_ned_uT"][i].get<double>() == Approx(v.ned_nT(i) * 1e-3).margin(1e-12));
+  CHECK(truth["reference_field"]["model"] == model.name());
+  CHECK(truth["reference_field"]["declination_deg"].get<double>() == Approx(v.declination_deg).margin(1e-9));
+  CHECK(truth["reference_field"]["inclination_deg"].get<double>() == Approx(v.inclination_deg).margin(1e-9));
+  // Calgary: a strong, steep field.
+  CHECK(v.total_nT == Approx(55000).margin(2000));
+
+  fs::remove(d / "m.csv");
+  fs::remove(d / "m.json");
+  CHECK(run_cli("simulate --scenario dangling --model no_such_model" + out, d / "err") == 4);
+  CHECK(slurp(d / "err").find("no_such_model") != std::string::npos);
+  CHECK(run_cli("simulate --scenario dangling --model wmm2025 --date 2035-01-01" + out, d / "err") == 4);
+  CHECK(!fs::exists(d / "m.csv"));
+  CHECK(!fs::exists(d / "m.json"));
+  CHECK(run_cli("simulate --scenario dangling --duration-s 1 --model wmm2025 --date 2035-01-01 --allow-extrapolation" + out,
+                d / "err") == 0);
+  CHECK(slurp(d / "err").find("warning") != std::string::npos);
+}
+#endif  // MAGCAL_CLI
