@@ -181,3 +181,17 @@ TEST_CASE("magcal simulate: the earth field comes from the model at the location
   CHECK(slurp(d / "err").find("warning") != std::string::npos);
 }
 #endif  // MAGCAL_CLI
+
+#ifdef MAGCAL_CLI
+TEST_CASE("data/samples/dangling_walk.csv is what its README command makes", "[cli][simulate]") {
+  const fs::path d = fresh_dir("cli_simulate_sample");
+  const fs::path samples = magcal::test::source_dir() / "data" / "samples";
+  REQUIRE(run_cli("simulate --scenario dangling --seed 2026 --duration-s 60 --rate-hz 50 --heading-turn-deg 90 "
+                  "--initial-heading-deg 20 --lat 51.08 --lon -114.13 --alt 1100 --date 2026-06-01 --model wmm2025 "
+                  "-o " + (d / "s.csv").string() + " --truth " + (d / "s.json").string(),
+                  d / "err") == 0);
+  CHECK(slurp(d / "s.csv") == slurp(samples / "dangling_walk.csv"));
+  CHECK(slurp(d / "s.json") == slurp(samples / "dangling_walk.truth.json"));
+  CHECK(slurp(samples / "README.md").find("--seed 2026 --duration-s 60") != std::string::npos);
+}
+#endif  // MAGCAL_CLI
