@@ -348,3 +348,22 @@ TEST_CASE("scenario names round-trip", "[simulate]") {
   CHECK_FALSE(parse_scenario("dangle", x));
   CHECK_FALSE(parse_scenario("danglingx", x));
 }
+
+TEST_CASE("simulate rejects unusable configurations instead of producing NaN", "[simulate]") {
+  SimConfig c = config_for(Scenario::dangling);
+  CHECK(simulate(c, kCalgary, 1).status == Status::ok);
+  c.trajectory.rate_hz = 0;
+  SimLog bad = simulate(c, kCalgary, 1);
+  CHECK(bad.status == Status::invalid_input);
+  CHECK(bad.samples.empty());
+  CHECK(std::string(bad.reason).find("rate_hz") != std::string::npos);
+  c = config_for(Scenario::dangling);
+  c.trajectory.duration_s = -1;
+  CHECK(simulate(c, kCalgary, 1).status == Status::invalid_input);
+  c = config_for(Scenario::dangling);
+  CHECK(simulate(c, Eigen::Vector3d(16, std::nan(""), 50), 1).status == Status::invalid_input);
+  Disturbance d;
+  d.field_uT = Eigen::Vector3d(0, HUGE_VAL, 0);
+  c.disturbances = {d};
+  CHECK(simulate(c, kCalgary, 1).status == Status::invalid_input);
+}

@@ -307,6 +307,7 @@ void run_simulate(const SimulateOptions& o) {
     src.model = model.name();
   }
   const SimLog log = simulate(config, src.field_ned_uT, o.seed);
+  if (log.status != Status::ok) throw CliError(exit_usage, std::string("cannot simulate: ") + log.reason);
   // Build both outputs first so that a failure leaves neither half-written.
   const std::string csv = sim_log_csv(log, o.lat_deg, o.lon_deg, o.alt_m, decimal_year);
   const std::string truth = o.truth.empty() ? std::string() : truth_json(log, o, src);

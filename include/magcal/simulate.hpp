@@ -47,6 +47,7 @@
 #include "magcal/calibration.hpp"
 #include "magcal/frames.hpp"
 #include "magcal/sample.hpp"
+#include "magcal/status.hpp"
 
 #include <Eigen/LU>
 
@@ -468,6 +469,8 @@ struct SimLog {
   Eigen::Vector3d field_ned_uT{Eigen::Vector3d::Zero()};  ///< the earth field [N, E, D] (µT)
   std::uint64_t seed{0};                   ///< the seed
   std::vector<SimSample> samples{};
+  Status status{Status::ok};  ///< invalid_input (and no samples) for an unusable configuration
+  const char* reason{""};     ///< why, when status is not ok
 
   /// The calibration that inverts the sensor errors (SensorErrors::calibration()).
   Calibration<double> truth_calibration() const { return sensor.calibration(); }
@@ -481,12 +484,42 @@ enum SimStream : std::uint64_t { sim_stream_sensor = 0, sim_stream_noise = 1, si
 /// D·(field_body + disturbances) + b + N(0, σ²), q_ref = reference_attitude(q_true, t).
 /// @param field_ned_uT the earth field [hN, hE, hD] (µT), constant over the walk
 /// @param seed every random draw derives from it (see the file comment)
-/// Preconditions: rate_hz > 0, duration_s > 0 (at least one sample is produced).
+/// @return the log; status invalid_input with no samples (and the reason) if
+///   duration_s or rate_hz is not finite and positive, the field or any
+///   trajectory, reference-error or disturbance number is not finite, or there
+///   would be more than 10⁸ samples.
 inline SimLog simulate(const SimConfig& config, const Eigen::Vector3d& field_ned_uT, std::uint64_t seed) {
   SimLog log;
   log.config = config;
   log.field_ned_uT = field_ned_uT;
   log.seed = seed;
+  const TrajectoryConfig& tc0 = config.trajectory;
+  const auto finite = [](double v) { return std::isfinite(v); };
+  if (!(finite(tc0.duration_s) && tc0.duration_s > 0 && finite(tc0.rate_hz) && tc0.rate_hz > 0)) {
+    log.status = Status::invalid_input;
+    log.reason = "duration_s and rate_hz must be finite and > 0";
+    return log;
+  }
+  if (tc0.duration_s * tc0.rate_hz > 1e8) {
+    log.status = Status::invalid_input;
+    log.reason = "more than 1e8 samples requested";
+    return log;
+  }
+  bool ok = field_ned_uT.allFinite() && finite(tc0.heading_turn_deg) && finite(tc0.swing_deg) &&
+            finite(tc0.step_hz) && finite(tc0.initial_heading_deg) && finite(tc0.heading_wobble_deg) &&
+            finite(tc0.turn_duration_s) && finite(tc0.pocket_pitch_deg) &&
+            finite(config.reference.heading_noise_deg) && finite(config.reference.heading_bias_deg) &&
+            finite(config.reference.heading_drift_deg_per_s) && finite(config.reference.attitude_noise_deg);
+  for (const Disturbance& d : config.disturbances)
+    ok = ok && finite(d.t_start_s) && finite(d.duration_s) && d.field_uT.allFinite();
+  if (config.sensor)
+    ok = ok && config.sensor->distortion().allFinite() && config.sensor->hard_iron_uT.allFinite() &&
+         finite(config.sensor->noise_uT);
+  if (!ok) {
+    log.status = Status::invalid_input;
+    log.reason = "a field, trajectory, sensor, reference-error or disturbance value is not finite";
+    return log;
+  }
   SimRng sensor_rng = SimRng::stream(seed, sim_stream_sensor);
   SimRng noise_rng = SimRng::stream(seed, sim_stream_noise);
   SimRng ref_rng = SimRng::stream(seed, sim_stream_reference);
