@@ -290,7 +290,8 @@ inline bool parse_scenario(const char* name, Scenario& out) {
 ///    (step_hz / 2), roll ± swing_deg/8;
 ///  - tumble: heading_turn_deg and swing_deg are unused; all orientations;
 ///  - validation: headings 0, 45, …, 315° (+ initial) held for duration/8
-///    each; pitch and roll ± swing_deg/2 at the step frequency.
+///    each (45° turns taking turn_duration_s); pitch ± swing_deg/2 at the step
+///    frequency, roll ± swing_deg/2 at half of it.
 /// All walking scenarios add a heading wobble ± heading_wobble_deg at the step
 /// frequency (the body's sway).
 struct TrajectoryConfig {
