@@ -202,9 +202,9 @@ SimConfig make_sim_config(const SimulateOptions& o) {
 }
 
 std::string sim_log_csv(const SimLog& log, double lat_deg, double lon_deg, double alt_m,
-                        double decimal_year) {
-  std::string out = "time_s,mag_x,mag_y,mag_z,heading_deg,pitch_deg,roll_deg,lat_deg,lon_deg,alt_m,"
-                    "decimal_year,qw,qx,qy,qz\n";
+                        double decimal_year, bool euler, bool quaternion) {
+  std::string out = std::string("time_s,mag_x,mag_y,mag_z") + (euler ? ",heading_deg,pitch_deg,roll_deg" : "") +
+                    ",lat_deg,lon_deg,alt_m,decimal_year" + (quaternion ? ",qw,qx,qy,qz" : "") + "\n";
   out.reserve(out.size() + log.samples.size() * 160);
   std::string fixed;  // the per-log constant columns
   appendf(fixed, ",%.9f", lat_deg);
@@ -219,14 +219,18 @@ std::string sim_log_csv(const SimLog& log, double lat_deg, double lon_deg, doubl
     if (heading >= 359.9999995) heading = 0.0;  // would print as 360.000000
     appendf(out, "%.6f", s.time_s);
     for (int i = 0; i < 3; ++i) appendf(out, ",%.6f", s.mag_raw_uT(i));
-    appendf(out, ",%.6f", heading);
-    appendf(out, ",%.6f", rad_to_deg(e.pitch_rad));
-    appendf(out, ",%.6f", rad_to_deg(e.roll_rad));
+    if (euler) {
+      appendf(out, ",%.6f", heading);
+      appendf(out, ",%.6f", rad_to_deg(e.pitch_rad));
+      appendf(out, ",%.6f", rad_to_deg(e.roll_rad));
+    }
     out += fixed;
-    appendf(out, ",%.9f", q.w());
-    appendf(out, ",%.9f", q.x());
-    appendf(out, ",%.9f", q.y());
-    appendf(out, ",%.9f", q.z());
+    if (quaternion) {
+      appendf(out, ",%.9f", q.w());
+      appendf(out, ",%.9f", q.x());
+      appendf(out, ",%.9f", q.y());
+      appendf(out, ",%.9f", q.z());
+    }
     out += '\n';
   }
   return out;
@@ -280,6 +284,10 @@ void setup_simulate(CLI::App& app) {
   sub->add_option("--date", opt->date, "date, ISO YYYY-MM-DD[THH:MM[:SS]]")->capture_default_str();
   add_model_options(*sub, opt->model);
   sub->add_option("--field-ned-uT", opt->field_ned_uT, "earth field N,E,D (uT) instead of the model");
+  sub->add_option("--attitude-columns", opt->attitude_columns,
+                  "attitude columns in the CSV: both (Euler + quaternion), euler, quaternion")
+      ->check(CLI::IsMember({"both", "euler", "quaternion"}))
+      ->capture_default_str();
   sub->add_option("-o,--output", opt->output, "log CSV to write")->required();
   sub->add_option("--truth", opt->truth, "truth JSON to write");
   sub->callback([opt]() { run_simulate(*opt); });
@@ -309,7 +317,8 @@ void run_simulate(const SimulateOptions& o) {
   const SimLog log = simulate(config, src.field_ned_uT, o.seed);
   if (log.status != Status::ok) throw CliError(exit_usage, std::string("cannot simulate: ") + log.reason);
   // Build both outputs first so that a failure leaves neither half-written.
-  const std::string csv = sim_log_csv(log, o.lat_deg, o.lon_deg, o.alt_m, decimal_year);
+  const std::string csv = sim_log_csv(log, o.lat_deg, o.lon_deg, o.alt_m, decimal_year,
+                                      o.attitude_columns != "quaternion", o.attitude_columns != "euler");
   const std::string truth = o.truth.empty() ? std::string() : truth_json(log, o, src);
   // Both temporary files exist before either is renamed into place.
   AtomicOutputFile csv_file(o.output);

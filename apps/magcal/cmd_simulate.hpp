@@ -41,6 +41,9 @@ struct SimulateOptions {
   ModelOptions model;
   /// The earth field [N, E, D] (µT) instead of the model, e.g. "16.3,0,52.6".
   std::string field_ned_uT;
+  /// Which attitude columns the CSV carries: "both" (Euler + quaternion),
+  /// "euler" (heading/pitch/roll only) or "quaternion" (qw..qz only).
+  std::string attitude_columns{"both"};
   std::string output;
   std::string truth;
 };
@@ -59,9 +62,10 @@ SimConfig make_sim_config(const SimulateOptions& options);
 /// roll_deg,lat_deg,lon_deg,alt_m,decimal_year,qw,qx,qy,qz`, one row per sample;
 /// mag = raw reading (µT, body, %.6f); heading/pitch/roll = ZYX Euler angles of
 /// the reference attitude (deg, heading in [0, 360), %.6f); q = the reference
-/// attitude body → NED (%.9f, qw ≥ 0).
+/// attitude body → NED (%.9f, qw ≥ 0). @p euler / @p quaternion select the
+/// attitude columns (at least one should be true).
 std::string sim_log_csv(const SimLog& log, double lat_deg, double lon_deg, double alt_m,
-                        double decimal_year);
+                        double decimal_year, bool euler = true, bool quaternion = true);
 
 /// Registers the `simulate` subcommand.
 void setup_simulate(CLI::App& app);

@@ -195,3 +195,25 @@ TEST_CASE("data/samples/dangling_walk.csv is what its README command makes", "[c
   CHECK(slurp(samples / "README.md").find("--seed 2026 --duration-s 60") != std::string::npos);
 }
 #endif  // MAGCAL_CLI
+
+#ifdef MAGCAL_CLI
+TEST_CASE("magcal simulate --attitude-columns selects Euler or quaternion columns", "[cli][simulate]") {
+  const fs::path d = fresh_dir("cli_simulate_columns");
+  const std::string common = "simulate --scenario tumble --duration-s 1 --field-ned-uT 16.3,0,52.6 --seed 4 ";
+  REQUIRE(run_cli(common + "--attitude-columns euler -o " + (d / "e.csv").string(), d / "err") == 0);
+  REQUIRE(run_cli(common + "--attitude-columns quaternion -o " + (d / "q.csv").string(), d / "err") == 0);
+  CHECK(run_cli(common + "--attitude-columns matrix -o " + (d / "m.csv").string(), d / "err") == 2);
+  std::string he, hq;
+  const auto re = read_rows(d / "e.csv", he);
+  const auto rq = read_rows(d / "q.csv", hq);
+  CHECK(he == "time_s,mag_x,mag_y,mag_z,heading_deg,pitch_deg,roll_deg,lat_deg,lon_deg,alt_m,decimal_year");
+  CHECK(hq == "time_s,mag_x,mag_y,mag_z,lat_deg,lon_deg,alt_m,decimal_year,qw,qx,qy,qz");
+  REQUIRE(re.size() == 50);
+  REQUIRE(rq.size() == 50);
+  for (std::size_t k = 0; k < re.size(); ++k) {
+    CHECK(re[k].size() == 11);
+    CHECK(rq[k].size() == 12);
+    CHECK(re[k][1] == rq[k][1]);  // same readings
+  }
+}
+#endif  // MAGCAL_CLI
