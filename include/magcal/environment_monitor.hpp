@@ -1,0 +1,580 @@
+#pragma once
+/// @file environment_monitor.hpp
+/// @brief Periodic check while running (after a calibration): is the magnetic
+/// environment still the one the calibration was made in?
+///
+/// Fed one sample at a time: the *calibrated* body field, the attitude q_nb (its
+/// tilt is always used, its heading only when the sample says the reference
+/// heading is valid), the model field (NED) and the time. It watches the total
+/// intensity, the inclination (dip) and, with a reference heading, the heading
+/// residual, and reports one of three states:
+/// - `ok`: the field agrees with the model;
+/// - `disturbed`: a deviation right now — don't trust the magnetometer heading now
+///   (walking past a car, a door frame);
+/// - `environment_changed`: the field sits steadily at a new level — entering an
+///   elevator, a new device case, a moved region.
+/// Events are emitted on state transitions, with the time, a reason, and the
+/// measured deviations; describe() turns an event into words.
+///
+/// **Deviation.** Per sample, the calibrated field is rotated into NED,
+/// h_n = R_b^l · h_cal, and compared with the model m: e = h_n − m (µT). Without a
+/// reference heading the heading of h_n is unknown, so h_n is first rotated about
+/// the vertical onto the model's magnetic north: e then holds only the observable
+/// part (horizontal magnitude and vertical component; equivalently intensity and
+/// dip). The same deviation is also kept in the body frame, e_b = R_l^b · e.
+/// Samples are averaged into time blocks of `block_s` (0.1 s); decisions are taken
+/// once per block, from a ring of the last block means (fixed capacity, no heap).
+///
+/// **The timing rules and why they need two mechanisms.** Targets: (a) a persistent
+/// 10 µT change is reported as environment_changed within 2 s; (b) a transient
+/// shorter than 3 s never triggers a recalibration; (c) clean data never raise
+/// environment_changed. For a constant box-shaped transient, (a) and "a 2.9 s
+/// transient never raises environment_changed" contradict each other: its first
+/// 2.9 s are identical to a persistent step's, and no causal detector can tell
+/// them apart at 2 s. So:
+/// 1. `environment_changed` is not a matter of duration but of *steadiness*: the
+///    last `confirm_s` (1.2 s) of block means all deviate, their mean exceeds
+///    `enter_uT`, and every block lies within `steady_tol_uT + steady_rel·|mean|`
+///    of that mean — either in NED (a change fixed in the world: a region, a
+///    structure, an elevator) or in the body frame (a change fixed on the device: a
+///    new case, a magnetised part). A 10 µT step is confirmed ≈1.3 s after its onset.
+///    A passing car (any real transient) varies over time and is not steady: it
+///    raises only `disturbed`.
+/// 2. The *recalibration* decision is separate and duration based:
+///    recalibration_requested() turns true (with a `recalibration_requested` event)
+///    only in environment_changed and only after every block for at least
+///    `min_recal_duration_s` (3 s) plus two blocks deviated without a break (the two
+///    blocks absorb partially filled blocks at either end). A deviation of any shape
+///    lasting less than `min_recal_duration_s` therefore never requests a
+///    recalibration; if it ends, the state returns to `ok`.
+/// So a persistent step gives environment_changed at ≈1.3 s and a recalibration
+/// request at ≈3.2 s; a varying transient gives disturbed only; a box-shaped
+/// steady transient of 1.3–3 s gives environment_changed, then ok, but no
+/// recalibration (the bench shows all three).
+///
+/// **Hysteresis.** disturbed is entered when the mean of the last `detect_window_s`
+/// (0.3 s) of blocks deviates by more than `enter_uT` (4 µT), or, with a reference
+/// heading, its heading residual exceeds `heading_enter_deg` (6°). Any non-ok state
+/// returns to ok only after that mean stayed below `exit_uT` (2.5 µT) and
+/// `heading_exit_deg` (4°) for `clear_s` (0.5 s). environment_changed never falls
+/// back to disturbed.
+///
+/// **Defaults.** With 0.3 µT magnetometer noise, 0.5° tilt noise (≈0.48 µT across
+/// a 55 µT field) and 1° heading noise (≈0.28 µT across a 16 µT horizontal field),
+/// a 0.3 s mean deviates by ≈0.15 µT per axis (1σ), and a 0.1 s block by ≈0.3 µT:
+/// enter 4 µT and the steadiness tolerance 1.5 µT leave room for the few µT of
+/// orientation-dependent calibration error that a passing calibration may keep
+/// (quality.hpp allows 3 µT residual RMS), while every 10 µT step exceeds
+/// enter_uT in the deviation norm (with a reference heading, in any direction;
+/// without one, the change must show in intensity or dip). The heading limit 6°
+/// is ≈4× the per-sample heading floor of 1.55° (ANCHORS.md).
+///
+/// Frames and units: frames.hpp (NED; body x fwd, y right, z down); µT, seconds,
+/// degrees in the reported deviations.
+
+#include "magcal/frames.hpp"
+#include "magcal/heading.hpp"
+#include "magcal/status.hpp"
+
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdio>
+#include <string>
+
+namespace magcal {
+
+/// Monitor states, ordered by severity.
+enum class MonitorState {
+  ok,                   ///< the field agrees with the model
+  disturbed,            ///< a deviation now: do not trust the magnetometer heading now
+  environment_changed,  ///< the field sits steadily at a new level: recalibrate
+};
+
+/// Stable lower-case name of a state ("ok", "disturbed", "environment_changed").
+inline const char* to_string(MonitorState s) {
+  switch (s) {
+    case MonitorState::ok: return "ok";
+    case MonitorState::disturbed: return "disturbed";
+    case MonitorState::environment_changed: return "environment_changed";
+  }
+  return "unknown";
+}
+
+/// Why an event was emitted.
+enum class MonitorReason {
+  intensity_deviation,    ///< → disturbed: mostly the total intensity deviates
+  inclination_deviation,  ///< → disturbed: mostly the dip deviates
+  heading_deviation,      ///< → disturbed: mostly the heading residual deviates
+  world_offset,           ///< → environment_changed: a steady offset fixed in NED (place, structure)
+  device_offset,          ///< → environment_changed: a steady offset fixed on the device (case, part)
+  deviation_cleared,      ///< → ok: the deviation stayed below the exit limits for clear_s
+  persisted,              ///< recalibration requested: the change lasted min_recal_duration_s
+};
+
+/// Stable lower-case name of a reason.
+inline const char* to_string(MonitorReason r) {
+  switch (r) {
+    case MonitorReason::intensity_deviation: return "intensity_deviation";
+    case MonitorReason::inclination_deviation: return "inclination_deviation";
+    case MonitorReason::heading_deviation: return "heading_deviation";
+    case MonitorReason::world_offset: return "world_offset";
+    case MonitorReason::device_offset: return "device_offset";
+    case MonitorReason::deviation_cleared: return "deviation_cleared";
+    case MonitorReason::persisted: return "persisted";
+  }
+  return "unknown";
+}
+
+/// What kind of event.
+enum class MonitorEventKind {
+  state_changed,            ///< the state went from `from` to `to`
+  recalibration_requested,  ///< environment_changed persisted: recalibrate now (from == to)
+};
+
+/// Stable lower-case name of an event kind.
+inline const char* to_string(MonitorEventKind k) {
+  switch (k) {
+    case MonitorEventKind::state_changed: return "state_changed";
+    case MonitorEventKind::recalibration_requested: return "recalibration_requested";
+  }
+  return "unknown";
+}
+
+/// One event, with the deviations measured over the detection window at its time.
+template <class Scalar> struct MonitorEvent {
+  MonitorEventKind kind{MonitorEventKind::state_changed};
+  Scalar time_s{0};              ///< time of the sample that completed the deciding block (s)
+  MonitorState from{MonitorState::ok};
+  MonitorState to{MonitorState::ok};
+  MonitorReason reason{MonitorReason::deviation_cleared};
+  Scalar onset_time_s{0};        ///< start of the current deviation run (s); = time_s for → ok
+  Scalar deviation_uT{0};        ///< |mean e| over the detection window (µT)
+  Scalar intensity_diff_uT{0};   ///< mean(|h_cal| − |m|) (µT)
+  Scalar inclination_diff_deg{0};  ///< mean(I(h_n) − I(m)) (°)
+  Scalar heading_diff_deg{0};    ///< mean heading residual ψ_mag − ψ_ref (°); 0 without heading
+  bool has_heading{false};       ///< heading_diff_deg is measured
+};
+
+/// Up to two events from one update (a state change and a recalibration request
+/// can fall on the same block). Fixed size: no heap allocation.
+template <class Scalar> struct MonitorEvents {
+  std::array<MonitorEvent<Scalar>, 2> events{};
+  int count{0};
+  bool empty() const { return count == 0; }
+  const MonitorEvent<Scalar>* begin() const { return events.data(); }
+  const MonitorEvent<Scalar>* end() const { return events.data() + count; }
+};
+
+/// Monitor settings; defaults and their reasons: see the file comment.
+template <class Scalar> struct MonitorConfig {
+  Scalar block_s{Scalar(0.1)};            ///< averaging block (s), in (0, 1]
+  Scalar detect_window_s{Scalar(0.3)};    ///< window of the level used for disturbed/clear (s)
+  Scalar enter_uT{Scalar(4)};             ///< deviation norm that enters disturbed (µT)
+  Scalar exit_uT{Scalar(2.5)};            ///< deviation norm below which it clears (µT), ≤ enter_uT
+  Scalar heading_enter_deg{Scalar(6)};    ///< heading residual that enters disturbed (°)
+  Scalar heading_exit_deg{Scalar(4)};     ///< heading residual below which it clears (°)
+  Scalar clear_s{Scalar(0.5)};            ///< how long below the exit limits before → ok (s)
+  Scalar confirm_s{Scalar(1.2)};          ///< steady window for environment_changed (s)
+  Scalar steady_tol_uT{Scalar(1.5)};      ///< steadiness: absolute spread allowed (µT)
+  Scalar steady_rel{Scalar(0.05)};        ///< steadiness: spread allowed per µT of deviation
+  Scalar min_recal_duration_s{Scalar(3)};  ///< shortest deviation that may request recalibration (s)
+};
+
+/// Checks a configuration. Returns Status::ok, or Status::invalid_input with a
+/// reason in `*reason` (if given): non-finite or non-positive values, exit > enter,
+/// or a detect/confirm window longer than the ring (64 blocks).
+template <class Scalar> Status validate(const MonitorConfig<Scalar>& c, const char** reason = nullptr) {
+  auto fail = [&](const char* why) {
+    if (reason) *reason = why;
+    return Status::invalid_input;
+  };
+  const Scalar vals[] = {c.block_s, c.detect_window_s, c.enter_uT, c.exit_uT, c.heading_enter_deg,
+                         c.heading_exit_deg, c.clear_s, c.confirm_s, c.steady_tol_uT, c.min_recal_duration_s};
+  for (Scalar v : vals)
+    if (!std::isfinite(v) || !(v > Scalar(0))) return fail("every duration and limit must be finite and > 0");
+  if (!std::isfinite(c.steady_rel) || c.steady_rel < Scalar(0)) return fail("steady_rel must be finite and >= 0");
+  if (c.block_s > Scalar(1)) return fail("block_s must be at most 1 s");
+  if (c.exit_uT > c.enter_uT) return fail("exit_uT must not exceed enter_uT");
+  if (c.heading_exit_deg > c.heading_enter_deg) return fail("heading_exit_deg must not exceed heading_enter_deg");
+  if (c.detect_window_s / c.block_s > Scalar(64.5) || c.confirm_s / c.block_s > Scalar(64.5))
+    return fail("detect_window_s and confirm_s must be at most 64 blocks");
+  if (reason) *reason = "";
+  return Status::ok;
+}
+
+/// One input sample of the monitor.
+template <class Scalar> struct MonitorSample {
+  Scalar time_s{0};  ///< sample time (s), non-decreasing
+  Vector3<Scalar> field_body_uT{Vector3<Scalar>::Zero()};  ///< calibrated field, body frame (µT)
+  Quaternion<Scalar> q_nb{Quaternion<Scalar>::Identity()};  ///< attitude body → NED (frames.hpp)
+  Vector3<Scalar> field_ned_uT{Vector3<Scalar>::Zero()};   ///< model field [N, E, D] (µT)
+  bool heading_valid{false};  ///< the heading of q_nb is a reference heading (GNSS/INS)
+};
+
+/// The environment monitor (see the file comment). O(1) time and memory per
+/// sample, no heap allocation, never throws.
+template <class Scalar> class EnvironmentMonitor {
+ public:
+  static constexpr int ring_capacity = 64;  ///< block means kept
+
+  /// @param config settings; if validate(config) fails, the defaults are used
+  ///        instead and config_status() reports why.
+  explicit EnvironmentMonitor(const MonitorConfig<Scalar>& config = {}) {
+    const char* why = "";
+    config_status_ = validate(config, &why);
+    config_reason_ = why;
+    cfg_ = config_status_ == Status::ok ? config : MonitorConfig<Scalar>{};
+    k_detect_ = blocks(cfg_.detect_window_s);
+    k_confirm_ = blocks(cfg_.confirm_s);
+    k_clear_ = blocks(cfg_.clear_s);
+    k_recal_ = static_cast<long>(std::ceil(cfg_.min_recal_duration_s / cfg_.block_s - Scalar(1e-3))) + 2;
+  }
+
+  /// Status::ok, or invalid_input when the constructor's config was rejected.
+  Status config_status() const { return config_status_; }
+  /// Why the config was rejected ("" when accepted).
+  const char* config_reason() const { return config_reason_; }
+  /// The settings in use.
+  const MonitorConfig<Scalar>& config() const { return cfg_; }
+
+  /// Feeds one sample; returns the events it caused (usually none). A sample with
+  /// NaN/Inf values, a zero model field or a zero quaternion, or a time earlier than
+  /// the previous sample, is ignored (counted in rejected()). A gap longer than two
+  /// blocks restarts the windows (the state is kept).
+  MonitorEvents<Scalar> update(const MonitorSample<Scalar>& s) {
+    MonitorEvents<Scalar> out;
+    if (!std::isfinite(s.time_s) || !s.field_body_uT.allFinite() || !s.field_ned_uT.allFinite() ||
+        !s.q_nb.coeffs().allFinite() || s.q_nb.coeffs().squaredNorm() == Scalar(0) ||
+        s.field_ned_uT.squaredNorm() == Scalar(0) || (started_ && s.time_s < last_time_)) {
+      ++rejected_;
+      return out;
+    }
+    if (!started_) {
+      started_ = true;
+      t0_ = s.time_s;
+      block_index_ = 0;
+    }
+    const long idx = static_cast<long>(std::floor((s.time_s - t0_) / cfg_.block_s));
+    if (idx != block_index_) {
+      if (cur_.n > 0) finish_block(out);
+      if (idx > block_index_ + 2) restart_windows();
+      block_index_ = idx;
+    }
+    last_time_ = s.time_s;
+    accumulate(s);
+    return out;
+  }
+
+  /// The current state.
+  MonitorState state() const { return state_; }
+  /// True once environment_changed persisted long enough (see the file comment);
+  /// cleared by reset() or when the state returns to ok.
+  bool recalibration_requested() const { return recal_requested_; }
+  /// Magnetometer heading trustworthy now: state ok.
+  bool heading_trusted() const { return state_ == MonitorState::ok; }
+  /// The deviations over the detection window after the last completed block
+  /// (an event-shaped snapshot; kind/from/to are the current state).
+  const MonitorEvent<Scalar>& current() const { return snapshot_; }
+  /// Samples ignored as invalid.
+  std::size_t rejected() const { return rejected_; }
+
+  /// Back to ok with empty windows, e.g. after a recalibration (no event).
+  void reset() {
+    state_ = MonitorState::ok;
+    recal_requested_ = false;
+    restart_windows();
+    cur_ = Accum{};
+    started_ = false;
+    snapshot_ = MonitorEvent<Scalar>{};
+  }
+
+ private:
+  struct Accum {
+    Vector3<Scalar> e_ned{Vector3<Scalar>::Zero()}, e_body{Vector3<Scalar>::Zero()};
+    Scalar dF{0}, dI_deg{0}, F{0}, H{0}, hs{0}, hc{0};
+    int n{0}, n_heading{0};
+    Scalar t_last{0};
+  };
+  struct Block {
+    Vector3<Scalar> e_ned{Vector3<Scalar>::Zero()}, e_body{Vector3<Scalar>::Zero()};
+    Scalar dF{0}, dI_deg{0}, F{0}, H{0}, hs{0}, hc{0};  // sums (for weighted window means)
+    int n{0}, n_heading{0};
+  };
+
+  long blocks(Scalar seconds) const {
+    long k = static_cast<long>(std::lround(seconds / cfg_.block_s));
+    return k < 1 ? 1 : k;
+  }
+
+  void restart_windows() {
+    ring_size_ = 0;
+    ring_head_ = 0;
+    run_blocks_ = 0;
+    clear_blocks_ = 0;
+  }
+
+  void accumulate(const MonitorSample<Scalar>& s) {
+    const Quaternion<Scalar> q = s.q_nb.normalized();
+    const Vector3<Scalar>& m = s.field_ned_uT;
+    Vector3<Scalar> h_n = q * s.field_body_uT;
+    const Scalar Hm = std::hypot(m.x(), m.y());
+    const Scalar Hh = std::hypot(h_n.x(), h_n.y());
+    if (!s.heading_valid && Hm > Scalar(0)) {
+      // Unknown heading: turn the measurement onto the model's magnetic north.
+      h_n.x() = Hh * m.x() / Hm;
+      h_n.y() = Hh * m.y() / Hm;
+    }
+    const Vector3<Scalar> e = h_n - m;
+    cur_.e_ned += e;
+    cur_.e_body += q.conjugate() * e;
+    const Scalar F = m.norm();
+    cur_.dF += s.field_body_uT.norm() - F;
+    cur_.dI_deg += rad_to_deg(inclination_of(h_n) - inclination_of(m));
+    cur_.F += F;
+    cur_.H += Hm;
+    if (s.heading_valid && Hm > Scalar(0)) {
+      const Scalar err = heading_error(s.field_body_uT, q, declination_of(m));
+      cur_.hs += std::sin(err);
+      cur_.hc += std::cos(err);
+      ++cur_.n_heading;
+    }
+    ++cur_.n;
+    cur_.t_last = s.time_s;
+  }
+
+  const Block& ring_at(long back) const {  // back = 0: newest
+    long i = static_cast<long>(ring_head_) - 1 - back;
+    while (i < 0) i += ring_capacity;
+    return ring_[static_cast<std::size_t>(i)];
+  }
+
+  /// Weighted mean deviations of the newest k blocks.
+  MonitorEvent<Scalar> window(long k) const {
+    MonitorEvent<Scalar> w;
+    if (k > ring_size_) k = ring_size_;
+    Vector3<Scalar> e = Vector3<Scalar>::Zero();
+    Scalar dF = 0, dI = 0, hs = 0, hc = 0;
+    int n = 0, nh = 0;
+    for (long b = 0; b < k; ++b) {
+      const Block& B = ring_at(b);
+      e += B.e_ned;
+      dF += B.dF;
+      dI += B.dI_deg;
+      hs += B.hs;
+      hc += B.hc;
+      n += B.n;
+      nh += B.n_heading;
+    }
+    if (n == 0) return w;
+    const Scalar nn = Scalar(n);
+    w.deviation_uT = (e / nn).norm();
+    w.intensity_diff_uT = dF / nn;
+    w.inclination_diff_deg = dI / nn;
+    // Needs heading in at least half the window's samples to be meaningful.
+    w.has_heading = 2 * nh >= n && nh > 0;
+    w.heading_diff_deg = w.has_heading ? rad_to_deg(std::atan2(hs, hc)) : Scalar(0);
+    return w;
+  }
+
+  /// Steady offset over the newest k blocks in one frame (NED: body == false).
+  bool steady(long k, bool body) const {
+    Vector3<Scalar> sum = Vector3<Scalar>::Zero();
+    int n = 0;
+    for (long b = 0; b < k; ++b) {
+      const Block& B = ring_at(b);
+      sum += body ? B.e_body : B.e_ned;
+      n += B.n;
+    }
+    if (n == 0) return false;
+    const Vector3<Scalar> mean = sum / Scalar(n);
+    const Scalar level = mean.norm();
+    if (!(level > cfg_.enter_uT)) return false;
+    const Scalar tol = cfg_.steady_tol_uT + cfg_.steady_rel * level;
+    for (long b = 0; b < k; ++b) {
+      const Block& B = ring_at(b);
+      const Vector3<Scalar> bm = (body ? B.e_body : B.e_ned) / Scalar(B.n);
+      if ((bm - mean).norm() > tol) return false;
+    }
+    return true;
+  }
+
+  void emit(MonitorEvents<Scalar>& out, MonitorEventKind kind, MonitorState to, MonitorReason reason,
+            const MonitorEvent<Scalar>& w, Scalar t) {
+    MonitorEvent<Scalar> ev = w;
+    ev.kind = kind;
+    ev.time_s = t;
+    ev.from = state_;
+    ev.to = to;
+    ev.reason = reason;
+    ev.onset_time_s = to == MonitorState::ok ? t : run_onset_s_;
+    if (out.count < 2) out.events[static_cast<std::size_t>(out.count++)] = ev;
+  }
+
+  void finish_block(MonitorEvents<Scalar>& out) {
+    Block B;
+    B.e_ned = cur_.e_ned;
+    B.e_body = cur_.e_body;
+    B.dF = cur_.dF;
+    B.dI_deg = cur_.dI_deg;
+    B.F = cur_.F;
+    B.H = cur_.H;
+    B.hs = cur_.hs;
+    B.hc = cur_.hc;
+    B.n = cur_.n;
+    B.n_heading = cur_.n_heading;
+    const Scalar t = cur_.t_last;
+    cur_ = Accum{};
+    ring_[ring_head_] = B;
+    ring_head_ = (ring_head_ + 1) % static_cast<std::size_t>(ring_capacity);
+    if (ring_size_ < ring_capacity) ++ring_size_;
+
+    // Per-block deviation run (for steadiness and the recalibration duration).
+    const Scalar nb = Scalar(B.n);
+    const Scalar block_dev = (B.e_ned / nb).norm();
+    const bool block_heading = 2 * B.n_heading >= B.n && B.n_heading > 0;
+    const Scalar block_psi = block_heading ? std::abs(rad_to_deg(std::atan2(B.hs, B.hc))) : Scalar(0);
+    if (block_dev > cfg_.exit_uT || block_psi > cfg_.heading_exit_deg) {
+      if (run_blocks_ == 0) run_onset_s_ = t - cfg_.block_s;
+      ++run_blocks_;
+    } else {
+      run_blocks_ = 0;
+    }
+
+    const MonitorEvent<Scalar> w = window(k_detect_);
+    const Scalar psi = std::abs(w.heading_diff_deg);
+    const bool over = w.deviation_uT > cfg_.enter_uT || (w.has_heading && psi > cfg_.heading_enter_deg);
+    const bool under = w.deviation_uT < cfg_.exit_uT && (!w.has_heading || psi < cfg_.heading_exit_deg);
+    clear_blocks_ = under ? clear_blocks_ + 1 : 0;
+    const bool cleared = clear_blocks_ >= k_clear_;
+
+    bool steady_world = false, steady_device = false;
+    if (run_blocks_ >= k_confirm_ && ring_size_ >= k_confirm_) {
+      steady_world = steady(k_confirm_, false);
+      if (!steady_world) steady_device = steady(k_confirm_, true);
+    }
+
+    switch (state_) {
+      case MonitorState::ok:
+      case MonitorState::disturbed:
+        if (steady_world || steady_device) {
+          emit(out, MonitorEventKind::state_changed, MonitorState::environment_changed,
+               steady_world ? MonitorReason::world_offset : MonitorReason::device_offset, w, t);
+          state_ = MonitorState::environment_changed;
+        } else if (state_ == MonitorState::ok && over) {
+          emit(out, MonitorEventKind::state_changed, MonitorState::disturbed, dominant(w), w, t);
+          state_ = MonitorState::disturbed;
+        } else if (state_ == MonitorState::disturbed && cleared) {
+          emit(out, MonitorEventKind::state_changed, MonitorState::ok, MonitorReason::deviation_cleared, w, t);
+          state_ = MonitorState::ok;
+        }
+        break;
+      case MonitorState::environment_changed:
+        if (cleared) {
+          emit(out, MonitorEventKind::state_changed, MonitorState::ok, MonitorReason::deviation_cleared, w, t);
+          state_ = MonitorState::ok;
+          recal_requested_ = false;
+        }
+        break;
+    }
+    if (state_ == MonitorState::environment_changed && !recal_requested_ && run_blocks_ >= k_recal_) {
+      emit(out, MonitorEventKind::recalibration_requested, MonitorState::environment_changed,
+           MonitorReason::persisted, w, t);
+      recal_requested_ = true;
+    }
+    snapshot_ = w;
+    snapshot_.time_s = t;
+    snapshot_.from = snapshot_.to = state_;
+    snapshot_.onset_time_s = run_blocks_ > 0 ? run_onset_s_ : t;
+  }
+
+  /// Which quantity dominates a deviation, compared in µT across the field.
+  MonitorReason dominant(const MonitorEvent<Scalar>& w) const {
+    Scalar F = 0, H = 0;
+    int n = 0;
+    for (long b = 0; b < k_detect_ && b < ring_size_; ++b) {
+      F += ring_at(b).F;
+      H += ring_at(b).H;
+      n += ring_at(b).n;
+    }
+    if (n > 0) {
+      F /= Scalar(n);
+      H /= Scalar(n);
+    }
+    const Scalar i_uT = std::abs(w.intensity_diff_uT);
+    const Scalar d_uT = F * std::abs(deg_to_rad(w.inclination_diff_deg));
+    const Scalar h_uT = w.has_heading ? H * std::abs(deg_to_rad(w.heading_diff_deg)) : Scalar(0);
+    const bool heading_trip = w.has_heading && std::abs(w.heading_diff_deg) > cfg_.heading_enter_deg;
+    if ((h_uT >= i_uT && h_uT >= d_uT) || (heading_trip && !(w.deviation_uT > cfg_.enter_uT)))
+      return MonitorReason::heading_deviation;
+    return i_uT >= d_uT ? MonitorReason::intensity_deviation : MonitorReason::inclination_deviation;
+  }
+
+  MonitorConfig<Scalar> cfg_{};
+  Status config_status_{Status::ok};
+  const char* config_reason_{""};
+  long k_detect_{3}, k_confirm_{12}, k_clear_{5}, k_recal_{32};
+
+  bool started_{false};
+  Scalar t0_{0}, last_time_{0};
+  long block_index_{0};
+  Accum cur_{};
+  std::array<Block, ring_capacity> ring_{};
+  std::size_t ring_head_{0};
+  long ring_size_{0};
+  long run_blocks_{0};
+  Scalar run_onset_s_{0};
+  long clear_blocks_{0};
+
+  MonitorState state_{MonitorState::ok};
+  bool recal_requested_{false};
+  MonitorEvent<Scalar> snapshot_{};
+  std::size_t rejected_{0};
+};
+
+/// An event in plain words, e.g. "t=12.3 s: ok -> environment_changed (world_offset):
+/// the field sits steadily 10.1 µT off the model since t=10.0 s (intensity +9.8 µT,
+/// inclination -0.3°, heading +1.2°); recalibrate". Allocates (call it on events, not per sample).
+template <class Scalar> std::string describe(const MonitorEvent<Scalar>& ev) {
+  char dev[160];
+  if (ev.has_heading) {
+    std::snprintf(dev, sizeof dev, "deviation %.1f µT: intensity %+.1f µT, inclination %+.1f°, heading %+.1f°",
+                  static_cast<double>(ev.deviation_uT), static_cast<double>(ev.intensity_diff_uT),
+                  static_cast<double>(ev.inclination_diff_deg), static_cast<double>(ev.heading_diff_deg));
+  } else {
+    std::snprintf(dev, sizeof dev, "deviation %.1f µT: intensity %+.1f µT, inclination %+.1f°, heading not checked",
+                  static_cast<double>(ev.deviation_uT), static_cast<double>(ev.intensity_diff_uT),
+                  static_cast<double>(ev.inclination_diff_deg));
+  }
+  const char* words = "";
+  switch (ev.reason) {
+    case MonitorReason::intensity_deviation:
+      words = "the field intensity deviates from the model; do not trust the magnetometer heading now";
+      break;
+    case MonitorReason::inclination_deviation:
+      words = "the field inclination deviates from the model; do not trust the magnetometer heading now";
+      break;
+    case MonitorReason::heading_deviation:
+      words = "the magnetometer heading deviates from the reference; do not trust it now";
+      break;
+    case MonitorReason::world_offset:
+      words = "the field sits steadily at a new level fixed in the world (new place or nearby structure); "
+              "recalibrate if it stays";
+      break;
+    case MonitorReason::device_offset:
+      words = "the field sits steadily at a new level fixed on the device (new case or magnetised part); "
+              "recalibrate if it stays";
+      break;
+    case MonitorReason::deviation_cleared: words = "the field agrees with the model again"; break;
+    case MonitorReason::persisted:
+      words = "the changed environment persisted; recalibrate now";
+      break;
+  }
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "t=%.2f s: %s -> %s (%s, since t=%.2f s): %s; %s", static_cast<double>(ev.time_s),
+                to_string(ev.from), to_string(ev.to), to_string(ev.reason), static_cast<double>(ev.onset_time_s),
+                words, dev);
+  return std::string(buf);
+}
+
+}  // namespace magcal
