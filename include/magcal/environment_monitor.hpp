@@ -255,7 +255,10 @@ template <class Scalar> class EnvironmentMonitor {
       t0_ = s.time_s;
       block_index_ = 0;
     }
-    const long idx = static_cast<long>(std::floor((s.time_s - t0_) / cfg_.block_s));
+    // Block index in double, with 1e-4 of a block of slack so that a sample at a
+    // nominal boundary (k · block_s, rounded) opens the new block in float and double alike.
+    const long idx = static_cast<long>(
+        std::floor(static_cast<double>(s.time_s - t0_) / static_cast<double>(cfg_.block_s) + 1e-4));
     if (idx != block_index_) {
       if (cur_.n > 0) finish_block(out);
       if (idx > block_index_ + 2) restart_windows();

@@ -7,3 +7,5 @@
 #include "magcal/sample.hpp"
 #include "magcal/calibration.hpp"
 #include "magcal/date.hpp"
+#include "magcal/quality.hpp"
+#include "magcal/environment_monitor.hpp"

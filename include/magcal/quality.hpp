@@ -1,0 +1,571 @@
+#pragma once
+/// @file quality.hpp
+/// @brief Post-calibration quality check: run right after each calibration, on the
+/// calibration samples themselves, to say whether the result is usable and, if not,
+/// why and what to do about it.
+///
+/// Flow: feed every calibration sample to a QualityAccumulator (streaming, O(1)
+/// memory, no heap allocation), then call evaluate_quality() with the fit's own
+/// figures (FitSummary: residual RMS, predicted heading uncertainty) and the
+/// limits (QualityLimits). check_quality() does both for a vector of samples.
+/// The result is a QualityReport: a list of named checks, each with its value,
+/// limit, pass/fail, a reason code (enum + stable string) and a plain-words message
+/// that names the remedy. Checks computed elsewhere (e.g. the solver's attitude
+/// coverage) can be appended with QualityReport::add() so that a caller prints
+/// them all the same way.
+///
+/// Frames and units: frames.hpp (NED; body x fwd, y right, z down); fields in µT;
+/// angles in the checks in degrees. The heading error is heading_error() of
+/// heading.hpp (magnetometer heading − reference heading, well defined at any pitch);
+/// the declination used is that of the sample's model field.
+///
+/// Default limits (QualityLimits) and why, from /work/shared/ANCHORS.md:
+/// - scale factors γ in [0.5, 2]: between ArduPilot's diagonal gate 0.2–5 and its
+///   WMM-radius scale gate [1/1.5, 1.5]; real sensors are 0.85–1.15, so anything
+///   outside a factor of 2 is a wrong unit or a degenerate fit.
+/// - |bias| ≤ 200 µT: ArduPilot rejects offsets above 1800 mG (180 µT); simulated
+///   phone hard iron is 10–60 µT. Rounded up to 200 µT.
+/// - heading mean |error| ≤ 3°, p95 ≤ 5°: the per-sample heading-error floor with
+///   0.5° tilt noise and 1° reference noise is ≈1.55° mean (≈3.8° p95 for a
+///   normal error with that mean), so a good calibration passes with margin while
+///   a heading-biased one (a reference bias passes almost 1:1 into the fit) fails.
+/// - |mean intensity difference| ≤ 5 µT (≈10 % of a 50 µT field, ¼ of PX4's
+///   EKF2 ±0.2 G strength gate) and |mean inclination difference| ≤ 5° (¼ of PX4's
+///   ±20° gate; 5° of dip is ≈4.8 µT of displacement in a 55 µT field, matching
+///   the intensity limit).
+/// - NED difference RMS: horizontal ≤ 5 µT, vertical ≤ 10 µT: half of ArduPilot's
+///   arming gate (100 mG horizontal / 200 mG vertical vs WMM); the calibration
+///   data were fitted to the model, so they should agree better than in flight.
+/// - fit residual RMS ≤ 3 µT: MotionCal's "fit error < 5 %" of a 55 µT field
+///   (ArduPilot's 16 mG = 1.6 µT is for a sphere fit without attitude noise;
+///   0.5° of tilt noise alone is ≈0.5 µT per axis here).
+/// - predicted heading uncertainty ≤ 2°: the paper's diagonal model reaches
+///   0.8–1.2° on good walks and 3–6° in a trousers pocket, which should fail.
+
+#include "magcal/calibration.hpp"
+#include "magcal/frames.hpp"
+#include "magcal/heading.hpp"
+#include "magcal/sample.hpp"
+
+#include <Eigen/SVD>
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <limits>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace magcal {
+
+/// Why a quality check passed or failed. Stable names via to_string().
+enum class QualityReason {
+  ok,                             ///< within the limit
+  scale_too_small,                ///< a scale factor γ below QualityLimits::min_scale
+  scale_too_large,                ///< a scale factor γ above QualityLimits::max_scale
+  soft_iron_reflection,           ///< det(soft_iron) ≤ 0: the calibration mirrors an axis
+  bias_too_large,                 ///< |bias| above QualityLimits::max_bias_uT
+  heading_mean_too_large,         ///< mean |heading error| above the limit
+  heading_p95_too_large,          ///< 95th percentile |heading error| above the limit
+  intensity_mismatch,             ///< calibrated |h| vs model total intensity
+  inclination_mismatch,           ///< calibrated vs model inclination (dip)
+  horizontal_mismatch,            ///< NED north/east difference vs the model
+  vertical_mismatch,              ///< NED down difference vs the model
+  residual_too_large,             ///< the fit's residual RMS
+  heading_uncertainty_too_large,  ///< the fit's predicted heading uncertainty
+  too_few_samples,                ///< not enough valid samples to evaluate the data checks
+  no_reference_heading,           ///< no sample had a reference heading (heading/horizontal checks)
+  invalid_input,                  ///< a NaN/Inf value where a number was needed
+  external,                       ///< a check computed outside this header (see QualityCheck::code)
+};
+
+/// Stable lower-case name of a reason, e.g. "heading_p95_too_large".
+inline const char* to_string(QualityReason r) {
+  switch (r) {
+    case QualityReason::ok: return "ok";
+    case QualityReason::scale_too_small: return "scale_too_small";
+    case QualityReason::scale_too_large: return "scale_too_large";
+    case QualityReason::soft_iron_reflection: return "soft_iron_reflection";
+    case QualityReason::bias_too_large: return "bias_too_large";
+    case QualityReason::heading_mean_too_large: return "heading_mean_too_large";
+    case QualityReason::heading_p95_too_large: return "heading_p95_too_large";
+    case QualityReason::intensity_mismatch: return "intensity_mismatch";
+    case QualityReason::inclination_mismatch: return "inclination_mismatch";
+    case QualityReason::horizontal_mismatch: return "horizontal_mismatch";
+    case QualityReason::vertical_mismatch: return "vertical_mismatch";
+    case QualityReason::residual_too_large: return "residual_too_large";
+    case QualityReason::heading_uncertainty_too_large: return "heading_uncertainty_too_large";
+    case QualityReason::too_few_samples: return "too_few_samples";
+    case QualityReason::no_reference_heading: return "no_reference_heading";
+    case QualityReason::invalid_input: return "invalid_input";
+    case QualityReason::external: return "external";
+  }
+  return "unknown";
+}
+
+/// Whether a check's value must stay at most or at least its limit.
+enum class CheckBound {
+  maximum,  ///< passes when value ≤ limit
+  minimum,  ///< passes when value ≥ limit
+};
+
+/// One named check. Values are double whatever the Scalar of the calibration, so
+/// that reports from float and double code print the same way.
+struct QualityCheck {
+  std::string name;          ///< stable identifier, e.g. "heading_p95" (JSON key)
+  double value{0};           ///< measured value, in `unit` (never NaN)
+  double limit{0};           ///< the limit it is compared with, in `unit`
+  CheckBound bound{CheckBound::maximum};
+  std::string unit;          ///< "deg", "uT", "" (dimensionless), "samples", ...
+  bool passed{false};
+  QualityReason reason{QualityReason::ok};  ///< ok when passed
+  /// For reason == external: the caller's stable code (e.g. "heading_span_too_small").
+  std::string external_code;
+  /// Plain words: the finding and, for a failure, the remedy (the option that
+  /// relaxes the limit is named as the CLI spells it).
+  std::string message;
+
+  /// The stable reason string: external_code for external checks, else to_string(reason).
+  const char* code() const {
+    return reason == QualityReason::external ? external_code.c_str() : to_string(reason);
+  }
+};
+
+/// The outcome of the quality check: every check, passed or not, in a fixed order.
+struct QualityReport {
+  std::vector<QualityCheck> checks;
+
+  /// True when every check passed (an empty report passes).
+  bool passed() const {
+    for (const QualityCheck& c : checks)
+      if (!c.passed) return false;
+    return true;
+  }
+  /// Number of failed checks.
+  std::size_t failed_count() const {
+    std::size_t n = 0;
+    for (const QualityCheck& c : checks) n += c.passed ? 0u : 1u;
+    return n;
+  }
+  /// The check with this name, or nullptr.
+  const QualityCheck* find(const std::string& check_name) const {
+    for (const QualityCheck& c : checks)
+      if (c.name == check_name) return &c;
+    return nullptr;
+  }
+  /// Appends a check computed elsewhere (e.g. coverage by the solver); see make_external_check().
+  void add(QualityCheck check) { checks.push_back(std::move(check)); }
+};
+
+/// Builds a check computed outside this header so that it prints like the others.
+/// @param name stable check name, e.g. "heading_span"
+/// @param value, limit the measured value and its limit, in `unit`; a NaN value
+///        is replaced by 0 and the check fails (a report never holds NaN)
+/// @param bound whether value must be at most or at least limit
+/// @param code stable reason code used when the check fails, e.g. "heading_span_too_small"
+/// @param message plain words with the remedy, e.g. "heading span 41° < 70°; turn further"
+/// The pass/fail is computed from value, limit and bound.
+inline QualityCheck make_external_check(std::string name, double value, double limit, CheckBound bound,
+                                        std::string unit, std::string code, std::string message) {
+  QualityCheck c;
+  const bool finite = std::isfinite(value) && std::isfinite(limit);
+  c.name = std::move(name);
+  c.value = std::isfinite(value) ? value : 0.0;
+  c.limit = std::isfinite(limit) ? limit : 0.0;
+  c.bound = bound;
+  c.unit = std::move(unit);
+  c.passed = finite && (bound == CheckBound::maximum ? value <= limit : value >= limit);
+  c.reason = c.passed ? QualityReason::ok : QualityReason::external;
+  c.external_code = std::move(code);
+  c.message = std::move(message);
+  return c;
+}
+
+/// Limits of the post-calibration check. Defaults and their justification: see the
+/// file comment. The CLI option that overrides each is named in its comment.
+template <class Scalar> struct QualityLimits {
+  Scalar min_scale{Scalar(0.5)};             ///< smallest allowed scale factor γ (--min-scale)
+  Scalar max_scale{Scalar(2)};               ///< largest allowed scale factor γ (--max-scale)
+  Scalar max_bias_uT{Scalar(200)};           ///< largest |bias| (µT) (--max-bias)
+  Scalar max_heading_mean_deg{Scalar(3)};    ///< mean |heading error| (°) (--max-heading-mean)
+  Scalar max_heading_p95_deg{Scalar(5)};     ///< p95 |heading error| (°) (--max-heading-p95)
+  Scalar max_intensity_diff_uT{Scalar(5)};   ///< |mean(|h| − F)| (µT) (--max-intensity-diff)
+  Scalar max_inclination_diff_deg{Scalar(5)};  ///< |mean(I − I_model)| (°) (--max-inclination-diff)
+  Scalar max_horizontal_diff_uT{Scalar(5)};  ///< RMS north/east difference (µT) (--max-horizontal-diff)
+  Scalar max_vertical_diff_uT{Scalar(10)};   ///< RMS down difference (µT) (--max-vertical-diff)
+  Scalar max_residual_rms_uT{Scalar(3)};     ///< fit residual RMS (µT) (--max-residual-rms)
+  Scalar max_heading_sigma_deg{Scalar(2)};   ///< predicted heading uncertainty (°) (--max-heading-sigma)
+  std::size_t min_samples{1};                ///< fewest valid samples for the data checks
+};
+
+/// Figures the fit itself reports (the solver computes them; they are passed in).
+template <class Scalar> struct FitSummary {
+  /// RMS of the fit residuals (µT); empty: not reported, the check is left out.
+  std::optional<Scalar> residual_rms_uT;
+  /// Predicted 1σ heading uncertainty from the calibration (°); empty: left out.
+  std::optional<Scalar> heading_sigma_deg;
+};
+
+/// Histogram of |heading error| for percentiles in O(1) memory. Resolution: bins of
+/// 0.02° on [0°, 20°) and of 1° on [20°, 180°]; a percentile is reported as the
+/// upper edge of the bin holding it (clamped to the largest value seen), so it
+/// overestimates by at most one bin width (0.02° below 20°) and never underestimates.
+class HeadingErrorHistogram {
+ public:
+  static constexpr int fine_bins = 1000;       ///< 0.02° bins below 20°
+  static constexpr double fine_width_deg = 0.02;
+  static constexpr double fine_limit_deg = 20.0;
+  static constexpr int coarse_bins = 160;      ///< 1° bins on [20°, 180°]
+
+  /// Adds one |error| (degrees, ≥ 0; values above 180° count in the last bin).
+  void add(double abs_error_deg) {
+    if (!(abs_error_deg >= 0.0)) return;  // NaN or negative: ignored
+    int bin;
+    if (abs_error_deg < fine_limit_deg) {
+      bin = static_cast<int>(abs_error_deg / fine_width_deg);
+      if (bin >= fine_bins) bin = fine_bins - 1;
+    } else {
+      int c = static_cast<int>(abs_error_deg - fine_limit_deg);
+      if (c >= coarse_bins) c = coarse_bins - 1;
+      bin = fine_bins + c;
+    }
+    ++counts_[static_cast<std::size_t>(bin)];
+    ++total_;
+    if (abs_error_deg > max_) max_ = abs_error_deg;
+  }
+  /// Number of values added.
+  std::uint64_t count() const { return total_; }
+  /// The p-th percentile (p in [0, 1]) in degrees; 0 when empty.
+  double percentile(double p) const {
+    if (total_ == 0) return 0.0;
+    if (p < 0.0) p = 0.0;
+    if (p > 1.0) p = 1.0;
+    // Smallest bin whose cumulative count reaches ceil(p·n) (at least one value).
+    std::uint64_t need = static_cast<std::uint64_t>(std::ceil(p * static_cast<double>(total_)));
+    if (need == 0) need = 1;
+    std::uint64_t cum = 0;
+    for (std::size_t i = 0; i < counts_.size(); ++i) {
+      cum += counts_[i];
+      if (cum >= need) {
+        const double upper = i < static_cast<std::size_t>(fine_bins)
+                                 ? static_cast<double>(i + 1) * fine_width_deg
+                                 : fine_limit_deg + static_cast<double>(i - fine_bins + 1);
+        return upper < max_ ? upper : max_;
+      }
+    }
+    return max_;
+  }
+  /// Largest value added (degrees); 0 when empty.
+  double max() const { return max_; }
+
+ private:
+  std::array<std::uint32_t, fine_bins + coarse_bins> counts_{};
+  std::uint64_t total_{0};
+  double max_{0.0};
+};
+
+/// Statistics of a calibration over its calibration samples (what the data checks
+/// compare with their limits). Angles in degrees, fields in µT.
+struct QualityStats {
+  std::size_t samples{0};          ///< valid samples used
+  std::size_t rejected{0};         ///< samples skipped for NaN/Inf or a zero model field
+  std::size_t heading_samples{0};  ///< valid samples with a reference heading
+  double heading_mean_abs_deg{0};  ///< mean |heading error|
+  double heading_mean_deg{0};      ///< mean signed heading error (magnetometer − reference)
+  double heading_p95_deg{0};       ///< 95th percentile |heading error| (histogram, see above)
+  double heading_max_abs_deg{0};   ///< largest |heading error|
+  double intensity_diff_uT{0};     ///< mean(|h_cal| − |h_model|)
+  double inclination_diff_deg{0};  ///< mean(I(h_cal in NED) − I_model)
+  double horizontal_diff_rms_uT{0};  ///< RMS |(N, E) of R_b^l·h_cal − h_model| (heading samples)
+  double vertical_diff_rms_uT{0};    ///< RMS (D of R_b^l·h_cal − h_model) (all samples)
+};
+
+/// Streaming accumulator of the data checks: feed each calibration sample once.
+/// O(1) memory (a fixed histogram), no heap allocation; sums are kept in double
+/// for float too, so that long logs do not lose precision.
+template <class Scalar> class QualityAccumulator {
+ public:
+  /// @param calibration the calibration under test (copied)
+  explicit QualityAccumulator(const Calibration<Scalar>& calibration) : cal_(calibration) {}
+
+  /// Adds one calibration sample: applies the calibration to mag_raw (µT, body),
+  /// rotates it into NED with q_nb and compares with field_ned (µT). Samples with a
+  /// NaN/Inf value or a zero model field are counted in QualityStats::rejected and
+  /// otherwise ignored. Heading and horizontal statistics use only samples with
+  /// has_reference_heading.
+  void add(const Sample<Scalar>& s) {
+    if (!s.mag_raw.allFinite() || !s.field_ned.allFinite() || !s.q_nb.coeffs().allFinite() ||
+        s.q_nb.coeffs().squaredNorm() == Scalar(0) || s.field_ned.squaredNorm() == Scalar(0)) {
+      ++rejected_;
+      return;
+    }
+    const Vector3<Scalar> h_body = cal_.apply(s.mag_raw);
+    if (!h_body.allFinite()) {
+      ++rejected_;
+      return;
+    }
+    const Vector3<double> h_ned = (s.q_nb.normalized() * h_body).template cast<double>();
+    const Vector3<double> m_ned = s.field_ned.template cast<double>();
+    ++n_;
+    sum_intensity_ += h_ned.norm() - m_ned.norm();
+    sum_inclination_deg_ += rad_to_deg(inclination_of(h_ned) - inclination_of(m_ned));
+    const Vector3<double> d = h_ned - m_ned;
+    sum_vertical_sq_ += d.z() * d.z();
+    if (s.has_reference_heading) {
+      const double err_deg = rad_to_deg(static_cast<double>(
+          heading_error(h_body, s.q_nb, declination_of(s.field_ned))));
+      ++n_heading_;
+      sum_heading_ += err_deg;
+      sum_abs_heading_ += std::abs(err_deg);
+      hist_.add(std::abs(err_deg));
+      sum_horizontal_sq_ += d.x() * d.x() + d.y() * d.y();
+    }
+  }
+
+  /// The calibration under test.
+  const Calibration<Scalar>& calibration() const { return cal_; }
+
+  /// Statistics so far (all zero when no valid sample was added; never NaN).
+  QualityStats stats() const {
+    QualityStats st;
+    st.samples = n_;
+    st.rejected = rejected_;
+    st.heading_samples = n_heading_;
+    if (n_ > 0) {
+      const double n = static_cast<double>(n_);
+      st.intensity_diff_uT = sum_intensity_ / n;
+      st.inclination_diff_deg = sum_inclination_deg_ / n;
+      st.vertical_diff_rms_uT = std::sqrt(sum_vertical_sq_ / n);
+    }
+    if (n_heading_ > 0) {
+      const double n = static_cast<double>(n_heading_);
+      st.heading_mean_deg = sum_heading_ / n;
+      st.heading_mean_abs_deg = sum_abs_heading_ / n;
+      st.heading_p95_deg = hist_.percentile(0.95);
+      st.heading_max_abs_deg = hist_.max();
+      st.horizontal_diff_rms_uT = std::sqrt(sum_horizontal_sq_ / n);
+    }
+    return st;
+  }
+
+ private:
+  Calibration<Scalar> cal_;
+  std::size_t n_{0}, n_heading_{0}, rejected_{0};
+  double sum_intensity_{0}, sum_inclination_deg_{0}, sum_vertical_sq_{0};
+  double sum_heading_{0}, sum_abs_heading_{0}, sum_horizontal_sq_{0};
+  HeadingErrorHistogram hist_;
+};
+
+namespace detail {
+
+/// printf into a std::string (C locale: the library never calls setlocale).
+template <class... Args> std::string format(const char* fmt, Args... args) {
+  char buf[512];
+  const int n = std::snprintf(buf, sizeof buf, fmt, args...);
+  if (n < 0) return std::string();
+  return std::string(buf, static_cast<std::size_t>(n) < sizeof buf ? static_cast<std::size_t>(n) : sizeof buf - 1);
+}
+
+/// A check from value/limit; `what` and `remedy` form the message. `fmt_value` is the
+/// printf format of the value (e.g. "%.1f"); the limit is printed with %g.
+inline QualityCheck make_check(const char* name, double value, double limit, CheckBound bound,
+                               const char* unit, const char* unit_sym, QualityReason fail_reason,
+                               const char* what, const char* fmt_value, const char* remedy) {
+  QualityCheck c;
+  c.name = name;
+  const bool finite = std::isfinite(value) && std::isfinite(limit);
+  c.value = std::isfinite(value) ? value : 0.0;
+  c.limit = std::isfinite(limit) ? limit : 0.0;
+  c.bound = bound;
+  c.unit = unit;
+  c.passed = finite && (bound == CheckBound::maximum ? value <= limit : value >= limit);
+  c.reason = c.passed ? QualityReason::ok : (finite ? fail_reason : QualityReason::invalid_input);
+  const char* ok_op = bound == CheckBound::maximum ? "\xE2\x89\xA4" : "\xE2\x89\xA5";  // ≤ ≥
+  const char* bad_op = bound == CheckBound::maximum ? ">" : "<";
+  char vbuf[64];
+  std::snprintf(vbuf, sizeof vbuf, fmt_value, c.value);
+  if (!finite) {
+    c.message = format("%s is not a number; check the input for NaN/Inf values", what);
+  } else if (c.passed) {
+    c.message = format("%s %s%s %s %g%s", what, vbuf, unit_sym, ok_op, c.limit, unit_sym);
+  } else {
+    c.message = format("%s %s%s %s %g%s allowed; %s", what, vbuf, unit_sym, bad_op, c.limit, unit_sym, remedy);
+  }
+  return c;
+}
+
+/// A failed data check that could not be evaluated (no samples / no heading).
+inline QualityCheck missing_check(const char* name, double limit, const char* unit, QualityReason reason,
+                                  const char* message) {
+  QualityCheck c;
+  c.name = name;
+  c.value = 0.0;
+  c.limit = std::isfinite(limit) ? limit : 0.0;
+  c.unit = unit;
+  c.passed = false;
+  c.reason = reason;
+  c.message = message;
+  return c;
+}
+
+}  // namespace detail
+
+/// Runs every check on a calibration: its parameters, the statistics accumulated
+/// over the calibration samples, and the fit's own figures.
+/// @param acc the accumulator that saw the calibration samples (its calibration is checked)
+/// @param fit residual RMS (µT) and predicted heading uncertainty (°) from the solver;
+///        a missing figure leaves its check out
+/// @param limits the limits (defaults: see the file comment)
+/// @return the report; checks in this order: samples, scale_min, scale_max,
+///         soft_iron_handedness, bias, heading_mean_abs, heading_p95, intensity_diff,
+///         inclination_diff, horizontal_diff_rms, vertical_diff_rms, [residual_rms],
+///         [heading_sigma]. Never throws; no value is NaN.
+template <class Scalar>
+QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitSummary<Scalar>& fit = {},
+                               const QualityLimits<Scalar>& limits = {}) {
+  using detail::make_check;
+  using detail::missing_check;
+  QualityReport r;
+  r.checks.reserve(13);
+  const QualityStats st = acc.stats();
+  const Calibration<Scalar>& cal = acc.calibration();
+  const auto L = [](Scalar v) { return static_cast<double>(v); };
+
+  {
+    QualityCheck c = make_check("samples", static_cast<double>(st.samples), static_cast<double>(limits.min_samples),
+                                CheckBound::minimum, "samples", "", QualityReason::too_few_samples,
+                                "valid calibration samples", "%.0f",
+                                "record a longer walk and check the log for NaN values or a zero model field");
+    r.checks.push_back(std::move(c));
+  }
+
+  // Scale factors γ: the reciprocals of the soft-iron singular values (for a
+  // diagonal soft iron exactly |1/diag|; for affine the principal scale factors).
+  const Matrix3<double> W = cal.soft_iron.template cast<double>();
+  double scale_min = 0.0, scale_max = 0.0, det = 0.0;
+  if (W.allFinite()) {
+    const Vector3<double> sv = Eigen::JacobiSVD<Matrix3<double>>(W).singularValues();  // descending
+    scale_min = sv(0) > 0.0 ? 1.0 / sv(0) : std::numeric_limits<double>::infinity();
+    scale_max = sv(2) > 0.0 ? 1.0 / sv(2) : std::numeric_limits<double>::infinity();
+    det = W.determinant();
+  } else {
+    scale_min = scale_max = det = std::numeric_limits<double>::quiet_NaN();
+  }
+  r.checks.push_back(make_check("scale_min", scale_min, L(limits.min_scale), CheckBound::minimum, "", "",
+                                QualityReason::scale_too_small, "smallest scale factor", "%.3f",
+                                "check the unit of the magnetometer column (µT, not mG or nT) or raise --min-scale"));
+  if (std::isinf(scale_max)) {
+    r.checks.push_back(missing_check("scale_max", L(limits.max_scale), "", QualityReason::scale_too_large,
+                                     "the soft-iron matrix is singular (an axis has zero gain); the fit is degenerate: "
+                                     "record more attitude variation"));
+  } else {
+    r.checks.push_back(make_check("scale_max", scale_max, L(limits.max_scale), CheckBound::maximum, "", "",
+                                  QualityReason::scale_too_large, "largest scale factor", "%.3f",
+                                  "check the unit of the magnetometer column (µT, not mG or nT) or raise --max-scale"));
+  }
+  r.checks.push_back(make_check("soft_iron_handedness", det, 0.0, CheckBound::minimum, "", "",
+                                QualityReason::soft_iron_reflection, "soft-iron determinant", "%.3f",
+                                "the calibration mirrors an axis: check the magnetometer axis mapping "
+                                "(body x forward, y right, z down)"));
+  if (r.checks.back().passed && det == 0.0) {  // exactly 0 is singular, not a pass
+    r.checks.back().passed = false;
+    r.checks.back().reason = QualityReason::soft_iron_reflection;
+  }
+  r.checks.push_back(make_check("bias", static_cast<double>(cal.bias.template cast<double>().norm()),
+                                L(limits.max_bias_uT), CheckBound::maximum, "uT", " µT",
+                                QualityReason::bias_too_large, "hard-iron bias magnitude", "%.1f",
+                                "check the magnetometer unit, move the sensor away from magnets or steel "
+                                "on the device, or raise --max-bias"));
+
+  const bool have = st.samples >= limits.min_samples && st.samples > 0;
+  const bool have_heading = st.heading_samples > 0;
+  const char* no_samples = "not evaluated: no valid calibration samples";
+  const char* no_heading = "not evaluated: no sample has a reference heading; the heading checks need one";
+  if (have && have_heading) {
+    r.checks.push_back(make_check("heading_mean_abs", st.heading_mean_abs_deg, L(limits.max_heading_mean_deg),
+                                  CheckBound::maximum, "deg", "°", QualityReason::heading_mean_too_large,
+                                  "calibrated heading mean error", "%.1f",
+                                  "check the reference heading for a bias, recalibrate away from steel "
+                                  "structures or raise --max-heading-mean"));
+    r.checks.push_back(make_check("heading_p95", st.heading_p95_deg, L(limits.max_heading_p95_deg),
+                                  CheckBound::maximum, "deg", "°", QualityReason::heading_p95_too_large,
+                                  "calibrated heading p95 error", "%.1f",
+                                  "recalibrate away from steel structures or raise --max-heading-p95"));
+  } else {
+    const QualityReason why = have ? QualityReason::no_reference_heading : QualityReason::too_few_samples;
+    const char* msg = have ? no_heading : no_samples;
+    r.checks.push_back(missing_check("heading_mean_abs", L(limits.max_heading_mean_deg), "deg", why, msg));
+    r.checks.push_back(missing_check("heading_p95", L(limits.max_heading_p95_deg), "deg", why, msg));
+  }
+  if (have) {
+    r.checks.push_back(make_check("intensity_diff", std::abs(st.intensity_diff_uT), L(limits.max_intensity_diff_uT),
+                                  CheckBound::maximum, "uT", " µT", QualityReason::intensity_mismatch,
+                                  "calibrated field intensity differs from the model by", "%.1f",
+                                  "check the model date and location and the magnetometer unit, recalibrate "
+                                  "away from steel structures, or raise --max-intensity-diff"));
+    r.checks.push_back(make_check("inclination_diff", std::abs(st.inclination_diff_deg),
+                                  L(limits.max_inclination_diff_deg), CheckBound::maximum, "deg", "°",
+                                  QualityReason::inclination_mismatch,
+                                  "calibrated field inclination differs from the model by", "%.1f",
+                                  "check pitch/roll (axis mapping, accelerometer alignment), recalibrate away "
+                                  "from steel structures, or raise --max-inclination-diff"));
+  } else {
+    r.checks.push_back(missing_check("intensity_diff", L(limits.max_intensity_diff_uT), "uT",
+                                     QualityReason::too_few_samples, no_samples));
+    r.checks.push_back(missing_check("inclination_diff", L(limits.max_inclination_diff_deg), "deg",
+                                     QualityReason::too_few_samples, no_samples));
+  }
+  if (have && have_heading) {
+    r.checks.push_back(make_check("horizontal_diff_rms", st.horizontal_diff_rms_uT, L(limits.max_horizontal_diff_uT),
+                                  CheckBound::maximum, "uT", " µT", QualityReason::horizontal_mismatch,
+                                  "RMS north/east difference between the calibrated field and the model", "%.1f",
+                                  "check the reference heading and the model's declination, recalibrate away "
+                                  "from steel structures, or raise --max-horizontal-diff"));
+  } else {
+    r.checks.push_back(missing_check("horizontal_diff_rms", L(limits.max_horizontal_diff_uT), "uT",
+                                     have ? QualityReason::no_reference_heading : QualityReason::too_few_samples,
+                                     have ? no_heading : no_samples));
+  }
+  if (have) {
+    r.checks.push_back(make_check("vertical_diff_rms", st.vertical_diff_rms_uT, L(limits.max_vertical_diff_uT),
+                                  CheckBound::maximum, "uT", " µT", QualityReason::vertical_mismatch,
+                                  "RMS down difference between the calibrated field and the model", "%.1f",
+                                  "check pitch/roll and the model date and location, recalibrate away from "
+                                  "steel structures, or raise --max-vertical-diff"));
+  } else {
+    r.checks.push_back(missing_check("vertical_diff_rms", L(limits.max_vertical_diff_uT), "uT",
+                                     QualityReason::too_few_samples, no_samples));
+  }
+  if (fit.residual_rms_uT) {
+    r.checks.push_back(make_check("residual_rms", L(*fit.residual_rms_uT), L(limits.max_residual_rms_uT),
+                                  CheckBound::maximum, "uT", " µT", QualityReason::residual_too_large,
+                                  "fit residual RMS", "%.2f",
+                                  "the error model does not explain the data: try the affine fit, recalibrate "
+                                  "away from steel structures, or raise --max-residual-rms"));
+  }
+  if (fit.heading_sigma_deg) {
+    r.checks.push_back(make_check("heading_sigma", L(*fit.heading_sigma_deg), L(limits.max_heading_sigma_deg),
+                                  CheckBound::maximum, "deg", "°", QualityReason::heading_uncertainty_too_large,
+                                  "predicted heading uncertainty", "%.2f",
+                                  "turn through a wider heading range and tilt more while calibrating, or raise "
+                                  "--max-heading-sigma"));
+  }
+  return r;
+}
+
+/// Batch form: accumulates `samples` with `calibration` and runs evaluate_quality().
+/// @param calibration the calibration under test
+/// @param samples the calibration samples (mag_raw µT body, q_nb, field_ned µT)
+/// @param fit, limits as for evaluate_quality()
+template <class Scalar>
+QualityReport check_quality(const Calibration<Scalar>& calibration, const std::vector<Sample<Scalar>>& samples,
+                            const FitSummary<Scalar>& fit = {}, const QualityLimits<Scalar>& limits = {}) {
+  QualityAccumulator<Scalar> acc(calibration);
+  for (const Sample<Scalar>& s : samples) acc.add(s);
+  return evaluate_quality(acc, fit, limits);
+}
+
+}  // namespace magcal

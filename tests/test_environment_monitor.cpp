@@ -1,0 +1,252 @@
+#include "magcal/environment_monitor.hpp"
+#include "test_support.hpp"
+
+// The benchmark's small walk generator (50 Hz, realistic noise); see its header.
+#include "../bench/walk_sim.hpp"
+
+#include <string>
+#include <vector>
+
+using namespace magcal;
+using magcal::bench::Disturbance;
+using magcal::bench::Shape;
+using magcal::bench::Walk;
+using magcal::bench::WalkConfig;
+
+namespace {
+
+template <class S> struct Run {
+  std::vector<MonitorEvent<S>> events;
+  MonitorState final_state{MonitorState::ok};
+  bool recal{false};
+  int count(MonitorState to) const {
+    int n = 0;
+    for (const auto& e : events) n += e.kind == MonitorEventKind::state_changed && e.to == to ? 1 : 0;
+    return n;
+  }
+  int recal_count() const {
+    int n = 0;
+    for (const auto& e : events) n += e.kind == MonitorEventKind::recalibration_requested ? 1 : 0;
+    return n;
+  }
+  const MonitorEvent<S>* first(MonitorState to) const {
+    for (const auto& e : events)
+      if (e.kind == MonitorEventKind::state_changed && e.to == to) return &e;
+    return nullptr;
+  }
+  const MonitorEvent<S>* first_recal() const {
+    for (const auto& e : events)
+      if (e.kind == MonitorEventKind::recalibration_requested) return &e;
+    return nullptr;
+  }
+};
+
+template <class S> Run<S> run_walk(Walk& walk, double seconds) {
+  EnvironmentMonitor<S> mon;
+  Run<S> r;
+  const long n = static_cast<long>(seconds * 50);
+  for (long i = 0; i < n; ++i)
+    for (const auto& e : mon.update(bench::cast_sample<S>(walk.next()))) r.events.push_back(e);
+  r.final_state = mon.state();
+  r.recal = mon.recalibration_requested();
+  return r;
+}
+
+// Noise-free, constant attitude (level, heading 30°), 50 Hz; `extra_ned(t)` is added
+// to the true field.
+template <class S, class F> Run<S> run_exact(double seconds, F extra_ned, bool heading_valid = true) {
+  EnvironmentMonitor<S> mon;
+  Run<S> r;
+  const Vector3<double> m = bench::model_field_ned();
+  const Quaternion<double> q = quaternion_from_euler(EulerAngles<double>{deg_to_rad(30.0), 0.0, 0.0});
+  for (long k = 0; k < static_cast<long>(seconds * 50); ++k) {
+    const double t = static_cast<double>(k) / 50.0;
+    MonitorSample<S> s;
+    s.time_s = static_cast<S>(t);
+    s.field_body_uT = (q.conjugate() * (m + extra_ned(t))).template cast<S>();
+    s.q_nb = q.cast<S>();
+    s.field_ned_uT = m.cast<S>();
+    s.heading_valid = heading_valid;
+    for (const auto& e : mon.update(s)) r.events.push_back(e);
+  }
+  r.final_state = mon.state();
+  r.recal = mon.recalibration_requested();
+  return r;
+}
+
+}  // namespace
+
+TEMPLATE_TEST_CASE("monitor: a step is detected at the expected times (noise-free)", "[environment_monitor]", float,
+                   double) {
+  using S = TestType;
+  // 10 µT north from t = 10.05 s (mid-block: block [10.0, 10.1) is 40 % disturbed).
+  const Run<S> r = run_exact<S>(16.0, [](double t) {
+    return t >= 10.05 ? Vector3<double>(10, 0, 0) : Vector3<double>::Zero();
+  });
+  REQUIRE(r.events.size() == 3);
+  // disturbed when the 0.3 s mean of blocks (4, 10, ...) first exceeds 4 µT:
+  // after block [10.1, 10.2), i.e. at its last sample t = 10.18 s.
+  CHECK(r.events[0].to == MonitorState::disturbed);
+  CHECK(r.events[0].time_s == Approx(10.18).margin(0.03));
+  CHECK(r.events[0].reason == MonitorReason::inclination_deviation);  // north mostly moves the dip
+  // environment_changed once 12 full blocks (1.2 s) sat steadily at 10 µT: the
+  // partial block leaves the window after block [11.2, 11.3).
+  CHECK(r.events[1].to == MonitorState::environment_changed);
+  CHECK(r.events[1].from == MonitorState::disturbed);
+  CHECK(r.events[1].reason == MonitorReason::world_offset);
+  CHECK(r.events[1].time_s == Approx(11.28).margin(0.03));
+  CHECK(r.events[1].deviation_uT == Approx(10).margin(0.01));
+  CHECK(r.events[1].onset_time_s == Approx(10.0).margin(0.03));
+  // recalibration after 3 s + 2 blocks of uninterrupted deviation (32 blocks from 10.0 s).
+  CHECK(r.events[2].kind == MonitorEventKind::recalibration_requested);
+  CHECK(r.events[2].reason == MonitorReason::persisted);
+  CHECK(r.events[2].time_s == Approx(13.18).margin(0.03));
+  CHECK(r.final_state == MonitorState::environment_changed);
+  CHECK(r.recal);
+  const std::string words = describe(r.events[1]);
+  CHECK(words.find("disturbed -> environment_changed (world_offset") != std::string::npos);
+  CHECK(words.find("fixed in the world") != std::string::npos);
+  CHECK(words.find("deviation 10.0 µT") != std::string::npos);
+}
+
+TEMPLATE_TEST_CASE("monitor: persistent 10 µT steps in a noisy walk are environment_changed within 2 s",
+                   "[environment_monitor]", float, double) {
+  using S = TestType;
+  const Vector3<double> m = bench::model_field_ned();
+  const std::vector<Vector3<double>> dirs = {m.normalized(), -m.normalized(), Vector3<double>(0, 1, 0),
+                                             Vector3<double>(0, 0, 1)};
+  for (std::size_t d = 0; d < dirs.size(); ++d) {
+    WalkConfig wc;
+    wc.seed = 11 + static_cast<unsigned>(d);
+    Walk walk(wc);
+    Disturbance step;
+    step.start_s = 20.0;
+    step.vec_uT = 10.0 * dirs[d];
+    walk.disturbances.push_back(step);
+    const Run<S> r = run_walk<S>(walk, 26.0);
+    INFO("direction " << d);
+    const MonitorEvent<S>* ch = r.first(MonitorState::environment_changed);
+    REQUIRE(ch);
+    // 12 full blocks after the onset block: ≈1.2 s (the step starts on a block boundary).
+    CHECK(ch->time_s >= S(20.0 + 1.1));
+    CHECK(ch->time_s <= S(22.0));
+    CHECK(ch->reason == MonitorReason::world_offset);
+    const MonitorEvent<S>* dist = r.first(MonitorState::disturbed);
+    REQUIRE(dist);
+    CHECK(dist->time_s > S(20.0));
+    CHECK(dist->time_s < S(20.5));
+    const MonitorEvent<S>* rc = r.first_recal();
+    REQUIRE(rc);
+    CHECK(rc->time_s >= S(23.0));
+    CHECK(r.count(MonitorState::environment_changed) == 1);
+  }
+  // Fixed on the device (a new case): steady in the body frame.
+  WalkConfig wc;
+  wc.seed = 5;
+  Walk walk(wc);
+  Disturbance dev;
+  dev.start_s = 20.0;
+  dev.vec_uT = Vector3<double>(0, 10, 0);
+  dev.body_fixed = true;
+  walk.disturbances.push_back(dev);
+  const Run<S> r = run_walk<S>(walk, 26.0);
+  const MonitorEvent<S>* ch = r.first(MonitorState::environment_changed);
+  REQUIRE(ch);
+  CHECK(ch->time_s <= S(22.0));
+  CHECK((ch->reason == MonitorReason::device_offset || ch->reason == MonitorReason::world_offset));
+}
+
+TEMPLATE_TEST_CASE("monitor: clean walking gives no events", "[environment_monitor]", float, double) {
+  using S = TestType;
+  for (bool heading : {true, false}) {
+    WalkConfig wc;
+    wc.seed = 42;
+    wc.heading_valid = heading;
+    Walk walk(wc);
+    const Run<S> r = run_walk<S>(walk, 300.0);
+    CHECK(r.events.empty());
+    CHECK(r.final_state == MonitorState::ok);
+    CHECK_FALSE(r.recal);
+  }
+}
+
+TEMPLATE_TEST_CASE("monitor: short transients flag disturbed, never a recalibration", "[environment_monitor]", float,
+                   double) {
+  using S = TestType;
+  const Vector3<double> m = bench::model_field_ned();
+  for (Shape shape : {Shape::hann, Shape::box}) {
+    for (double dur : {0.5, 2.0, 2.9}) {
+      WalkConfig wc;
+      wc.seed = 3;
+      Walk walk(wc);
+      Disturbance tr;
+      tr.start_s = 20.0;
+      tr.duration_s = dur;
+      tr.shape = shape;
+      tr.vec_uT = 30.0 * m.normalized();
+      walk.disturbances.push_back(tr);
+      const Run<S> r = run_walk<S>(walk, 30.0);
+      INFO((shape == Shape::hann ? "hann " : "box ") << dur << " s");
+      CHECK(r.count(MonitorState::disturbed) == 1);
+      CHECK(r.recal_count() == 0);
+      CHECK(r.final_state == MonitorState::ok);  // and it clears afterwards
+      // A varying transient (a passing car) is never steady: no environment_changed.
+      // A box of 2–2.9 s is indistinguishable from a step while it lasts, so it may
+      // raise environment_changed (see the header), but never a recalibration.
+      if (shape == Shape::hann || dur < 1.3) CHECK(r.count(MonitorState::environment_changed) == 0);
+      const MonitorEvent<S>* back = r.first(MonitorState::ok);
+      REQUIRE(back);
+      CHECK(back->reason == MonitorReason::deviation_cleared);
+      CHECK(back->time_s > S(20.0 + dur));
+      CHECK(back->time_s < S(20.0 + dur + 1.5));
+    }
+  }
+}
+
+TEMPLATE_TEST_CASE("monitor: a heading-only deviation is disturbed with reason heading_deviation",
+                   "[environment_monitor]", float, double) {
+  using S = TestType;
+  // The field turned 10° about the vertical: 2.8 µT of vector change (below
+  // enter_uT) but 10° of heading residual (above heading_enter_deg).
+  const Vector3<double> m = bench::model_field_ned();
+  const Matrix3<double> Rz = Eigen::AngleAxis<double>(deg_to_rad(10.0), Vector3<double>::UnitZ()).toRotationMatrix();
+  const Vector3<double> delta = Rz * m - m;
+  const Run<S> r = run_exact<S>(15.0, [&](double t) { return t >= 10.0 ? delta : Vector3<double>::Zero(); });
+  const MonitorEvent<S>* d = r.first(MonitorState::disturbed);
+  REQUIRE(d);
+  CHECK(d->reason == MonitorReason::heading_deviation);
+  CHECK(d->has_heading);
+  CHECK(std::abs(d->heading_diff_deg) > S(6));
+  CHECK(r.count(MonitorState::environment_changed) == 0);
+  // Without a reference heading the same change is invisible (intensity and dip unchanged).
+  const Run<S> r2 = run_exact<S>(15.0, [&](double t) { return t >= 10.0 ? delta : Vector3<double>::Zero(); }, false);
+  CHECK(r2.events.empty());
+}
+
+TEMPLATE_TEST_CASE("monitor: bad samples and bad config are rejected", "[environment_monitor]", float, double) {
+  using S = TestType;
+  MonitorConfig<S> bad;
+  bad.exit_uT = S(5);  // above enter_uT
+  const char* why = nullptr;
+  CHECK(validate(bad, &why) == Status::invalid_input);
+  CHECK(std::string(why) == "exit_uT must not exceed enter_uT");
+  EnvironmentMonitor<S> mon(bad);
+  CHECK(mon.config_status() == Status::invalid_input);
+  CHECK(mon.config().exit_uT == S(2.5));  // defaults used instead
+  CHECK(validate(MonitorConfig<S>{}) == Status::ok);
+
+  MonitorSample<S> s;
+  s.time_s = S(1);
+  s.field_ned_uT = bench::model_field_ned().cast<S>();
+  s.field_body_uT = s.field_ned_uT;
+  CHECK(mon.update(s).empty());
+  s.time_s = S(0.5);  // backwards
+  CHECK(mon.update(s).empty());
+  s.time_s = S(2);
+  s.field_body_uT.x() = std::numeric_limits<S>::quiet_NaN();
+  CHECK(mon.update(s).empty());
+  CHECK(mon.rejected() == 2);
+  CHECK(mon.state() == MonitorState::ok);
+  mon.reset();
+  CHECK_FALSE(mon.recalibration_requested());
+}

@@ -1,0 +1,358 @@
+#include "magcal/quality.hpp"
+#include "test_support.hpp"
+
+#include <cstdio>
+#include <random>
+#include <string>
+#include <vector>
+
+using namespace magcal;
+
+namespace {
+
+// Calgary-like field (NED, µT): F 55.1, I 72.8°, D 14°.
+template <class S> Vector3<S> calgary() {
+  const double F = 55.1, I = 72.8 * 3.14159265358979 / 180, D = 14.0 * 3.14159265358979 / 180;
+  return Vector3<double>(F * std::cos(I) * std::cos(D), F * std::cos(I) * std::sin(D), F * std::sin(I))
+      .template cast<S>();
+}
+
+// The sensor: raw = M · h_body + b_true + noise, with M = diag(gamma) + small
+// off-diagonal terms. The right calibration is soft_iron = M⁻¹, bias = b_true.
+struct Sensor {
+  Matrix3<double> M;
+  Vector3<double> b;
+};
+
+inline Sensor make_sensor(const Vector3<double>& bias_uT = Vector3<double>(25, -40, 12)) {
+  Sensor s;
+  s.M << 1.08, 0.01, -0.02,
+         0.00, 0.93, 0.015,
+         0.01, -0.01, 1.12;
+  s.b = bias_uT;
+  return s;
+}
+
+// A hand-held calibration walk: headings 0–120°, pitch/roll ±20°, 50 Hz, 60 s,
+// with 0.3 µT magnetometer noise, 0.5° tilt noise and 1° heading noise on the
+// reference attitude (as in ANCHORS.md).
+template <class S> std::vector<Sample<S>> make_walk(const Sensor& sensor, unsigned seed = 7) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n01(0, 1);
+  const Vector3<double> m = calgary<double>();
+  std::vector<Sample<S>> out;
+  const int n = 3000;
+  for (int i = 0; i < n; ++i) {
+    const double t = i / 50.0;
+    const double h = deg_to_rad(60.0 + 60.0 * std::sin(2 * pi<double>() * t / 30.0));
+    const double p = deg_to_rad(20.0 * std::sin(2 * pi<double>() * t / 4.1));
+    const double r = deg_to_rad(20.0 * std::sin(2 * pi<double>() * t / 5.3 + 1.0));
+    const Quaternion<double> q_true = quaternion_from_euler(EulerAngles<double>{h, p, r});
+    Vector3<double> raw = sensor.M * (q_true.conjugate() * m) + sensor.b;
+    for (int k = 0; k < 3; ++k) raw(k) += 0.3 * n01(rng);
+    const double tn = deg_to_rad(0.5), hn = deg_to_rad(1.0);
+    const Quaternion<double> q_ref = quaternion_from_euler(
+        EulerAngles<double>{h + hn * n01(rng), p + tn * n01(rng), r + tn * n01(rng)});
+    Sample<S> s;
+    s.time_s = static_cast<S>(t);
+    s.mag_raw = raw.cast<S>();
+    s.q_nb = q_ref.cast<S>();
+    s.field_ned = m.cast<S>();
+    s.has_reference_heading = true;
+    out.push_back(s);
+  }
+  return out;
+}
+
+template <class S> Calibration<S> right_calibration(const Sensor& sensor) {
+  Calibration<double> c{FitKind::affine, sensor.M.inverse(), sensor.b};
+  return c.template cast<S>();
+}
+
+template <class S> FitSummary<S> good_fit() {
+  FitSummary<S> f;
+  f.residual_rms_uT = S(0.8);
+  f.heading_sigma_deg = S(0.6);
+  return f;
+}
+
+std::string fmt1(const char* f, double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+}  // namespace
+
+TEMPLATE_TEST_CASE("a good calibration passes every quality check", "[quality]", float, double) {
+  using S = TestType;
+  const Sensor sensor = make_sensor();
+  const QualityReport r = check_quality(right_calibration<S>(sensor), make_walk<S>(sensor), good_fit<S>());
+  for (const QualityCheck& c : r.checks) {
+    INFO(c.name << ": " << c.message);
+    CHECK(c.passed);
+    CHECK(c.reason == QualityReason::ok);
+    CHECK(std::string(c.code()) == "ok");
+    CHECK(std::isfinite(c.value));
+  }
+  CHECK(r.passed());
+  CHECK(r.failed_count() == 0);
+  REQUIRE(r.checks.size() == 13);
+  const char* names[] = {"samples", "scale_min", "scale_max", "soft_iron_handedness", "bias", "heading_mean_abs",
+                         "heading_p95", "intensity_diff", "inclination_diff", "horizontal_diff_rms",
+                         "vertical_diff_rms", "residual_rms", "heading_sigma"};
+  for (std::size_t i = 0; i < 13; ++i) CHECK(r.checks[i].name == names[i]);
+  // The heading error is at its noise floor (1° reference noise + tilt noise), not 0.
+  const QualityCheck* mean = r.find("heading_mean_abs");
+  REQUIRE(mean);
+  CHECK(mean->value > 0.3);
+  CHECK(mean->value < 2.0);
+  CHECK(r.find("samples")->value == 3000);
+}
+
+TEMPLATE_TEST_CASE("a wrong scale fails scale_max with its message", "[quality]", float, double) {
+  using S = TestType;
+  const Sensor sensor = make_sensor();
+  Calibration<S> cal = right_calibration<S>(sensor);
+  cal.fit = FitKind::diagonal;
+  cal.soft_iron = Vector3<S>(S(1), S(1), S(0.4)).asDiagonal();  // γz = 2.5
+  const QualityReport r = check_quality(cal, make_walk<S>(sensor), good_fit<S>());
+  CHECK_FALSE(r.passed());
+  const QualityCheck* c = r.find("scale_max");
+  REQUIRE(c);
+  CHECK_FALSE(c->passed);
+  CHECK(c->reason == QualityReason::scale_too_large);
+  CHECK(std::string(c->code()) == "scale_too_large");
+  CHECK(c->value == Approx(2.5).epsilon(1e-5));
+  CHECK(c->limit == 2.0);
+  CHECK(c->message ==
+        "largest scale factor 2.500 > 2 allowed; check the unit of the magnetometer column (µT, not mG or nT) "
+        "or raise --max-scale");
+  CHECK(r.find("scale_min")->passed);  // γ = 1 is fine
+}
+
+TEMPLATE_TEST_CASE("a too small scale fails scale_min", "[quality]", float, double) {
+  using S = TestType;
+  const Sensor sensor = make_sensor();
+  Calibration<S> cal = right_calibration<S>(sensor);
+  cal.soft_iron = Vector3<S>(S(2.5), S(1), S(1)).asDiagonal();  // γx = 0.4
+  const QualityReport r = check_quality(cal, make_walk<S>(sensor), good_fit<S>());
+  const QualityCheck* c = r.find("scale_min");
+  REQUIRE(c);
+  CHECK_FALSE(c->passed);
+  CHECK(c->reason == QualityReason::scale_too_small);
+  CHECK(c->message == "smallest scale factor 0.400 < 0.5 allowed; check the unit of the magnetometer column (µT, "
+                      "not mG or nT) or raise --min-scale");
+}
+
+TEMPLATE_TEST_CASE("a mirrored soft iron fails soft_iron_handedness", "[quality]", float, double) {
+  using S = TestType;
+  const Sensor sensor = make_sensor();
+  Calibration<S> cal = right_calibration<S>(sensor);
+  cal.soft_iron.row(1) *= S(-1);
+  const QualityReport r = check_quality(cal, make_walk<S>(sensor), good_fit<S>());
+  const QualityCheck* c = r.find("soft_iron_handedness");
+  REQUIRE(c);
+  CHECK_FALSE(c->passed);
+  CHECK(c->reason == QualityReason::soft_iron_reflection);
+  CHECK(c->value < 0);
+}
+
+TEMPLATE_TEST_CASE("an implausible bias fails the bias check with its message", "[quality]", float, double) {
+  using S = TestType;
+  // The data really have 250 µT of hard iron and the calibration finds it: every
+  // data check passes, only the plausibility limit does not.
+  const Sensor sensor = make_sensor(Vector3<double>(150, -200, 0));
+  const QualityReport r = check_quality(right_calibration<S>(sensor), make_walk<S>(sensor), good_fit<S>());
+  const QualityCheck* c = r.find("bias");
+  REQUIRE(c);
+  CHECK_FALSE(c->passed);
+  CHECK(c->reason == QualityReason::bias_too_large);
+  CHECK(c->value == Approx(250).epsilon(1e-5));
+  CHECK(c->message == "hard-iron bias magnitude 250.0 µT > 200 µT allowed; check the magnetometer unit, move the "
+                      "sensor away from magnets or steel on the device, or raise --max-bias");
+  CHECK(r.failed_count() == 1);
+  // And a wrong bias (off by 20 µT on x) breaks the data checks too.
+  Calibration<S> wrong = right_calibration<S>(make_sensor());
+  wrong.bias.x() += S(20);
+  const QualityReport r2 = check_quality(wrong, make_walk<S>(make_sensor()), good_fit<S>());
+  CHECK_FALSE(r2.passed());
+  CHECK(r2.find("bias")->passed);
+  CHECK_FALSE(r2.find("horizontal_diff_rms")->passed);
+  CHECK(r2.find("horizontal_diff_rms")->reason == QualityReason::horizontal_mismatch);
+}
+
+TEMPLATE_TEST_CASE("a heading-biased calibration fails the heading checks with their messages", "[quality]", float,
+                   double) {
+  using S = TestType;
+  const Sensor sensor = make_sensor();
+  // Rotating the calibrated output about body z by 8° turns the magnetometer
+  // heading by ≈8° (the walk stays within 20° of level).
+  Calibration<S> cal = right_calibration<S>(sensor);
+  const Matrix3<S> Rz = Eigen::AngleAxis<S>(deg_to_rad(S(8)), Vector3<S>::UnitZ()).toRotationMatrix();
+  cal.soft_iron = (Rz * cal.soft_iron).eval();
+  const QualityReport r = check_quality(cal, make_walk<S>(sensor), good_fit<S>());
+  const QualityCheck* mean = r.find("heading_mean_abs");
+  const QualityCheck* p95 = r.find("heading_p95");
+  REQUIRE(mean);
+  REQUIRE(p95);
+  CHECK_FALSE(mean->passed);
+  CHECK_FALSE(p95->passed);
+  CHECK(mean->reason == QualityReason::heading_mean_too_large);
+  CHECK(p95->reason == QualityReason::heading_p95_too_large);
+  CHECK(mean->value == Approx(8).margin(1.5));
+  CHECK(p95->value > mean->value);
+  CHECK(p95->message == "calibrated heading p95 error " + fmt1("%.1f", p95->value) +
+                            "° > 5° allowed; recalibrate away from steel structures or raise --max-heading-p95");
+  CHECK(mean->message == "calibrated heading mean error " + fmt1("%.1f", mean->value) +
+                             "° > 3° allowed; check the reference heading for a bias, recalibrate away from steel "
+                             "structures or raise --max-heading-mean");
+  // The rotation keeps lengths: intensity and scale pass.
+  CHECK(r.find("intensity_diff")->passed);
+  CHECK(r.find("scale_max")->passed);
+  // Raising the limits makes it pass (the limits are what the checks compare with).
+  QualityLimits<S> loose;
+  loose.max_heading_mean_deg = S(12);
+  loose.max_heading_p95_deg = S(30);
+  const QualityReport r2 = check_quality(cal, make_walk<S>(sensor), good_fit<S>(), loose);
+  CHECK(r2.find("heading_mean_abs")->passed);
+  CHECK(r2.find("heading_p95")->passed);
+  CHECK(r2.find("heading_p95")->limit == 30.0);
+}
+
+TEMPLATE_TEST_CASE("a field-magnitude mismatch fails intensity_diff with its message", "[quality]", float, double) {
+  using S = TestType;
+  const Sensor sensor = make_sensor();
+  Calibration<S> cal = right_calibration<S>(sensor);
+  cal.soft_iron *= S(0.85);  // calibrated |h| is 15 % short: 8.3 µT
+  const QualityReport r = check_quality(cal, make_walk<S>(sensor), good_fit<S>());
+  const QualityCheck* c = r.find("intensity_diff");
+  REQUIRE(c);
+  CHECK_FALSE(c->passed);
+  CHECK(c->reason == QualityReason::intensity_mismatch);
+  CHECK(c->value == Approx(0.15 * 55.1).margin(0.2));
+  CHECK(c->message == "calibrated field intensity differs from the model by " + fmt1("%.1f", c->value) +
+                          " µT > 5 µT allowed; check the model date and location and the magnetometer unit, "
+                          "recalibrate away from steel structures, or raise --max-intensity-diff");
+  // Direction is kept: heading and inclination pass, so does the scale range.
+  CHECK(r.find("heading_mean_abs")->passed);
+  CHECK(r.find("inclination_diff")->passed);
+  CHECK(r.find("scale_max")->passed);
+  // 15 % of the 52.6 µT vertical component is 7.9 µT, within the 10 µT limit.
+  CHECK(r.find("vertical_diff_rms")->value == Approx(0.15 * 55.1 * std::sin(deg_to_rad(72.8))).margin(0.3));
+  CHECK(r.find("vertical_diff_rms")->passed);
+}
+
+TEMPLATE_TEST_CASE("an inclination mismatch fails inclination_diff", "[quality]", float, double) {
+  using S = TestType;
+  const Sensor sensor = make_sensor();
+  Calibration<S> cal = right_calibration<S>(sensor);
+  // Tilting the output 12° about body y (pitch) moves the dip by several degrees
+  // (the full 12° only when heading north; the walk heads 0–120°).
+  const Matrix3<S> Ry = Eigen::AngleAxis<S>(deg_to_rad(S(12)), Vector3<S>::UnitY()).toRotationMatrix();
+  cal.soft_iron = (Ry * cal.soft_iron).eval();
+  const QualityReport r = check_quality(cal, make_walk<S>(sensor), good_fit<S>());
+  const QualityCheck* c = r.find("inclination_diff");
+  REQUIRE(c);
+  CHECK_FALSE(c->passed);
+  CHECK(c->reason == QualityReason::inclination_mismatch);
+  CHECK(c->value > 5);
+}
+
+TEMPLATE_TEST_CASE("fit figures are checked when given and left out when not", "[quality]", float, double) {
+  using S = TestType;
+  const Sensor sensor = make_sensor();
+  const auto walk = make_walk<S>(sensor);
+  FitSummary<S> bad;
+  bad.residual_rms_uT = S(3.4);
+  bad.heading_sigma_deg = S(2.6);
+  const QualityReport r = check_quality(right_calibration<S>(sensor), walk, bad);
+  const QualityCheck* res = r.find("residual_rms");
+  const QualityCheck* sig = r.find("heading_sigma");
+  REQUIRE(res);
+  REQUIRE(sig);
+  CHECK(res->reason == QualityReason::residual_too_large);
+  CHECK(res->message == "fit residual RMS 3.40 µT > 3 µT allowed; the error model does not explain the data: try "
+                        "the affine fit, recalibrate away from steel structures, or raise --max-residual-rms");
+  CHECK(sig->reason == QualityReason::heading_uncertainty_too_large);
+  CHECK(sig->message == "predicted heading uncertainty 2.60° > 2° allowed; turn through a wider heading range and "
+                        "tilt more while calibrating, or raise --max-heading-sigma");
+  CHECK(r.failed_count() == 2);
+  const QualityReport r2 = check_quality(right_calibration<S>(sensor), walk);
+  CHECK(r2.find("residual_rms") == nullptr);
+  CHECK(r2.find("heading_sigma") == nullptr);
+  CHECK(r2.passed());
+}
+
+TEMPLATE_TEST_CASE("streaming accumulator equals the batch helper and skips bad samples", "[quality]", float,
+                   double) {
+  using S = TestType;
+  const Sensor sensor = make_sensor();
+  auto walk = make_walk<S>(sensor);
+  QualityAccumulator<S> acc(right_calibration<S>(sensor));
+  for (const auto& s : walk) acc.add(s);
+  Sample<S> bad = walk[0];
+  bad.mag_raw.x() = std::numeric_limits<S>::quiet_NaN();
+  acc.add(bad);
+  Sample<S> zero = walk[0];
+  zero.field_ned.setZero();
+  acc.add(zero);
+  const QualityStats st = acc.stats();
+  CHECK(st.samples == walk.size());
+  CHECK(st.rejected == 2);
+  const QualityReport a = evaluate_quality(acc, good_fit<S>());
+  const QualityReport b = check_quality(right_calibration<S>(sensor), walk, good_fit<S>());
+  REQUIRE(a.checks.size() == b.checks.size());
+  for (std::size_t i = 0; i < a.checks.size(); ++i) CHECK(a.checks[i].value == b.checks[i].value);
+}
+
+TEMPLATE_TEST_CASE("no samples or no reference heading fail the data checks plainly", "[quality]", float, double) {
+  using S = TestType;
+  const Sensor sensor = make_sensor();
+  const QualityReport r = check_quality(right_calibration<S>(sensor), std::vector<Sample<S>>{});
+  CHECK_FALSE(r.passed());
+  CHECK(r.find("samples")->reason == QualityReason::too_few_samples);
+  CHECK(r.find("heading_p95")->reason == QualityReason::too_few_samples);
+  CHECK(r.find("intensity_diff")->message == "not evaluated: no valid calibration samples");
+  CHECK(r.find("bias")->passed);  // parameter checks still run
+  auto walk = make_walk<S>(sensor);
+  for (auto& s : walk) s.has_reference_heading = false;
+  const QualityReport r2 = check_quality(right_calibration<S>(sensor), walk);
+  CHECK(r2.find("heading_mean_abs")->reason == QualityReason::no_reference_heading);
+  CHECK(r2.find("horizontal_diff_rms")->reason == QualityReason::no_reference_heading);
+  CHECK(r2.find("intensity_diff")->passed);
+  CHECK(r2.find("vertical_diff_rms")->passed);
+}
+
+TEST_CASE("heading-error histogram: percentile resolution and bounds", "[quality]") {
+  HeadingErrorHistogram h;
+  CHECK(h.percentile(0.95) == 0.0);
+  // 0.00°, 0.01°, ..., 9.99°: the true p95 is 9.49°; the bin upper edge is ≤ 0.02° above.
+  for (int i = 0; i < 1000; ++i) h.add(i * 0.01);
+  const double p95 = h.percentile(0.95);
+  CHECK(p95 >= 9.49);
+  CHECK(p95 <= 9.49 + 0.02 + 1e-9);
+  CHECK(h.percentile(1.0) == Approx(9.99));  // clamped to the largest value
+  CHECK(h.count() == 1000);
+  HeadingErrorHistogram big;
+  for (int i = 0; i < 100; ++i) big.add(i < 90 ? 1.0 : 45.3);
+  CHECK(big.percentile(0.95) == Approx(45.3));  // clamped to the max inside the 1° bin
+  CHECK(big.percentile(0.5) == Approx(1.02));
+  big.add(std::numeric_limits<double>::quiet_NaN());
+  CHECK(big.count() == 100);
+}
+
+TEST_CASE("external checks append and print like the built-in ones", "[quality]") {
+  QualityReport r;
+  r.add(make_external_check("heading_span", 41.0, 70.0, CheckBound::minimum, "deg", "heading_span_too_small",
+                            "heading span 41° < 70°; turn through a wider range while calibrating"));
+  r.add(make_external_check("tilt_span", 25.0, 10.0, CheckBound::minimum, "deg", "tilt_span_too_small", "ok"));
+  r.add(make_external_check("nan", std::numeric_limits<double>::quiet_NaN(), 1.0, CheckBound::maximum, "", "x", ""));
+  CHECK_FALSE(r.passed());
+  CHECK(r.failed_count() == 2);
+  CHECK(r.checks[0].reason == QualityReason::external);
+  CHECK(std::string(r.checks[0].code()) == "heading_span_too_small");
+  CHECK(std::string(r.checks[1].code()) == "ok");
+  CHECK(r.checks[2].value == 0.0);
+  CHECK_FALSE(r.checks[2].passed);
+}
