@@ -7,5 +7,6 @@
 #include "magcal/sample.hpp"
 #include "magcal/calibration.hpp"
 #include "magcal/date.hpp"
+#include "magcal/simulate.hpp"
 #include "magcal/quality.hpp"
 #include "magcal/environment_monitor.hpp"
