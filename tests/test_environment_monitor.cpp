@@ -1,17 +1,15 @@
 #include "magcal/environment_monitor.hpp"
 #include "test_support.hpp"
 
-// The benchmark's small walk generator (50 Hz, realistic noise); see its header.
-#include "../bench/walk_sim.hpp"
+// The benchmark's walks (simulate.hpp + a residual calibration error); see its header.
+#include "../bench/monitor_walk.hpp"
 
 #include <string>
 #include <vector>
 
 using namespace magcal;
-using magcal::bench::Disturbance;
-using magcal::bench::Shape;
-using magcal::bench::Walk;
-using magcal::bench::WalkConfig;
+using magcal::bench::Bump;
+using magcal::bench::MonitorWalk;
 
 namespace {
 
@@ -41,12 +39,11 @@ template <class S> struct Run {
   }
 };
 
-template <class S> Run<S> run_walk(Walk& walk, double seconds) {
+template <class S> Run<S> run_walk(const MonitorWalk& walk) {
   EnvironmentMonitor<S> mon;
   Run<S> r;
-  const long n = static_cast<long>(seconds * 50);
-  for (long i = 0; i < n; ++i)
-    for (const auto& e : mon.update(bench::cast_sample<S>(walk.next()))) r.events.push_back(e);
+  for (const MonitorSample<double>& s : bench::monitor_samples(walk))
+    for (const auto& e : mon.update(bench::cast_sample<S>(s))) r.events.push_back(e);
   r.final_state = mon.state();
   r.recal = mon.recalibration_requested();
   return r;
@@ -57,7 +54,7 @@ template <class S> Run<S> run_walk(Walk& walk, double seconds) {
 template <class S, class F> Run<S> run_exact(double seconds, F extra_ned, bool heading_valid = true) {
   EnvironmentMonitor<S> mon;
   Run<S> r;
-  const Vector3<double> m = bench::model_field_ned();
+  const Vector3<double> m = bench::calgary_field_ned();
   const Quaternion<double> q = quaternion_from_euler(EulerAngles<double>{deg_to_rad(30.0), 0.0, 0.0});
   for (long k = 0; k < static_cast<long>(seconds * 50); ++k) {
     const double t = static_cast<double>(k) / 50.0;
@@ -112,18 +109,19 @@ TEMPLATE_TEST_CASE("monitor: a step is detected at the expected times (noise-fre
 TEMPLATE_TEST_CASE("monitor: persistent 10 µT steps in a noisy walk are environment_changed within 2 s",
                    "[environment_monitor]", float, double) {
   using S = TestType;
-  const Vector3<double> m = bench::model_field_ned();
+  const Vector3<double> m = bench::calgary_field_ned();
   const std::vector<Vector3<double>> dirs = {m.normalized(), -m.normalized(), Vector3<double>(0, 1, 0),
                                              Vector3<double>(0, 0, 1)};
   for (std::size_t d = 0; d < dirs.size(); ++d) {
-    WalkConfig wc;
-    wc.seed = 11 + static_cast<unsigned>(d);
-    Walk walk(wc);
+    MonitorWalk walk;
+    walk.duration_s = 26.0;
+    walk.seed = 11 + d;
     Disturbance step;
-    step.start_s = 20.0;
-    step.vec_uT = 10.0 * dirs[d];
+    step.t_start_s = 20.0;
+    step.field_uT = 10.0 * dirs[d];
+    step.persistent = true;
     walk.disturbances.push_back(step);
-    const Run<S> r = run_walk<S>(walk, 26.0);
+    const Run<S> r = run_walk<S>(walk);
     INFO("direction " << d);
     const MonitorEvent<S>* ch = r.first(MonitorState::environment_changed);
     REQUIRE(ch);
@@ -141,15 +139,16 @@ TEMPLATE_TEST_CASE("monitor: persistent 10 µT steps in a noisy walk are environ
     CHECK(r.count(MonitorState::environment_changed) == 1);
   }
   // Fixed on the device (a new case): steady in the body frame.
-  WalkConfig wc;
-  wc.seed = 5;
-  Walk walk(wc);
+  MonitorWalk walk;
+  walk.duration_s = 26.0;
+  walk.seed = 5;
   Disturbance dev;
-  dev.start_s = 20.0;
-  dev.vec_uT = Vector3<double>(0, 10, 0);
-  dev.body_fixed = true;
+  dev.t_start_s = 20.0;
+  dev.field_uT = Vector3<double>(0, 10, 0);
+  dev.in_body_frame = true;
+  dev.persistent = true;
   walk.disturbances.push_back(dev);
-  const Run<S> r = run_walk<S>(walk, 26.0);
+  const Run<S> r = run_walk<S>(walk);
   const MonitorEvent<S>* ch = r.first(MonitorState::environment_changed);
   REQUIRE(ch);
   CHECK(ch->time_s <= S(22.0));
@@ -159,41 +158,47 @@ TEMPLATE_TEST_CASE("monitor: persistent 10 µT steps in a noisy walk are environ
 TEMPLATE_TEST_CASE("monitor: clean walking gives no events", "[environment_monitor]", float, double) {
   using S = TestType;
   for (bool heading : {true, false}) {
-    WalkConfig wc;
-    wc.seed = 42;
-    wc.heading_valid = heading;
-    Walk walk(wc);
-    const Run<S> r = run_walk<S>(walk, 300.0);
+    for (Scenario sc : {Scenario::dangling, Scenario::handheld}) {
+    MonitorWalk walk;
+    walk.scenario = sc;
+    walk.duration_s = 300.0;
+    walk.seed = 42;
+    walk.heading_valid = heading;
+    const Run<S> r = run_walk<S>(walk);
     CHECK(r.events.empty());
     CHECK(r.final_state == MonitorState::ok);
     CHECK_FALSE(r.recal);
+    }
   }
 }
 
 TEMPLATE_TEST_CASE("monitor: short transients flag disturbed, never a recalibration", "[environment_monitor]", float,
                    double) {
   using S = TestType;
-  const Vector3<double> m = bench::model_field_ned();
-  for (Shape shape : {Shape::hann, Shape::box}) {
+  const Vector3<double> m = bench::calgary_field_ned();
+  for (bool bump : {true, false}) {
     for (double dur : {0.5, 2.0, 2.9}) {
-      WalkConfig wc;
-      wc.seed = 3;
-      Walk walk(wc);
-      Disturbance tr;
-      tr.start_s = 20.0;
-      tr.duration_s = dur;
-      tr.shape = shape;
-      tr.vec_uT = 30.0 * m.normalized();
-      walk.disturbances.push_back(tr);
-      const Run<S> r = run_walk<S>(walk, 30.0);
-      INFO((shape == Shape::hann ? "hann " : "box ") << dur << " s");
+      MonitorWalk walk;
+      walk.duration_s = 30.0;
+      walk.seed = 3;
+      if (bump) {
+        walk.bumps.push_back(Bump{20.0, dur, 30.0 * m.normalized(), false});
+      } else {
+        Disturbance tr;
+        tr.t_start_s = 20.0;
+        tr.duration_s = dur;
+        tr.field_uT = 30.0 * m.normalized();
+        walk.disturbances.push_back(tr);
+      }
+      const Run<S> r = run_walk<S>(walk);
+      INFO((bump ? "raised cosine " : "box ") << dur << " s");
       CHECK(r.count(MonitorState::disturbed) == 1);
       CHECK(r.recal_count() == 0);
       CHECK(r.final_state == MonitorState::ok);  // and it clears afterwards
       // A varying transient (a passing car) is never steady: no environment_changed.
       // A box of 2–2.9 s is indistinguishable from a step while it lasts, so it may
       // raise environment_changed (see the header), but never a recalibration.
-      if (shape == Shape::hann || dur < 1.3) CHECK(r.count(MonitorState::environment_changed) == 0);
+      if (bump || dur < 1.3) CHECK(r.count(MonitorState::environment_changed) == 0);
       const MonitorEvent<S>* back = r.first(MonitorState::ok);
       REQUIRE(back);
       CHECK(back->reason == MonitorReason::deviation_cleared);
@@ -208,7 +213,7 @@ TEMPLATE_TEST_CASE("monitor: a heading-only deviation is disturbed with reason h
   using S = TestType;
   // The field turned 10° about the vertical: 2.8 µT of vector change (below
   // enter_uT) but 10° of heading residual (above heading_enter_deg).
-  const Vector3<double> m = bench::model_field_ned();
+  const Vector3<double> m = bench::calgary_field_ned();
   const Matrix3<double> Rz = Eigen::AngleAxis<double>(deg_to_rad(10.0), Vector3<double>::UnitZ()).toRotationMatrix();
   const Vector3<double> delta = Rz * m - m;
   const Run<S> r = run_exact<S>(15.0, [&](double t) { return t >= 10.0 ? delta : Vector3<double>::Zero(); });
@@ -217,7 +222,16 @@ TEMPLATE_TEST_CASE("monitor: a heading-only deviation is disturbed with reason h
   CHECK(d->reason == MonitorReason::heading_deviation);
   CHECK(d->has_heading);
   CHECK(std::abs(d->heading_diff_deg) > S(6));
-  CHECK(r.count(MonitorState::environment_changed) == 0);
+  CHECK(d->time_s < S(10.5));
+  // Not above enter_uT, so never "steady at a new level"; but the 2.8 µT stay above
+  // exit_uT without a break, so after 3 s + 2 blocks it is a persistent deviation.
+  const MonitorEvent<S>* ch = r.first(MonitorState::environment_changed);
+  REQUIRE(ch);
+  CHECK(ch->reason == MonitorReason::persistent_deviation);
+  CHECK(ch->time_s >= S(13.0));
+  CHECK(ch->time_s <= S(13.3));
+  REQUIRE(r.first_recal());
+  CHECK(r.first_recal()->time_s == ch->time_s);
   // Without a reference heading the same change is invisible (intensity and dip unchanged).
   const Run<S> r2 = run_exact<S>(15.0, [&](double t) { return t >= 10.0 ? delta : Vector3<double>::Zero(); }, false);
   CHECK(r2.events.empty());
@@ -237,7 +251,7 @@ TEMPLATE_TEST_CASE("monitor: bad samples and bad config are rejected", "[environ
 
   MonitorSample<S> s;
   s.time_s = S(1);
-  s.field_ned_uT = bench::model_field_ned().cast<S>();
+  s.field_ned_uT = bench::calgary_field_ned().cast<S>();
   s.field_body_uT = s.field_ned_uT;
   CHECK(mon.update(s).empty());
   s.time_s = S(0.5);  // backwards

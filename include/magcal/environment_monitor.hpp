@@ -47,6 +47,13 @@
 ///    blocks absorb partially filled blocks at either end). A deviation of any shape
 ///    lasting less than `min_recal_duration_s` therefore never requests a
 ///    recalibration; if it ends, the state returns to `ok`.
+/// 3. A deviation that is never steady but lasts (every block's vector deviation
+///    above exit_uT for min_recal_duration_s + 2 blocks) also becomes
+///    environment_changed (reason persistent_deviation), together with the
+///    recalibration request: without a reference heading a device-fixed offset on
+///    a swinging device is steady in no observable frame, and must not stay
+///    "disturbed" for ever. This cannot fire for deviations shorter than
+///    min_recal_duration_s either.
 /// So a persistent step gives environment_changed at ≈1.3 s and a recalibration
 /// request at ≈3.2 s; a varying transient gives disturbed only; a box-shaped
 /// steady transient of 1.3–3 s gives environment_changed, then ok, but no
@@ -108,6 +115,7 @@ enum class MonitorReason {
   heading_deviation,      ///< → disturbed: mostly the heading residual deviates
   world_offset,           ///< → environment_changed: a steady offset fixed in NED (place, structure)
   device_offset,          ///< → environment_changed: a steady offset fixed on the device (case, part)
+  persistent_deviation,   ///< → environment_changed: a deviation, steady or not, lasted min_recal_duration_s
   deviation_cleared,      ///< → ok: the deviation stayed below the exit limits for clear_s
   persisted,              ///< recalibration requested: the change lasted min_recal_duration_s
 };
@@ -120,6 +128,7 @@ inline const char* to_string(MonitorReason r) {
     case MonitorReason::heading_deviation: return "heading_deviation";
     case MonitorReason::world_offset: return "world_offset";
     case MonitorReason::device_offset: return "device_offset";
+    case MonitorReason::persistent_deviation: return "persistent_deviation";
     case MonitorReason::deviation_cleared: return "deviation_cleared";
     case MonitorReason::persisted: return "persisted";
   }
@@ -314,6 +323,7 @@ template <class Scalar> class EnvironmentMonitor {
     ring_size_ = 0;
     ring_head_ = 0;
     run_blocks_ = 0;
+    vec_run_blocks_ = 0;
     clear_blocks_ = 0;
   }
 
@@ -443,6 +453,7 @@ template <class Scalar> class EnvironmentMonitor {
     } else {
       run_blocks_ = 0;
     }
+    vec_run_blocks_ = block_dev > cfg_.exit_uT ? vec_run_blocks_ + 1 : 0;
 
     const MonitorEvent<Scalar> w = window(k_detect_);
     const Scalar psi = std::abs(w.heading_diff_deg);
@@ -463,6 +474,12 @@ template <class Scalar> class EnvironmentMonitor {
         if (steady_world || steady_device) {
           emit(out, MonitorEventKind::state_changed, MonitorState::environment_changed,
                steady_world ? MonitorReason::world_offset : MonitorReason::device_offset, w, t);
+          state_ = MonitorState::environment_changed;
+        } else if (vec_run_blocks_ >= k_recal_) {
+          // Not steady in any frame (e.g. a device-fixed offset on a swinging device
+          // without a reference heading) but present for min_recal_duration_s.
+          emit(out, MonitorEventKind::state_changed, MonitorState::environment_changed,
+               MonitorReason::persistent_deviation, w, t);
           state_ = MonitorState::environment_changed;
         } else if (state_ == MonitorState::ok && over) {
           emit(out, MonitorEventKind::state_changed, MonitorState::disturbed, dominant(w), w, t);
@@ -525,7 +542,8 @@ template <class Scalar> class EnvironmentMonitor {
   std::array<Block, ring_capacity> ring_{};
   std::size_t ring_head_{0};
   long ring_size_{0};
-  long run_blocks_{0};
+  long run_blocks_{0};      // consecutive blocks deviating (vector or heading)
+  long vec_run_blocks_{0};  // consecutive blocks whose vector deviation exceeds exit_uT
   Scalar run_onset_s_{0};
   long clear_blocks_{0};
 
@@ -567,6 +585,9 @@ template <class Scalar> std::string describe(const MonitorEvent<Scalar>& ev) {
     case MonitorReason::device_offset:
       words = "the field sits steadily at a new level fixed on the device (new case or magnetised part); "
               "recalibrate if it stays";
+      break;
+    case MonitorReason::persistent_deviation:
+      words = "the field has deviated from the model without a break for several seconds; recalibrate if it stays";
       break;
     case MonitorReason::deviation_cleared: words = "the field agrees with the model again"; break;
     case MonitorReason::persisted:
