@@ -158,6 +158,29 @@ TEMPLATE_TEST_CASE("a mirrored soft iron fails soft_iron_handedness", "[quality]
   CHECK(c->value < 0);
 }
 
+TEMPLATE_TEST_CASE("a singular or NaN soft iron fails the scale checks without NaN", "[quality]", float, double) {
+  using S = TestType;
+  const Sensor sensor = make_sensor();
+  const auto walk = make_walk<S>(sensor);
+  Calibration<S> cal = right_calibration<S>(sensor);
+  cal.soft_iron.row(2).setZero();
+  const QualityReport r = check_quality(cal, walk, good_fit<S>());
+  for (const char* name : {"scale_min", "scale_max", "soft_iron_handedness"}) {
+    const QualityCheck* c = r.find(name);
+    REQUIRE(c);
+    CHECK_FALSE(c->passed);
+    CHECK(c->message.find("singular") != std::string::npos);
+  }
+  cal.soft_iron(0, 0) = std::numeric_limits<S>::quiet_NaN();
+  const QualityReport r2 = check_quality(cal, walk, good_fit<S>());
+  CHECK(r2.find("scale_max")->reason == QualityReason::invalid_input);
+  CHECK(r2.find("samples")->reason == QualityReason::too_few_samples);  // every sample became NaN
+  for (const QualityCheck& c : r2.checks) {
+    CHECK(std::isfinite(c.value));
+    CHECK(std::isfinite(c.limit));
+  }
+}
+
 TEMPLATE_TEST_CASE("an implausible bias fails the bias check with its message", "[quality]", float, double) {
   using S = TestType;
   // The data really have 250 µT of hard iron and the calibration finds it: every

@@ -445,34 +445,39 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
   // Scale factors γ: the reciprocals of the soft-iron singular values (for a
   // diagonal soft iron exactly |1/diag|; for affine the principal scale factors).
   const Matrix3<double> W = cal.soft_iron.template cast<double>();
-  double scale_min = 0.0, scale_max = 0.0, det = 0.0;
-  if (W.allFinite()) {
+  const char* singular_msg =
+      "the soft-iron matrix is singular (an axis has zero gain): the fit is degenerate; record more attitude "
+      "variation and check the magnetometer columns";
+  if (!W.allFinite()) {
+    const char* msg = "the soft-iron matrix has NaN/Inf entries; the fit failed";
+    r.checks.push_back(missing_check("scale_min", L(limits.min_scale), "", QualityReason::invalid_input, msg));
+    r.checks.push_back(missing_check("scale_max", L(limits.max_scale), "", QualityReason::invalid_input, msg));
+    r.checks.push_back(missing_check("soft_iron_handedness", 0.0, "", QualityReason::invalid_input, msg));
+  } else {
     const Vector3<double> sv = Eigen::JacobiSVD<Matrix3<double>>(W).singularValues();  // descending
-    scale_min = sv(0) > 0.0 ? 1.0 / sv(0) : std::numeric_limits<double>::infinity();
-    scale_max = sv(2) > 0.0 ? 1.0 / sv(2) : std::numeric_limits<double>::infinity();
-    det = W.determinant();
-  } else {
-    scale_min = scale_max = det = std::numeric_limits<double>::quiet_NaN();
-  }
-  r.checks.push_back(make_check("scale_min", scale_min, L(limits.min_scale), CheckBound::minimum, "", "",
-                                QualityReason::scale_too_small, "smallest scale factor", "%.3f",
-                                "check the unit of the magnetometer column (µT, not mG or nT) or raise --min-scale"));
-  if (std::isinf(scale_max)) {
-    r.checks.push_back(missing_check("scale_max", L(limits.max_scale), "", QualityReason::scale_too_large,
-                                     "the soft-iron matrix is singular (an axis has zero gain); the fit is degenerate: "
-                                     "record more attitude variation"));
-  } else {
-    r.checks.push_back(make_check("scale_max", scale_max, L(limits.max_scale), CheckBound::maximum, "", "",
-                                  QualityReason::scale_too_large, "largest scale factor", "%.3f",
-                                  "check the unit of the magnetometer column (µT, not mG or nT) or raise --max-scale"));
-  }
-  r.checks.push_back(make_check("soft_iron_handedness", det, 0.0, CheckBound::minimum, "", "",
-                                QualityReason::soft_iron_reflection, "soft-iron determinant", "%.3f",
-                                "the calibration mirrors an axis: check the magnetometer axis mapping "
-                                "(body x forward, y right, z down)"));
-  if (r.checks.back().passed && det == 0.0) {  // exactly 0 is singular, not a pass
-    r.checks.back().passed = false;
-    r.checks.back().reason = QualityReason::soft_iron_reflection;
+    const double det = W.determinant();
+    if (!(sv(2) > 0.0) || det == 0.0) {
+      r.checks.push_back(missing_check("scale_min", L(limits.min_scale), "", QualityReason::scale_too_small,
+                                       singular_msg));
+      r.checks.push_back(missing_check("scale_max", L(limits.max_scale), "", QualityReason::scale_too_large,
+                                       singular_msg));
+      r.checks.push_back(missing_check("soft_iron_handedness", 0.0, "", QualityReason::soft_iron_reflection,
+                                       singular_msg));
+    } else {
+      r.checks.push_back(make_check("scale_min", 1.0 / sv(0), L(limits.min_scale), CheckBound::minimum, "", "",
+                                    QualityReason::scale_too_small, "smallest scale factor", "%.3f",
+                                    "check the unit of the magnetometer column (µT, not mG or nT) or raise "
+                                    "--min-scale"));
+      r.checks.push_back(make_check("scale_max", 1.0 / sv(2), L(limits.max_scale), CheckBound::maximum, "", "",
+                                    QualityReason::scale_too_large, "largest scale factor", "%.3f",
+                                    "check the unit of the magnetometer column (µT, not mG or nT) or raise "
+                                    "--max-scale"));
+      // det > 0 required (a proper rotation-like map); the limit is 0 and det ≠ 0 here.
+      r.checks.push_back(make_check("soft_iron_handedness", det, 0.0, CheckBound::minimum, "", "",
+                                    QualityReason::soft_iron_reflection, "soft-iron determinant", "%.3f",
+                                    "the calibration mirrors an axis: check the magnetometer axis mapping "
+                                    "(body x forward, y right, z down)"));
+    }
   }
   r.checks.push_back(make_check("bias", static_cast<double>(cal.bias.template cast<double>().norm()),
                                 L(limits.max_bias_uT), CheckBound::maximum, "uT", " µT",
