@@ -82,8 +82,8 @@ int main(int argc, char** argv) {
   std::printf("# walks: simulate.hpp (dangling walk unless stated), 50 Hz, sensor noise 0.3 uT, reference heading\n"
               "# noise 1 deg, tilt noise 0.5 deg, residual calibration error ~1 %% / 0.5 uT; Calgary field 55.1 uT\n\n");
 
-  std::printf("## 1. Persistent steps at t=%.0f s: latency after onset, worst of %d seeds (s); '-' = not in 10 s\n",
-              t_step, seeds);
+  std::printf("## 1. Persistent steps at t=%.0f-%.2f s: latency after onset, worst of %d seeds (s); '-' = not in 10 s\n",
+              t_step, t_step + 0.02 * (seeds - 1), seeds);
   std::printf("| step uT | direction | ref. heading | disturbed | environment_changed | recalibration |\n");
   std::printf("|---:|---|---|---:|---:|---:|\n");
   int missed_10 = 0, late_10 = 0, rows_10 = 0;
@@ -97,8 +97,11 @@ int main(int argc, char** argv) {
           w.duration_s = t_step + 10.0;
           w.heading_valid = hv;
           w.seed = static_cast<std::uint64_t>(seed);
+          // Onsets spread over a block (30.00, 30.02, ... s) so that latencies include
+          // the block phase.
+          const double onset = t_step + 0.02 * (seed - 1);
           Disturbance dist;
-          dist.t_start_s = t_step;
+          dist.t_start_s = onset;
           dist.field_uT = mag * d.unit;
           dist.in_body_frame = d.body;
           dist.persistent = true;
@@ -106,8 +109,8 @@ int main(int argc, char** argv) {
           const Counts c = run(w);
           const double firsts[3] = {c.first_disturbed_s, c.first_changed_s, c.first_recal_s};
           for (int k = 0; k < 3; ++k) {
-            if (firsts[k] < t_step) missed[k] = true;  // none, or before the step (a false alarm)
-            else worst[k] = std::max(worst[k], firsts[k] - t_step);
+            if (firsts[k] < onset) missed[k] = true;  // none, or before the step (a false alarm)
+            else worst[k] = std::max(worst[k], firsts[k] - onset);
           }
         }
         char cell[3][16];
