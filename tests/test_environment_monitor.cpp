@@ -223,15 +223,11 @@ TEMPLATE_TEST_CASE("monitor: a heading-only deviation is disturbed with reason h
   CHECK(d->has_heading);
   CHECK(std::abs(d->heading_diff_deg) > S(6));
   CHECK(d->time_s < S(10.5));
-  // Not above enter_uT, so never "steady at a new level"; but the 2.8 µT stay above
-  // exit_uT without a break, so after 3 s + 2 blocks it is a persistent deviation.
-  const MonitorEvent<S>* ch = r.first(MonitorState::environment_changed);
-  REQUIRE(ch);
-  CHECK(ch->reason == MonitorReason::persistent_deviation);
-  CHECK(ch->time_s >= S(13.0));
-  CHECK(ch->time_s <= S(13.3));
-  REQUIRE(r.first_recal());
-  CHECK(r.first_recal()->time_s == ch->time_s);
+  // The vector deviation stays below enter_uT: a heading residual alone never
+  // raises environment_changed (the reference may be the one that is off).
+  CHECK(r.count(MonitorState::environment_changed) == 0);
+  CHECK(r.recal_count() == 0);
+  CHECK(r.final_state == MonitorState::disturbed);
   // Without a reference heading the same change is invisible (intensity and dip unchanged).
   const Run<S> r2 = run_exact<S>(15.0, [&](double t) { return t >= 10.0 ? delta : Vector3<double>::Zero(); }, false);
   CHECK(r2.events.empty());
@@ -263,4 +259,28 @@ TEMPLATE_TEST_CASE("monitor: bad samples and bad config are rejected", "[environ
   CHECK(mon.state() == MonitorState::ok);
   mon.reset();
   CHECK_FALSE(mon.recalibration_requested());
+}
+
+TEMPLATE_TEST_CASE("monitor: a lasting deviation that is never steady becomes persistent_deviation",
+                   "[environment_monitor]", float, double) {
+  using S = TestType;
+  // 5–13 µT along the field, oscillating at 0.7 Hz from t = 10 s: never steady,
+  // always above exit_uT.
+  const Vector3<double> u = bench::calgary_field_ned().normalized();
+  const Run<S> r = run_exact<S>(16.0, [&](double t) {
+    return t >= 10.0 ? Vector3<double>((9.0 + 4.0 * std::sin(2 * pi<double>() * 0.7 * (t - 10.0))) * u)
+                     : Vector3<double>::Zero();
+  });
+  const MonitorEvent<S>* d = r.first(MonitorState::disturbed);
+  REQUIRE(d);
+  CHECK(d->time_s < S(10.5));
+  const MonitorEvent<S>* ch = r.first(MonitorState::environment_changed);
+  REQUIRE(ch);
+  CHECK(ch->reason == MonitorReason::persistent_deviation);
+  // 3 s + 2 blocks of uninterrupted deviation from the block starting at 10.0 s.
+  CHECK(ch->time_s >= S(13.1));
+  CHECK(ch->time_s <= S(13.3));
+  REQUIRE(r.first_recal());
+  CHECK(r.first_recal()->time_s == ch->time_s);
+  CHECK(describe(*ch).find("without a break") != std::string::npos);
 }

@@ -48,12 +48,15 @@
 ///    lasting less than `min_recal_duration_s` therefore never requests a
 ///    recalibration; if it ends, the state returns to `ok`.
 /// 3. A deviation that is never steady but lasts (every block's vector deviation
-///    above exit_uT for min_recal_duration_s + 2 blocks) also becomes
-///    environment_changed (reason persistent_deviation), together with the
-///    recalibration request: without a reference heading a device-fixed offset on
-///    a swinging device is steady in no observable frame, and must not stay
-///    "disturbed" for ever. This cannot fire for deviations shorter than
-///    min_recal_duration_s either.
+///    above exit_uT for min_recal_duration_s + 2 blocks, and the detection-window
+///    deviation above enter_uT now) also becomes environment_changed (reason
+///    persistent_deviation), together with the recalibration request: without a
+///    reference heading a device-fixed offset on a swinging device is steady in no
+///    observable frame, and must not stay "disturbed" for ever. This cannot fire
+///    for deviations shorter than min_recal_duration_s either.
+///    A heading residual alone (vector deviation below enter_uT) never raises
+///    environment_changed: it may be the reference heading that is off (a GNSS
+///    course while side-stepping); it keeps the state `disturbed`.
 /// So a persistent step gives environment_changed at ≈1.3 s and a recalibration
 /// request at ≈3.2 s; a varying transient gives disturbed only; a box-shaped
 /// steady transient of 1.3–3 s gives environment_changed, then ok, but no
@@ -475,7 +478,7 @@ template <class Scalar> class EnvironmentMonitor {
           emit(out, MonitorEventKind::state_changed, MonitorState::environment_changed,
                steady_world ? MonitorReason::world_offset : MonitorReason::device_offset, w, t);
           state_ = MonitorState::environment_changed;
-        } else if (vec_run_blocks_ >= k_recal_) {
+        } else if (vec_run_blocks_ >= k_recal_ && w.deviation_uT > cfg_.enter_uT) {
           // Not steady in any frame (e.g. a device-fixed offset on a swinging device
           // without a reference heading) but present for min_recal_duration_s.
           emit(out, MonitorEventKind::state_changed, MonitorState::environment_changed,
