@@ -10,3 +10,5 @@
 #include "magcal/reference_field.hpp"
 #include "magcal/field_cache.hpp"
 #include "magcal/simulate.hpp"
+#include "magcal/quality.hpp"
+#include "magcal/environment_monitor.hpp"
