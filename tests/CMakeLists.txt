@@ -6,7 +6,15 @@ include(Catch)
 file(GLOB MAGCAL_TEST_SOURCES CONFIGURE_DEPENDS
   "${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp"
   "${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.cpp")
-add_executable(magcal_tests main.cpp ${MAGCAL_TEST_SOURCES})
+# Catch2's own main is third-party code: build it without the project's -Werror
+# (GCC 12 warns inside <regex> under the sanitizer flags), but with the
+# sanitizers, so the whole executable is instrumented.
+add_library(magcal_catch_main OBJECT main.cpp)
+target_link_libraries(magcal_catch_main PRIVATE Catch2::Catch2)
+if(MAGCAL_SANITIZE)
+  target_compile_options(magcal_catch_main PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer)
+endif()
+add_executable(magcal_tests $<TARGET_OBJECTS:magcal_catch_main> ${MAGCAL_TEST_SOURCES})
 target_link_libraries(magcal_tests PRIVATE magcal::magcal magcal_warnings Catch2::Catch2)
 if(TARGET magcal_app)
   target_link_libraries(magcal_tests PRIVATE magcal_app)
