@@ -1,0 +1,282 @@
+#include "csv_reader.hpp"
+
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <system_error>
+
+namespace magcal::cli {
+
+namespace {
+
+bool is_blank(char c) { return c == ' ' || c == '\t'; }
+
+std::string_view trim(std::string_view s) {
+  std::size_t b = 0, e = s.size();
+  while (b < e && is_blank(s[b])) ++b;
+  while (e > b && is_blank(s[e - 1])) --e;
+  return s.substr(b, e - b);
+}
+
+}  // namespace
+
+std::string quote_for_message(std::string_view text) {
+  constexpr std::size_t max_chars = 40;
+  std::string out = "\"";
+  std::size_t chars = 0;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const unsigned char c = static_cast<unsigned char>(text[i]);
+    if ((c & 0xC0) != 0x80 && ++chars > max_chars) {
+      out += "...";
+      break;
+    }
+    if (c < 0x20 || c == 0x7F) {
+      static const char hex[] = "0123456789abcdef";
+      out += "\\x";
+      out += hex[c >> 4];
+      out += hex[c & 15];
+    } else if (c == '"') {
+      out += "\\\"";
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  out += '"';
+  return out;
+}
+
+CsvReader::CsvReader(const std::string& path, char delimiter, std::size_t chunk_bytes,
+                     std::string display_name)
+    : path_(path),
+      name_(display_name.empty() ? path : std::move(display_name)),
+      delim_(delimiter),
+      chunk_(chunk_bytes < 16 ? 16 : chunk_bytes) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path_, ec))
+    throw InputError(name_, 0, 0, "is a directory, expected a CSV file");
+  file_ = std::fopen(path_.c_str(), "rb");
+  if (!file_) throw InputError(name_, 0, 0, std::string("cannot open: ") + std::strerror(errno));
+  buf_.resize(chunk_ + 4);
+
+  // A UTF-8 byte order mark (phones' and spreadsheets' exports) is not data.
+  while (end_ - begin_ < 3 && fill()) {
+  }
+  if (end_ - begin_ >= 3 && std::memcmp(buf_.data() + begin_, "\xEF\xBB\xBF", 3) == 0) begin_ += 3;
+  if (end_ == begin_) throw InputError(name_, 0, 0, "file is empty, expected a CSV header row");
+
+  std::string_view line;
+  while (next_line(line)) {
+    const std::string_view t = trim(line);
+    if (t.empty() || t.front() == '#') continue;
+    split(line);
+    header_line_ = line_no_;
+    header_.reserve(fields_.size());
+    for (std::size_t i = 0; i < fields_.size(); ++i) {
+      header_.emplace_back(fields_[i].text);
+      header_columns_.push_back(column(i));
+    }
+    return;
+  }
+  throw InputError(name_, 0, 0,
+                   "no header row: the file has only comments and blank lines");
+}
+
+CsvReader::~CsvReader() {
+  if (file_) std::fclose(file_);
+}
+
+bool CsvReader::fill() {
+  if (eof_) return false;
+  // Keep the unconsumed tail at the front, then append one chunk.
+  if (begin_ > 0) {
+    std::memmove(buf_.data(), buf_.data() + begin_, end_ - begin_);
+    end_ -= begin_;
+    begin_ = 0;
+  }
+  if (buf_.size() < end_ + chunk_) buf_.resize(end_ + chunk_);
+  const std::size_t n = std::fread(buf_.data() + end_, 1, chunk_, file_);
+  if (n < chunk_) {
+    if (std::ferror(file_))
+      throw InputError(name_, next_line_no_, 0, std::string("read error: ") + std::strerror(errno));
+    eof_ = true;
+  }
+  end_ += n;
+  return n > 0;
+}
+
+bool CsvReader::next_line(std::string_view& line) {
+  std::size_t scanned = 0;  // bytes after begin_ known to hold no '\n'
+  for (;;) {
+    const char* start = buf_.data() + begin_;
+    const std::size_t avail = end_ - begin_;
+    const void* nl = avail > scanned ? std::memchr(start + scanned, '\n', avail - scanned) : nullptr;
+    std::size_t len;
+    bool terminated = true;
+    if (nl) {
+      len = static_cast<std::size_t>(static_cast<const char*>(nl) - start);
+    } else if (avail >= csv_max_line_bytes) {
+      len = avail;  // reported below
+    } else if (!eof_) {
+      scanned = avail;
+      fill();
+      continue;
+    } else if (avail == 0) {
+      return false;
+    } else {
+      len = avail;
+      terminated = false;
+    }
+    line_no_ = next_line_no_++;
+    if (len + (terminated ? 1 : 0) > csv_max_line_bytes)
+      throw InputError(name_, line_no_, 0,
+                       "line is longer than " + std::to_string(csv_max_line_bytes) +
+                           " bytes (the limit is 1 MiB): not a CSV log, or its line ends are "
+                           "missing");
+    line = std::string_view(start, len);
+    begin_ += len + (terminated ? 1 : 0);
+    last_line_unterminated_ = !terminated;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    line_ = line;
+    return true;
+  }
+}
+
+long CsvReader::char_column(std::size_t byte_offset) const {
+  long col = 1;
+  const std::size_t n = byte_offset < line_.size() ? byte_offset : line_.size();
+  for (std::size_t i = 0; i < n; ++i)
+    if ((static_cast<unsigned char>(line_[i]) & 0xC0) != 0x80) ++col;
+  if (byte_offset > line_.size()) col += static_cast<long>(byte_offset - line_.size());
+  return col;
+}
+
+long CsvReader::column(std::size_t i) const { return char_column(fields_.at(i).raw_offset); }
+
+void CsvReader::split(std::string_view line) {
+  fields_.clear();
+  const char* base = line.data();
+  const std::size_t n = line.size();
+  if (!std::memchr(base, '"', n)) {
+    // Fast path: no quotes on the line.
+    std::size_t pos = 0;
+    for (;;) {
+      const void* d = std::memchr(base + pos, delim_, n - pos);
+      const std::size_t stop = d ? static_cast<std::size_t>(static_cast<const char*>(d) - base) : n;
+      std::size_t b = pos, e = stop;
+      while (b < e && is_blank(base[b])) ++b;
+      while (e > b && is_blank(base[e - 1])) --e;
+      fields_.push_back(Field{std::string_view(base + b, e - b), b});
+      if (!d) break;
+      pos = stop + 1;
+    }
+    return;
+  }
+  // Quoted fields are unescaped into unquoted_, sized once so views stay valid.
+  if (unquoted_.size() < n) unquoted_.resize(n);
+  char* out = unquoted_.data();
+  std::size_t pos = 0;
+  for (;;) {
+    std::size_t b = pos;
+    while (b < n && is_blank(base[b])) ++b;
+    if (b < n && base[b] == '"') {
+      const std::size_t open = b;
+      char* o = out;
+      std::size_t p = b + 1;
+      for (;;) {
+        const void* q = p < n ? std::memchr(base + p, '"', n - p) : nullptr;
+        if (!q) {
+          fields_.push_back(Field{std::string_view(), open});
+          fail(fields_.size() - 1,
+               "unterminated quoted field (no closing '\"' on this line)");
+        }
+        const std::size_t qi = static_cast<std::size_t>(static_cast<const char*>(q) - base);
+        std::memcpy(o, base + p, qi - p);
+        o += qi - p;
+        if (qi + 1 < n && base[qi + 1] == '"') {
+          *o++ = '"';
+          p = qi + 2;
+          continue;
+        }
+        p = qi + 1;
+        break;
+      }
+      fields_.push_back(Field{std::string_view(out, static_cast<std::size_t>(o - out)), open});
+      out = o;
+      while (p < n && is_blank(base[p])) ++p;
+      if (p == n) return;
+      if (base[p] != delim_) {
+        fields_.back().raw_offset = p;  // point at the offending character
+        fail(fields_.size() - 1, std::string("unexpected character '") + base[p] +
+                                     "' after a closing quote (write a '\"' inside a quoted "
+                                     "field as \"\")");
+      }
+      pos = p + 1;
+      continue;
+    }
+    const void* d = std::memchr(base + pos, delim_, n - pos);
+    const std::size_t stop = d ? static_cast<std::size_t>(static_cast<const char*>(d) - base) : n;
+    std::size_t e = stop;
+    if (b > stop) b = stop;
+    while (e > b && is_blank(base[e - 1])) --e;
+    fields_.push_back(Field{std::string_view(base + b, e - b), b});
+    if (!d) return;
+    pos = stop + 1;
+  }
+}
+
+bool CsvReader::next_row() {
+  std::string_view line;
+  while (next_line(line)) {
+    // Comment and blank test on the first non-blank byte only (cheap).
+    std::size_t i = 0;
+    while (i < line.size() && is_blank(line[i])) ++i;
+    if (i == line.size() || line[i] == '#') continue;
+    split(line);
+    ++rows_;
+    const std::size_t want = header_.size();
+    if (fields_.size() > want) {
+      fail(want, "expected " + std::to_string(want) + " fields as in the header, got " +
+                     std::to_string(fields_.size()));
+    }
+    if (fields_.size() < want) {
+      std::string msg = "expected " + std::to_string(want) + " fields as in the header, got " +
+                        std::to_string(fields_.size()) + " (the row ends before column '" +
+                        header_[fields_.size()] + "')";
+      if (last_line_unterminated_) msg += "; the file ends in the middle of a line: truncated?";
+      throw InputError(name_, line_no_, char_column(line_.size()), msg);
+    }
+    return true;
+  }
+  return false;
+}
+
+double CsvReader::number(std::size_t i, std::string_view name) const {
+  const std::string_view t = fields_[i].text;
+  if (t.empty()) fail(i, "column '" + std::string(name) + "': empty field, expected a number");
+  const char* b = t.data();
+  const char* e = b + t.size();
+  if (*b == '+' && e - b > 1 && b[1] != '-' && b[1] != '+') ++b;
+  double v = 0.0;
+  const auto r = std::from_chars(b, e, v, std::chars_format::general);
+  if (r.ec == std::errc::result_out_of_range)
+    fail(i, "column '" + std::string(name) + "': number out of range, got " + quote_for_message(t));
+  if (r.ec != std::errc() || r.ptr != e)
+    fail(i, "column '" + std::string(name) + "': expected a number, got " + quote_for_message(t));
+  if (!std::isfinite(v))
+    fail(i, "column '" + std::string(name) + "': expected a finite number, got " +
+                quote_for_message(t));
+  return v;
+}
+
+void CsvReader::fail(std::size_t i, const std::string& what) const {
+  throw InputError(name_, line_no_, i < fields_.size() ? column(i) : char_column(line_.size()),
+                   what);
+}
+
+void CsvReader::fail_line(const std::string& what) const {
+  throw InputError(name_, line_no_, 0, what);
+}
+
+}  // namespace magcal::cli

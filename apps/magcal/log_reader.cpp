@@ -1,0 +1,340 @@
+#include "log_reader.hpp"
+
+#include "magcal/date.hpp"
+#include "magcal/frames.hpp"
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+
+namespace magcal::cli {
+
+namespace {
+
+// Canonical keys, by index (must match log_column_keys()).
+enum Key : int {
+  k_time, k_mx, k_my, k_mz, k_heading, k_pitch, k_roll, k_qw, k_qx, k_qy, k_qz,
+  k_lat, k_lon, k_alt, k_year, k_date, k_count
+};
+
+/// Shortest round-trip text of a number, for messages.
+std::string fmt(double v) {
+  char b[32];
+  const auto r = std::to_chars(b, b + sizeof b, v);
+  return std::string(b, r.ptr);
+}
+
+char lower(char c) { return c >= 'A' && c <= 'Z' ? static_cast<char>(c - 'A' + 'a') : c; }
+
+std::string strip_unit_suffix(const std::string& k) {
+  for (const char* suf : {"_deg", "_s", "_m"}) {
+    const std::string s = suf;
+    if (k.size() > s.size() && k.compare(k.size() - s.size(), s.size(), s) == 0)
+      return k.substr(0, k.size() - s.size());
+  }
+  return k;
+}
+
+constexpr int max_repeated_warnings = 5;
+
+}  // namespace
+
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t sub = prev[j - 1] + (lower(a[i - 1]) == lower(b[j - 1]) ? 0 : 1);
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, sub});
+    }
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+struct LogReader::Impl {
+  CsvReader csv;
+  LogOptions opts;
+  LogWarningHandler warn;
+  std::array<int, k_count> idx{};          // field index per key, −1 if absent
+  std::array<std::string, k_count> name{};  // header name per key (after --columns)
+  double mag_factor{1.0};
+  bool pending{false};  // csv holds a row not yet returned (read at open)
+  bool have_prev{false};
+  double prev_time{0};
+  long prev_line{0};
+  int dup_warnings{0};
+
+  Impl(const std::string& path, const LogOptions& o, LogWarningHandler w, std::size_t chunk)
+      : csv(path, ',', chunk), opts(o), warn(std::move(w)) {}
+
+  void warning(long line, const std::string& what) {
+    if (warn) warn(csv.file(), line, what);
+  }
+  double num(int k) const { return csv.number(static_cast<std::size_t>(idx[k]), name[k]); }
+  [[noreturn]] void fail(int k, const std::string& what) const {
+    csv.fail(static_cast<std::size_t>(idx[k]), "column '" + name[k] + "': " + what);
+  }
+  double ranged(int k, double lo, double hi, bool hi_open, const char* what) const {
+    const double v = num(k);
+    if (v < lo || (hi_open ? v >= hi : v > hi))
+      fail(k, std::string("expected ") + what + " in [" + fmt(lo) + ", " + fmt(hi) +
+                  (hi_open ? ")" : "]") + " degrees, got " + fmt(v));
+    return v;
+  }
+};
+
+LogReader::LogReader(const std::string& path, const LogOptions& opts, LogWarningHandler on_warning,
+                     std::size_t chunk_bytes)
+    : impl_(std::make_unique<Impl>(path, opts, std::move(on_warning), chunk_bytes)) {
+  Impl& m = *impl_;
+  const auto& keys = log_column_keys();
+  const auto& header = m.csv.header();
+  const long hl = m.csv.header_line();
+  std::vector<bool> used(header.size(), false);
+  for (int k = 0; k < k_count; ++k) {
+    const auto it = opts.columns.find(keys[k]);
+    m.name[k] = it != opts.columns.end() ? it->second : keys[k];
+    m.idx[k] = -1;
+    for (std::size_t i = 0; i < header.size(); ++i) {
+      if (header[i] != m.name[k]) continue;
+      if (m.idx[k] >= 0)
+        throw InputError(m.csv.file(), hl, m.csv.header_column(i),
+                         "column '" + m.name[k] + "' appears twice in the header (columns " +
+                             std::to_string(m.idx[k] + 1) + " and " + std::to_string(i + 1) +
+                             ")");
+      m.idx[k] = static_cast<int>(i);
+      used[i] = true;
+    }
+  }
+  const auto has = [&m](int k) { return m.idx[k] >= 0; };
+
+  std::vector<std::string> missing;
+  const auto miss = [&](int k, const std::string& alternative) {
+    std::string s = "missing column '" + m.name[k] + "'";
+    if (m.name[k] != keys[k]) s += " (" + keys[k] + ", from --columns)";
+    // Suggest the closest unused header name.
+    std::size_t best = std::string::npos;
+    std::size_t best_d = 0;
+    const std::string stripped = strip_unit_suffix(m.name[k]);
+    for (std::size_t i = 0; i < header.size(); ++i) {
+      if (used[i] || header[i].empty()) continue;
+      const std::size_t d = std::min(edit_distance(header[i], m.name[k]),
+                                     edit_distance(header[i], stripped));
+      const std::size_t limit = std::max<std::size_t>(2, m.name[k].size() / 3);
+      if (d <= limit && (best == std::string::npos || d < best_d)) {
+        best = i;
+        best_d = d;
+      }
+    }
+    if (best != std::string::npos) s += " (did you mean '" + header[best] + "'?)";
+    if (!alternative.empty()) s += " (" + alternative + ")";
+    missing.push_back(s);
+  };
+
+  for (int k : {k_time, k_mx, k_my, k_mz})
+    if (!has(k)) miss(k, "");
+
+  // Attitude: a complete quaternion wins over Euler angles.
+  const int nq = has(k_qw) + has(k_qx) + has(k_qy) + has(k_qz);
+  if (nq == 4) {
+    summary_.attitude = AttitudeSource::quaternion;
+    if (has(k_pitch) || has(k_roll) || has(k_heading))
+      m.warning(hl, "both a quaternion (qw, qx, qy, qz) and Euler angles are present: using the "
+                    "quaternion (well conditioned at pitch ±90°)");
+  } else if (nq > 0) {
+    for (int k : {k_qw, k_qx, k_qy, k_qz})
+      if (!has(k)) miss(k, "a quaternion needs all of qw, qx, qy, qz");
+  } else if (has(k_pitch) || has(k_roll) || has(k_heading) || opts.require_attitude) {
+    if (!has(k_heading) && !has(k_pitch) && !has(k_roll)) {
+      for (int k : {k_heading, k_pitch, k_roll}) miss(k, "or give qw, qx, qy, qz");
+    } else {
+      for (int k : {k_pitch, k_roll})
+        if (!has(k)) miss(k, "");
+      summary_.attitude = has(k_heading) ? AttitudeSource::euler : AttitudeSource::tilt_only;
+    }
+  }
+
+  // Position and date: a command-line constant overrides a column.
+  const auto constant_or_column = [&](const std::optional<double>& c, int k, const char* flag) {
+    if (c) {
+      if (has(k))
+        m.warning(hl, std::string(flag) + " overrides the log's column '" + m.name[k] + "'");
+      m.idx[k] = -1;
+    } else if (!has(k)) {
+      miss(k, std::string("or give ") + flag);
+    }
+  };
+  constant_or_column(opts.lat_deg, k_lat, "--lat");
+  constant_or_column(opts.lon_deg, k_lon, "--lon");
+  if (opts.alt_m) {
+    if (has(k_alt)) m.warning(hl, "--alt overrides the log's column '" + m.name[k_alt] + "'");
+    m.idx[k_alt] = -1;
+  } else if (!has(k_alt)) {
+    m.warning(hl, "no column '" + m.name[k_alt] +
+                      "' and no --alt: assuming 0 m above the ellipsoid (the field changes by "
+                      "about 0.03% per km)");
+  }
+  if (opts.decimal_year) {
+    if (has(k_year) || has(k_date))
+      m.warning(hl, "--date overrides the log's column '" +
+                        m.name[has(k_year) ? k_year : k_date] + "'");
+    m.idx[k_year] = m.idx[k_date] = -1;
+  } else if (has(k_year)) {
+    m.idx[k_date] = -1;  // decimal_year wins over date
+  } else if (!has(k_date)) {
+    miss(k_year, "or a 'date' column, or give --date");
+  }
+
+  if (!missing.empty()) {
+    std::string msg;
+    for (const auto& s : missing) msg += (msg.empty() ? "" : "; ") + s;
+    throw InputError(m.csv.file(), hl, 0, msg);
+  }
+  m.mag_factor = micro_tesla_per(opts.mag_unit);
+
+  if (!m.csv.next_row())
+    throw InputError(m.csv.file(), hl, 0, "no data rows: the file has only a header");
+  m.pending = true;
+}
+
+LogReader::~LogReader() = default;
+
+const std::string& LogReader::file() const { return impl_->csv.file(); }
+
+bool LogReader::next(LogRecord& r) {
+  Impl& m = *impl_;
+  if (m.pending) {
+    m.pending = false;
+  } else if (!m.csv.next_row()) {
+    return false;
+  }
+  const CsvReader& csv = m.csv;
+  r.line = csv.line();
+
+  r.time_s = m.num(k_time);
+  if (m.have_prev) {
+    if (r.time_s < m.prev_time)
+      m.fail(k_time, "time goes backwards (" + fmt(r.time_s) + " s after " + fmt(m.prev_time) +
+                         " s at line " + std::to_string(m.prev_line) +
+                         "); time_s must not decrease");
+    if (r.time_s == m.prev_time) {
+      ++summary_.duplicate_times;
+      if (m.dup_warnings < max_repeated_warnings) {
+        ++m.dup_warnings;
+        std::string w = "duplicate time " + fmt(r.time_s) + " s (same as line " +
+                        std::to_string(m.prev_line) + "): the row is kept";
+        if (m.dup_warnings == max_repeated_warnings) w += " (further duplicate-time warnings suppressed)";
+        m.warning(r.line, w);
+      }
+    }
+  }
+  m.have_prev = true;
+  m.prev_time = r.time_s;
+  m.prev_line = r.line;
+
+  r.mag_uT = Eigen::Vector3d(m.num(k_mx), m.num(k_my), m.num(k_mz)) * m.mag_factor;
+
+  r.has_heading = true;
+  switch (summary_.attitude) {
+    case AttitudeSource::quaternion: {
+      const Eigen::Quaterniond q(m.num(k_qw), m.num(k_qx), m.num(k_qy), m.num(k_qz));
+      const double n = q.norm();
+      if (std::abs(n - 1.0) > 0.01)
+        m.fail(k_qw, "quaternion (qw, qx, qy, qz) has norm " + fmt(n) +
+                         ", expected 1 within 0.01 (scaled, or not a quaternion?)");
+      if (std::abs(n - 1.0) > 1e-6) ++summary_.normalised_quaternions;
+      r.q_nb = q.normalized();
+      break;
+    }
+    case AttitudeSource::euler:
+    case AttitudeSource::tilt_only: {
+      double heading_deg = 0.0;
+      if (summary_.attitude == AttitudeSource::tilt_only ||
+          csv.field(static_cast<std::size_t>(m.idx[k_heading])).empty()) {
+        r.has_heading = false;
+        if (summary_.attitude == AttitudeSource::euler) ++summary_.rows_without_heading;
+      } else {
+        heading_deg = m.ranged(k_heading, -180.0, 360.0, true, "heading");
+      }
+      const double pitch_deg = m.ranged(k_pitch, -90.0, 90.0, false, "pitch");
+      const double roll_deg = m.ranged(k_roll, -180.0, 180.0, false, "roll");
+      const EulerAngles<double> e{deg_to_rad(heading_deg), deg_to_rad(pitch_deg),
+                                  deg_to_rad(roll_deg)};
+      r.q_nb = quaternion_from_euler(e);
+      break;
+    }
+    case AttitudeSource::none:
+      r.q_nb = Eigen::Quaterniond::Identity();
+      r.has_heading = false;
+      break;
+  }
+
+  if (m.idx[k_lat] >= 0) {
+    const double v = m.num(k_lat);
+    if (v < -90.0 || v > 90.0)
+      m.fail(k_lat, "expected latitude in [-90, 90] degrees, got " + fmt(v));
+    r.lat_deg = v;
+  } else {
+    r.lat_deg = *m.opts.lat_deg;
+  }
+  if (m.idx[k_lon] >= 0) {
+    const double v = m.num(k_lon);
+    if (v < -360.0 || v > 360.0)
+      m.fail(k_lon, "expected longitude in [-360, 360] degrees, got " + fmt(v));
+    r.lon_deg = v;
+  } else {
+    r.lon_deg = *m.opts.lon_deg;
+  }
+  r.alt_m = m.idx[k_alt] >= 0 ? m.num(k_alt) : m.opts.alt_m.value_or(0.0);
+
+  if (m.idx[k_year] >= 0) {
+    r.decimal_year = m.num(k_year);
+  } else if (m.idx[k_date] >= 0) {
+    const std::string_view t = csv.field(static_cast<std::size_t>(m.idx[k_date]));
+    if (t.empty()) m.fail(k_date, "empty field, expected an ISO date YYYY-MM-DD[THH:MM[:SS]]");
+    if (!parse_iso_date(t.data(), t.size(), r.decimal_year))
+      m.fail(k_date, "expected an ISO date YYYY-MM-DD[THH:MM[:SS]], got " + quote_for_message(t));
+  } else {
+    r.decimal_year = *m.opts.decimal_year;
+  }
+
+  if (summary_.records == 0) summary_.first_time_s = r.time_s;
+  summary_.last_time_s = r.time_s;
+  ++summary_.records;
+  return true;
+}
+
+std::string unit_hint(double median_norm_uT, double model_total_uT, MagUnit used) {
+  if (!(median_norm_uT > 0.0) || !(model_total_uT > 0.0) || !std::isfinite(median_norm_uT) ||
+      !std::isfinite(model_total_uT))
+    return std::string();
+  const auto plausible = [](double ratio) { return ratio >= 1.0 / 3.0 && ratio <= 3.0; };
+  const double ratio = median_norm_uT / model_total_uT;
+  if (plausible(ratio)) return std::string();
+  const double raw = median_norm_uT / micro_tesla_per(used);  // in the log's own numbers
+  MagUnit best = used;
+  double best_err = 1e300;
+  for (MagUnit u : {MagUnit::uT, MagUnit::nT, MagUnit::mG, MagUnit::G}) {
+    const double err = std::abs(std::log(raw * micro_tesla_per(u) / model_total_uT));
+    if (err < best_err) {
+      best_err = err;
+      best = u;
+    }
+  }
+  char buf[200];
+  std::snprintf(buf, sizeof buf,
+                "the median magnetometer magnitude is %.1f uT but the model field is %.1f uT "
+                "(%.3gx)",
+                median_norm_uT, model_total_uT, ratio);
+  std::string s = buf;
+  if (best != used && plausible(raw * micro_tesla_per(best) / model_total_uT))
+    return s + ": the log looks like " + to_string(best) + "; use --mag-unit " + to_string(best);
+  return s + ": no unit explains it (--mag-unit is " + to_string(used) +
+         "); check the magnetometer columns and their scale";
+}
+
+}  // namespace magcal::cli

@@ -1,0 +1,96 @@
+#pragma once
+// The sensor-log contract of the magcal CLI (docs/log-format.md): which columns,
+// units, frames and ranges a log has, and the exact errors for bad ones. Reads
+// one record at a time on top of CsvReader, so memory does not grow with the log.
+#include "csv_reader.hpp"
+#include "log_options.hpp"
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <functional>
+#include <memory>
+#include <string>
+
+namespace magcal::cli {
+
+/// One validated row of a log.
+struct LogRecord {
+  long line{0};                                ///< 1-based line in the file
+  double time_s{0};                            ///< sample time (s), non-decreasing
+  Eigen::Vector3d mag_uT{Eigen::Vector3d::Zero()};  ///< raw reading, body frame (µT)
+  /// Reference attitude, body → NED, Hamilton, scalar first, unit norm (frames.hpp).
+  Eigen::Quaterniond q_nb{Eigen::Quaterniond::Identity()};
+  bool has_heading{true};  ///< false: only the tilt of q_nb is a reference
+  double lat_deg{0};       ///< WGS84 latitude (deg), [−90, 90]
+  double lon_deg{0};       ///< longitude (deg), [−360, 360]
+  double alt_m{0};         ///< height above the WGS84 ellipsoid (m)
+  double decimal_year{0};  ///< date (decimal year, date.hpp)
+};
+
+/// Where the attitude of the records comes from.
+enum class AttitudeSource { quaternion, euler, tilt_only, none };
+
+/// Counters over the records read so far.
+struct LogSummary {
+  long records{0};                  ///< records returned by next()
+  long duplicate_times{0};          ///< rows whose time_s equals the previous row's
+  long normalised_quaternions{0};   ///< rows whose |q| was off 1 by more than 1e-6 (≤ 0.01)
+  long rows_without_heading{0};     ///< rows with an empty heading_deg field
+  AttitudeSource attitude{AttitudeSource::none};
+  double first_time_s{0}, last_time_s{0};
+};
+
+/// Receives a warning about `file` at `line` (0: the whole file). The CLI prints
+/// "magcal: warning: FILE:LINE: what".
+using LogWarningHandler =
+    std::function<void(const std::string& file, long line, const std::string& what)>;
+
+/// The header name of a canonical column (after --columns), for messages.
+class LogReader {
+ public:
+  /// Opens a log and checks its header against the contract.
+  /// @throws InputError "file is empty..." / "no header row..." (CsvReader),
+  ///   "missing column 'mag_x' (did you mean 'magX'?)" (all missing columns,
+  ///   "; "-separated, at the header line), "incomplete quaternion: ...",
+  ///   "column 'x' appears twice in the header ...", and
+  ///   "no data rows: the file has only a header" (checked here, at open).
+  LogReader(const std::string& path, const LogOptions& opts,
+            LogWarningHandler on_warning = LogWarningHandler(),
+            std::size_t chunk_bytes = csv_default_chunk_bytes);
+  ~LogReader();
+  LogReader(const LogReader&) = delete;
+  LogReader& operator=(const LogReader&) = delete;
+
+  /// Reads and validates the next record.
+  /// @return false at the end of the log.
+  /// @throws InputError at line:column for a bad field (see docs/log-format.md):
+  ///   non-numeric, NaN/Inf, empty, out-of-range angle or position, a bad date,
+  ///   time going backwards, a quaternion with |q| off 1 by more than 0.01.
+  bool next(LogRecord& out);
+
+  /// Counters so far.
+  const LogSummary& summary() const { return summary_; }
+  /// The file name used in messages.
+  const std::string& file() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  LogSummary summary_;
+};
+
+/// Suggests a --mag-unit when the median magnetometer magnitude does not match
+/// the model field: `median_norm_uT` is the median |mag| read with unit `used`
+/// (already converted to µT), `model_total_uT` the model's total intensity.
+/// @return "" when the ratio is plausible (within 3× either way, since hard iron
+///   can be large); else a sentence naming the unit that explains the data, e.g.
+///   "the median magnetometer magnitude is 48213.0 uT but the model field is
+///   48.2 uT (1000x): the log looks like nT; use --mag-unit nT", or one saying
+///   that no unit explains it.
+std::string unit_hint(double median_norm_uT, double model_total_uT, MagUnit used = MagUnit::uT);
+
+/// Levenshtein distance between a and b, ignoring ASCII case (for suggestions).
+std::size_t edit_distance(const std::string& a, const std::string& b);
+
+}  // namespace magcal::cli

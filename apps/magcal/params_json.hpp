@@ -1,0 +1,99 @@
+#pragma once
+// The calibration parameters file that `magcal calibrate` writes and `heading`,
+// `monitor` and `apply` read (JSON; schema: docs/params.schema.json).
+#include <Eigen/Core>
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace magcal::cli {
+
+/// Version of the params file layout written by this magcal; read_params
+/// accepts files with format_version 1..params_format_version.
+constexpr int params_format_version = 1;
+
+/// The reference (model) field the calibration was computed against.
+struct ReferenceFieldDoc {
+  std::string model;        ///< e.g. "WMM2025"
+  double decimal_year{0};   ///< date used (decimal year)
+  std::string date;         ///< the date as given (ISO), may be empty
+  double lat_deg{0};        ///< WGS84 latitude (deg)
+  double lon_deg{0};        ///< longitude (deg)
+  double alt_m{0};          ///< height above the ellipsoid (m)
+  Eigen::Vector3d field_ned_uT{Eigen::Vector3d::Zero()};  ///< [hN, hE, hD] (µT)
+  double declination_deg{0};
+  double inclination_deg{0};
+  double total_uT{0};
+};
+
+/// How much of the attitude space the log covered.
+struct CoverageDoc {
+  double heading_span_deg{0};
+  double pitch_span_deg{0};
+  double roll_span_deg{0};
+  long samples{0};
+};
+
+/// Standard deviations of the fitted parameters (0 for parameters the fit holds fixed).
+struct UncertaintyDoc {
+  Eigen::Vector3d bias_std_uT{Eigen::Vector3d::Zero()};
+  Eigen::Vector3d scale_std{Eigen::Vector3d::Zero()};      ///< of γ (dimensionless)
+  Eigen::Matrix3d soft_iron_std{Eigen::Matrix3d::Zero()};  ///< element-wise (dimensionless)
+};
+
+/// One quality check's outcome.
+struct CheckDoc {
+  std::string name;     ///< e.g. "residual_rms"
+  double value{0};      ///< measured value (unit in `message`/docs)
+  double limit{0};      ///< threshold it was compared with
+  bool passed{false};
+  std::string code;     ///< stable machine code, e.g. "ok", "insufficient_coverage"
+  std::string message;  ///< human-readable
+};
+
+/// Everything `magcal calibrate` writes. Optional sections are left out of the
+/// file when absent (a hand-made file may hold only fit, bias and soft_iron).
+/// Calibrated reading (µT, body frame) = soft_iron · (raw_uT − bias_uT).
+struct ParamsDoc {
+  int format_version{params_format_version};
+  std::string magcal_version;   ///< of the writer; write_params fills it if empty
+  std::string fit;              ///< FitKind name (calibration.hpp): bias, diagonal, affine, sphere, ellipsoid
+  std::string unit{"uT"};       ///< unit of bias and residuals; always "uT"
+  Eigen::Vector3d bias_uT{Eigen::Vector3d::Zero()};             ///< hard iron b (µT)
+  Eigen::Matrix3d soft_iron{Eigen::Matrix3d::Identity()};       ///< dimensionless, invertible
+  /// Per-axis scale γ = 1/soft_iron(i,i); written for bias and diagonal fits only.
+  std::optional<Eigen::Vector3d> scale;
+  std::optional<ReferenceFieldDoc> reference_field;
+  std::optional<CoverageDoc> coverage;
+  std::optional<Eigen::Vector3d> residual_rms_uT;  ///< per axis (µT)
+  std::optional<UncertaintyDoc> uncertainty;
+  std::optional<double> heading_std_deg;           ///< predicted heading uncertainty (deg, 1σ)
+  bool passed{false};                              ///< all quality checks passed
+  std::vector<CheckDoc> checks;
+  std::string auto_reason;  ///< why --fit auto chose `fit` (empty otherwise)
+};
+
+/// The document as JSON text (2-space indent, trailing newline).
+/// @throws CliError(exit_internal, "refusing to write params: key 'K' is not finite")
+///   if any number is NaN/Inf (a bug upstream: a result must never hold NaN).
+std::string params_to_json(const ParamsDoc& doc);
+
+/// Writes the document atomically (atomic_output.hpp).
+/// @throws CliError(exit_io, "cannot write FILE: reason"), or as params_to_json.
+void write_params(const std::string& path, const ParamsDoc& doc);
+
+/// Parses a params document from text; `file` names it in errors.
+/// @throws InputError(file, line, column, ...) for malformed JSON (nlohmann's
+///   byte offset turned into line:column), and InputError(file, 0, 0, ...) for
+///   a missing or ill-typed key ("key 'soft_iron' must be a 3×3 array of
+///   numbers"), a non-finite number, an unknown fit, a unit other than "uT",
+///   a newer format_version, a singular soft_iron, or a scale that disagrees
+///   with the soft_iron diagonal.
+ParamsDoc params_from_json(const std::string& text, const std::string& file);
+
+/// Reads and validates a params file (at most 16 MiB).
+/// @throws InputError as params_from_json, or if the file cannot be read.
+ParamsDoc read_params(const std::string& path);
+
+}  // namespace magcal::cli
