@@ -180,6 +180,12 @@ ParamsDoc params_from_json(const std::string& text, const std::string& file) {
     if (text.find_first_not_of(" \t\r\n") == std::string::npos)
       throw InputError(file, 0, 0, "file is empty, expected a JSON calibration parameters object");
     throw InputError(file, line, col, "malformed JSON: " + detail);
+  } catch (const json::exception& e) {
+    // e.g. out_of_range.406 "number overflow parsing '1e999'": no position given.
+    std::string detail = e.what();
+    const std::size_t p = detail.find("] ");
+    if (p != std::string::npos) detail = detail.substr(p + 2);
+    throw InputError(file, 0, 0, "malformed JSON: " + detail);
   }
   const Reader r{file};
   if (!j.is_object()) r.fail("expected a JSON object with calibration parameters");

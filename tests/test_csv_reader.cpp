@@ -1,0 +1,183 @@
+#include "csv_reader.hpp"
+#include "io_test_support.hpp"
+
+#include <vector>
+
+using namespace magcal::cli;
+using magcal::test::input_error;
+using magcal::test::write_tmp;
+
+namespace {
+
+/// All rows of a file as strings, read with a given chunk size.
+std::vector<std::vector<std::string>> rows_of(const std::string& path, std::size_t chunk = 64 << 10) {
+  CsvReader csv(path, ',', chunk);
+  std::vector<std::vector<std::string>> out;
+  out.push_back(csv.header());
+  while (csv.next_row()) {
+    std::vector<std::string> r;
+    for (std::size_t i = 0; i < csv.field_count(); ++i) r.emplace_back(csv.field(i));
+    out.push_back(r);
+  }
+  return out;
+}
+
+using Rows = std::vector<std::vector<std::string>>;
+
+}  // namespace
+
+TEST_CASE("csv: header, rows, trimming, LF", "[csv]") {
+  const auto p = write_tmp("csv_basic.csv", "a,b , c\n1, 2,3\n4,5,6\n");
+  CHECK(rows_of(p) == Rows{{"a", "b", "c"}, {"1", "2", "3"}, {"4", "5", "6"}});
+  CsvReader csv(p);
+  CHECK(csv.header_line() == 1);
+  REQUIRE(csv.next_row());
+  CHECK(csv.line() == 2);
+  CHECK(csv.number(1, "b") == 2.0);
+  CHECK(csv.column(0) == 1);
+  CHECK(csv.column(1) == 4);  // "1, 2": the trimmed field starts at character 4
+  CHECK(csv.column(2) == 6);
+}
+
+TEST_CASE("csv: CRLF line ends", "[csv]") {
+  const auto p = write_tmp("csv_crlf.csv", "a,b\r\n1,2\r\n3,4\r\n");
+  CHECK(rows_of(p) == Rows{{"a", "b"}, {"1", "2"}, {"3", "4"}});
+}
+
+TEST_CASE("csv: UTF-8 byte order mark", "[csv]") {
+  const auto p = write_tmp("csv_bom.csv", "\xEF\xBB\xBFtime_s,x\n1,2\n");
+  CHECK(rows_of(p) == Rows{{"time_s", "x"}, {"1", "2"}});
+}
+
+TEST_CASE("csv: comment and blank lines keep the line numbers", "[csv]") {
+  const auto p = write_tmp("csv_comments.csv",
+                           "# exported by a phone\n\na,b\n  # a comment\n1,2\n   \n\t\n3,x\n");
+  CsvReader csv(p);
+  CHECK(csv.header_line() == 3);
+  REQUIRE(csv.next_row());
+  CHECK(csv.line() == 5);
+  REQUIRE(csv.next_row());
+  CHECK(csv.line() == 8);
+  CHECK(input_error([&] { csv.number(1, "b"); }) ==
+        "csv_comments.csv:8:3: column 'b': expected a number, got \"x\"");
+  CHECK_FALSE(csv.next_row());
+  CHECK(csv.rows() == 2);
+}
+
+TEST_CASE("csv: quoted fields with delimiters and doubled quotes", "[csv]") {
+  const auto p = write_tmp("csv_quoted.csv",
+                           "\"time_s\",\"a, b\",c\n\"1.5\",\"say \"\"hi\"\"\", \"\" \n");
+  CHECK(rows_of(p) == Rows{{"time_s", "a, b", "c"}, {"1.5", "say \"hi\"", ""}});
+  CsvReader csv(p);
+  REQUIRE(csv.next_row());
+  CHECK(csv.number(0, "time_s") == 1.5);
+  CHECK(csv.column(1) == 7);
+  CHECK(input_error([&] { csv.number(2, "c"); }) ==
+        "csv_quoted.csv:2:21: column 'c': empty field, expected a number");
+}
+
+TEST_CASE("csv: malformed quotes", "[csv]") {
+  CHECK(input_error([] { rows_of(write_tmp("csv_unterminated.csv", "a,b\n1,\"2\n3,4\n")); }) ==
+        "csv_unterminated.csv:2:3: unterminated quoted field (no closing '\"' on this line)");
+  CHECK(input_error([] { rows_of(write_tmp("csv_afterquote.csv", "a,b\n1,\"2\"x\n")); }) ==
+        "csv_afterquote.csv:2:6: unexpected character 'x' after a closing quote (write a '\"' "
+        "inside a quoted field as \"\")");
+}
+
+TEST_CASE("csv: empty file and header-less file", "[csv]") {
+  CHECK(input_error([] { CsvReader c(write_tmp("csv_empty.csv", "")); }) ==
+        "csv_empty.csv: file is empty, expected a CSV header row");
+  CHECK(input_error([] { CsvReader c(write_tmp("csv_bom_only.csv", "\xEF\xBB\xBF")); }) ==
+        "csv_bom_only.csv: file is empty, expected a CSV header row");
+  CHECK(input_error([] { CsvReader c(write_tmp("csv_only_comments.csv", "# x\n\n#y\n")); }) ==
+        "csv_only_comments.csv: no header row: the file has only comments and blank lines");
+  CHECK(input_error([] { CsvReader c(magcal::test::tmp_dir().string() + "/does_not_exist.csv"); }) ==
+        "does_not_exist.csv: cannot open: No such file or directory");
+  CHECK(input_error([] { CsvReader c(magcal::test::tmp_dir().string()); }).find(
+            "is a directory, expected a CSV file") != std::string::npos);
+}
+
+TEST_CASE("csv: ragged lines", "[csv]") {
+  CHECK(input_error([] { rows_of(write_tmp("csv_long_row.csv", "a,b,c\n1,2,3\n1,2,3,4\n")); }) ==
+        "csv_long_row.csv:3:7: expected 3 fields as in the header, got 4");
+  CHECK(input_error([] { rows_of(write_tmp("csv_short_row.csv", "a,b,c\n1,2\n")); }) ==
+        "csv_short_row.csv:2:4: expected 3 fields as in the header, got 2 (the row ends before "
+        "column 'c')");
+  // A log cut off mid-line (no final line end) says so.
+  CHECK(input_error([] { rows_of(write_tmp("csv_truncated.csv", "a,b,c\n1,2,3\n4,5")); }) ==
+        "csv_truncated.csv:3:4: expected 3 fields as in the header, got 2 (the row ends before "
+        "column 'c'); the file ends in the middle of a line: truncated?");
+  // A complete last line without a line end is fine.
+  CHECK(rows_of(write_tmp("csv_no_final_newline.csv", "a\n1")) == Rows{{"a"}, {"1"}});
+}
+
+TEST_CASE("csv: a line over the 1 MiB limit", "[csv]") {
+  std::string s = "a,b\n1,2\n";
+  s += std::string(csv_max_line_bytes + 10, '7');
+  s += "\n";
+  const auto p = write_tmp("csv_huge_line.csv", s);
+  CHECK(input_error([&] { rows_of(p); }) ==
+        "csv_huge_line.csv:3: line is longer than 1048576 bytes (the limit is 1 MiB): not a CSV "
+        "log, or its line ends are missing");
+  // Exactly at the limit (line end included) is accepted.
+  std::string ok = "a\n" + std::string(csv_max_line_bytes - 1, '1') + "\n";
+  CHECK(rows_of(write_tmp("csv_limit_line.csv", ok)).size() == 2);
+  // No newline at all (e.g. a binary file): stops at the limit, never buffers the file.
+  CHECK(input_error([] { CsvReader c(write_tmp("csv_binary.csv", std::string(3u << 20, '\0'))); }) ==
+        "csv_binary.csv:1: line is longer than 1048576 bytes (the limit is 1 MiB): not a CSV "
+        "log, or its line ends are missing");
+}
+
+TEST_CASE("csv: numbers", "[csv]") {
+  const auto p = write_tmp("csv_numbers.csv",
+                           "v\n1.5\n+2\n-3e-2\nabc\nnan\n-inf\n\n1e999\n0x10\n1,5\n");
+  CsvReader csv(p);
+  REQUIRE(csv.next_row());
+  CHECK(csv.number(0, "v") == 1.5);
+  REQUIRE(csv.next_row());
+  CHECK(csv.number(0, "v") == 2.0);
+  REQUIRE(csv.next_row());
+  CHECK(csv.number(0, "v") == -0.03);
+  REQUIRE(csv.next_row());
+  CHECK(input_error([&] { csv.number(0, "v"); }) ==
+        "csv_numbers.csv:5:1: column 'v': expected a number, got \"abc\"");
+  REQUIRE(csv.next_row());
+  CHECK(input_error([&] { csv.number(0, "v"); }) ==
+        "csv_numbers.csv:6:1: column 'v': expected a finite number, got \"nan\"");
+  REQUIRE(csv.next_row());
+  CHECK(input_error([&] { csv.number(0, "v"); }) ==
+        "csv_numbers.csv:7:1: column 'v': expected a finite number, got \"-inf\"");
+  REQUIRE(csv.next_row());  // the blank line 8 is skipped
+  CHECK(input_error([&] { csv.number(0, "v"); }) ==
+        "csv_numbers.csv:9:1: column 'v': number out of range, got \"1e999\"");
+  REQUIRE(csv.next_row());
+  CHECK(input_error([&] { csv.number(0, "v"); }) ==
+        "csv_numbers.csv:10:1: column 'v': expected a number, got \"0x10\"");
+  // A decimal comma splits the field: the row then has too many fields.
+  CHECK(input_error([&] { csv.next_row(); }) ==
+        "csv_numbers.csv:11:3: expected 1 fields as in the header, got 2");
+}
+
+TEST_CASE("csv: columns count characters, not bytes; control bytes are escaped", "[csv]") {
+  const auto p = write_tmp("csv_utf8.csv", "name,v\n\xC2\xB5T \xE2\x80\x94,x\x01y\n");
+  CsvReader csv(p);
+  REQUIRE(csv.next_row());
+  CHECK(csv.column(1) == 6);
+  CHECK(input_error([&] { csv.number(1, "v"); }) ==
+        "csv_utf8.csv:2:6: column 'v': expected a number, got \"x\\x01y\"");
+}
+
+TEST_CASE("csv: results do not depend on the chunk size", "[csv]") {
+  std::string s = "\xEF\xBB\xBF# c\r\ntime_s,\"q,w\",z\r\n";
+  for (int i = 0; i < 300; ++i)
+    s += std::to_string(i) + ",\"" + std::to_string(i * 7) + "\"\"x\"," + std::to_string(-i) +
+         (i % 3 ? "\r\n" : "\n") + (i % 17 ? "" : "# comment\n\n");
+  const auto p = write_tmp("csv_chunks.csv", s);
+  const Rows ref = rows_of(p);
+  REQUIRE(ref.size() == 301);
+  CHECK(ref[1] == std::vector<std::string>{"0", "0\"x", "0"});
+  for (std::size_t chunk : {16u, 17u, 31u, 64u, 1000u}) {
+    INFO("chunk " << chunk);
+    CHECK(rows_of(p, chunk) == ref);
+  }
+}
