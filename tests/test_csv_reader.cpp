@@ -1,6 +1,7 @@
 #include "csv_reader.hpp"
 #include "io_test_support.hpp"
 
+#include <unistd.h>
 #include <vector>
 
 using namespace magcal::cli;
@@ -180,4 +181,24 @@ TEST_CASE("csv: results do not depend on the chunk size", "[csv]") {
     INFO("chunk " << chunk);
     CHECK(rows_of(p, chunk) == ref);
   }
+}
+
+TEST_CASE("csv: a pipe delivers rows as they arrive (live monitoring)", "[csv]") {
+  int fds[2];
+  REQUIRE(::pipe(fds) == 0);
+  const std::string first = "a,b\n1,2\n";
+  REQUIRE(::write(fds[1], first.data(), first.size()) == static_cast<ssize_t>(first.size()));
+  {
+    CsvReader csv("/dev/fd/" + std::to_string(fds[0]), ',', 64 << 10, "live");
+    REQUIRE(csv.next_row());  // returns without the writer closing the pipe
+    CHECK(csv.number(1, "b") == 2.0);
+    const std::string more = "3,4\n";
+    REQUIRE(::write(fds[1], more.data(), more.size()) == 4);
+    ::close(fds[1]);
+    REQUIRE(csv.next_row());
+    CHECK(csv.field(0) == "3");
+    CHECK_FALSE(csv.next_row());
+    CHECK(csv.file() == "live");
+  }
+  ::close(fds[0]);
 }

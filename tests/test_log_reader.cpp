@@ -257,6 +257,11 @@ TEST_CASE("log: --columns maps other header names", "[log]") {
         "heading_deg, pitch_deg, roll_deg, qw, qx, qy, qz, lat_deg, lon_deg, alt_m, "
         "decimal_year, date)");
   CHECK(parse_column_map("mag_x", m) == "--columns item 'mag_x' is not KEY=NAME (e.g. mag_x=MagX)");
+  LogOptions twice;
+  REQUIRE(parse_column_map("mag_x=MagX,mag_y=MagX", twice.columns) == "");
+  CHECK(input_error([&] { read_all(p, twice); }) ==
+        "log_mapped.csv:1:8: column 'MagX' would be read as both 'mag_x' and 'mag_y': check "
+        "--columns");
   CHECK(parse_column_map("mag_x=a,mag_x=b", m) == "column key 'mag_x' is mapped twice in --columns");
 }
 

@@ -241,3 +241,23 @@ TEST_CASE("params: a failed write leaves the old file", "[params]") {
   CHECK_THROWS_AS(write_params(path, d), CliError);
   CHECK(slurp(path) == "old");
 }
+
+TEST_CASE("params: calibration in and out", "[params]") {
+  magcal::Calibration<double> c;
+  c.fit = magcal::FitKind::diagonal;
+  c.soft_iron = Eigen::Vector3d(0.5, 2.0, 1.25).asDiagonal();
+  c.bias = Eigen::Vector3d(1, -2, 3);
+  ParamsDoc d;
+  set_calibration(d, c);
+  CHECK(d.fit == "diagonal");
+  REQUIRE(d.scale);
+  CHECK(*d.scale == Eigen::Vector3d(2.0, 0.5, 0.8));
+  const ParamsDoc r = params_from_json(params_to_json(d), "cal.json");
+  const magcal::Calibration<double> back = calibration_of(r);
+  CHECK(back.fit == magcal::FitKind::diagonal);
+  CHECK(back.soft_iron == c.soft_iron);
+  CHECK(back.bias == c.bias);
+  c.fit = magcal::FitKind::affine;
+  set_calibration(d, c);
+  CHECK_FALSE(d.scale);
+}

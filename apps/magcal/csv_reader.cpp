@@ -1,6 +1,8 @@
 #include "csv_reader.hpp"
 
 #include <cerrno>
+#include <fcntl.h>
+#include <unistd.h>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -56,8 +58,14 @@ CsvReader::CsvReader(const std::string& path, char delimiter, std::size_t chunk_
   std::error_code ec;
   if (std::filesystem::is_directory(path_, ec))
     throw InputError(name_, 0, 0, "is a directory, expected a CSV file");
-  file_ = std::fopen(path_.c_str(), "rb");
-  if (!file_) throw InputError(name_, 0, 0, std::string("cannot open: ") + std::strerror(errno));
+  if (path_ == "-") {
+    fd_ = STDIN_FILENO;
+    if (name_ == "-") name_ = "<stdin>";
+  } else {
+    fd_ = ::open(path_.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd_ < 0) throw InputError(name_, 0, 0, std::string("cannot open: ") + std::strerror(errno));
+    owns_fd_ = true;
+  }
   buf_.resize(chunk_ + 4);
 
   // A UTF-8 byte order mark (phones' and spreadsheets' exports) is not data.
@@ -84,7 +92,7 @@ CsvReader::CsvReader(const std::string& path, char delimiter, std::size_t chunk_
 }
 
 CsvReader::~CsvReader() {
-  if (file_) std::fclose(file_);
+  if (owns_fd_) ::close(fd_);
 }
 
 bool CsvReader::fill() {
@@ -96,13 +104,15 @@ bool CsvReader::fill() {
     begin_ = 0;
   }
   if (buf_.size() < end_ + chunk_) buf_.resize(end_ + chunk_);
-  const std::size_t n = std::fread(buf_.data() + end_, 1, chunk_, file_);
-  if (n < chunk_) {
-    if (std::ferror(file_))
-      throw InputError(name_, next_line_no_, 0, std::string("read error: ") + std::strerror(errno));
-    eof_ = true;
-  }
-  end_ += n;
+  // read(2), not fread: a pipe (monitor reading a live log) delivers what it
+  // has without waiting for a whole chunk.
+  ssize_t n;
+  do {
+    n = ::read(fd_, buf_.data() + end_, chunk_);
+  } while (n < 0 && errno == EINTR);
+  if (n < 0) throw InputError(name_, next_line_no_, 0, std::string("read error: ") + std::strerror(errno));
+  if (n == 0) eof_ = true;
+  end_ += static_cast<std::size_t>(n);
   return n > 0;
 }
 

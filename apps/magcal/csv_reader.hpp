@@ -21,7 +21,6 @@
 #include "errors.hpp"
 
 #include <cstddef>
-#include <cstdio>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -44,7 +43,7 @@ constexpr std::size_t csv_default_chunk_bytes = std::size_t(64) << 10;
 ///     }
 class CsvReader {
  public:
-  /// Opens `path` and reads its header row.
+  /// Opens `path` ("-": standard input, named "<stdin>") and reads its header row.
   /// @param display_name name used in error messages (default: `path`).
   /// @param chunk_bytes read size; ≥ 16 (small values are for tests).
   /// @throws InputError if the file cannot be opened or read, is a directory, is
@@ -110,7 +109,8 @@ class CsvReader {
 
   std::string path_;
   std::string name_;
-  std::FILE* file_{nullptr};
+  int fd_{-1};
+  bool owns_fd_{false};
   char delim_;
   std::size_t chunk_;
   std::vector<char> buf_;

@@ -111,6 +111,12 @@ LogReader::LogReader(const std::string& path, const LogOptions& opts, LogWarning
     }
   }
   const auto has = [&m](int k) { return m.idx[k] >= 0; };
+  for (int a = 0; a < k_count; ++a)
+    for (int b = a + 1; b < k_count; ++b)
+      if (has(a) && m.idx[a] == m.idx[b])
+        throw InputError(m.csv.file(), hl, m.csv.header_column(static_cast<std::size_t>(m.idx[a])),
+                         "column '" + m.name[a] + "' would be read as both '" + keys[a] +
+                             "' and '" + keys[b] + "': check --columns");
 
   std::vector<std::string> missing;
   const auto miss = [&](int k, const std::string& alternative) {
@@ -306,6 +312,14 @@ bool LogReader::next(LogRecord& r) {
   summary_.last_time_s = r.time_s;
   ++summary_.records;
   return true;
+}
+
+LogWarningHandler stderr_warnings() {
+  return [](const std::string& file, long line, const std::string& what) {
+    std::string loc = file;
+    if (line > 0) loc += ":" + std::to_string(line);
+    std::fprintf(stderr, "magcal: warning: %s: %s\n", loc.c_str(), what.c_str());
+  };
 }
 
 std::string unit_hint(double median_norm_uT, double model_total_uT, MagUnit used) {

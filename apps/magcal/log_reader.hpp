@@ -46,14 +46,18 @@ struct LogSummary {
 using LogWarningHandler =
     std::function<void(const std::string& file, long line, const std::string& what)>;
 
-/// The header name of a canonical column (after --columns), for messages.
+/// A handler printing "magcal: warning: FILE:LINE: what" to stderr (the CLI's form).
+LogWarningHandler stderr_warnings();
+
+/// Reads a log (docs/log-format.md) one validated record at a time.
 class LogReader {
  public:
   /// Opens a log and checks its header against the contract.
   /// @throws InputError "file is empty..." / "no header row..." (CsvReader),
   ///   "missing column 'mag_x' (did you mean 'magX'?)" (all missing columns,
   ///   "; "-separated, at the header line), "incomplete quaternion: ...",
-  ///   "column 'x' appears twice in the header ...", and
+  ///   "column 'x' appears twice in the header ...", "column 'M' would be read as
+///   both 'mag_x' and 'mag_y': check --columns", and
   ///   "no data rows: the file has only a header" (checked here, at open).
   LogReader(const std::string& path, const LogOptions& opts,
             LogWarningHandler on_warning = LogWarningHandler(),

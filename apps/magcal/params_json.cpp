@@ -2,7 +2,6 @@
 
 #include "atomic_output.hpp"
 #include "errors.hpp"
-#include "magcal/calibration.hpp"
 
 #include <Eigen/SVD>
 #include <nlohmann/json.hpp>
@@ -94,6 +93,22 @@ struct Reader {
 };
 
 }  // namespace
+
+Calibration<double> calibration_of(const ParamsDoc& doc) {
+  Calibration<double> c;
+  if (!parse_fit_kind(doc.fit.c_str(), c.fit)) c.fit = FitKind::affine;
+  c.soft_iron = doc.soft_iron;
+  c.bias = doc.bias_uT;
+  return c;
+}
+
+void set_calibration(ParamsDoc& doc, const Calibration<double>& cal) {
+  doc.fit = to_string(cal.fit);
+  doc.bias_uT = cal.bias;
+  doc.soft_iron = cal.soft_iron;
+  if (cal.fit == FitKind::bias || cal.fit == FitKind::diagonal) doc.scale = cal.scale();
+  else doc.scale.reset();
+}
 
 std::string params_to_json(const ParamsDoc& d) {
   ojson j;

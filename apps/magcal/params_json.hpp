@@ -1,6 +1,8 @@
 #pragma once
 // The calibration parameters file that `magcal calibrate` writes and `heading`,
 // `monitor` and `apply` read (JSON; schema: docs/params.schema.json).
+#include "magcal/calibration.hpp"
+
 #include <Eigen/Core>
 
 #include <optional>
@@ -73,6 +75,15 @@ struct ParamsDoc {
   std::vector<CheckDoc> checks;
   std::string auto_reason;  ///< why --fit auto chose `fit` (empty otherwise)
 };
+
+/// The calibration held by a (validated) document: fit, soft_iron, bias_uT.
+/// Precondition: doc.fit is a valid FitKind name (read_params guarantees it);
+/// an unknown name gives FitKind::affine, the most general model.
+Calibration<double> calibration_of(const ParamsDoc& doc);
+
+/// Stores a calibration into a document: fit, bias_uT, soft_iron, and scale
+/// (1/diagonal) for bias and diagonal fits, none otherwise.
+void set_calibration(ParamsDoc& doc, const Calibration<double>& cal);
 
 /// The document as JSON text (2-space indent, trailing newline).
 /// @throws CliError(exit_internal, "refusing to write params: key 'K' is not finite")
