@@ -14,6 +14,14 @@
 
 using namespace magcal::cli;
 
+// CPU seconds of this process (user + system): robust on a shared, loaded machine.
+static double cpu_s() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 static long peak_rss_kib() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
@@ -47,28 +55,33 @@ int main(int argc, char** argv) {
   const double size_mb = static_cast<double>(std::ftell(f)) / 1e6;
   std::fclose(f);
 
-  std::printf("| reader | file MB | rows | s | MB/s | peak RSS MiB |\n|---|---|---|---|---|---|\n");
+  std::printf("| reader | file MB | rows | wall s | CPU s | MB/s (CPU) | peak RSS MiB |\n"
+              "|---|---|---|---|---|---|---|\n");
   {
     const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = cpu_s();
     CsvReader csv(path);
     double sum = 0;
     const std::size_t n = csv.header().size();
     while (csv.next_row())
       for (std::size_t i = 0; i < n; ++i) sum += csv.number(i, "x");
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("| CsvReader (split + from_chars every field) | %.0f | %ld | %.2f | %.0f | %.1f |\n",
-                size_mb, csv.rows(), s, size_mb / s, peak_rss_kib() / 1024.0);
+    const double c = cpu_s() - c0;
+    std::printf("| CsvReader (split + number() on every field) | %.0f | %ld | %.2f | %.2f | %.0f | %.1f |\n",
+                size_mb, csv.rows(), s, c, size_mb / c, peak_rss_kib() / 1024.0);
     if (sum == 0.123) std::puts("");
   }
   {
     const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = cpu_s();
     LogReader log(path, LogOptions());
     LogRecord r;
     double sum = 0;
     while (log.next(r)) sum += r.mag_uT.x() + r.q_nb.w();
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("| LogReader (validated records, Euler to quaternion) | %.0f | %ld | %.2f | %.0f | %.1f |\n",
-                size_mb, log.summary().records, s, size_mb / s, peak_rss_kib() / 1024.0);
+    const double c = cpu_s() - c0;
+    std::printf("| LogReader (validated records, Euler to quaternion) | %.0f | %ld | %.2f | %.2f | %.0f | %.1f |\n",
+                size_mb, log.summary().records, s, c, size_mb / c, peak_rss_kib() / 1024.0);
     if (sum == 0.123) std::puts("");
   }
   std::remove(path.c_str());

@@ -1,6 +1,9 @@
 #include "csv_reader.hpp"
 #include "io_test_support.hpp"
 
+#include <charconv>
+#include <cstdint>
+#include <cstring>
 #include <unistd.h>
 #include <vector>
 
@@ -201,4 +204,40 @@ TEST_CASE("csv: a pipe delivers rows as they arrive (live monitoring)", "[csv]")
     CHECK(csv.file() == "live");
   }
   ::close(fds[0]);
+}
+
+TEST_CASE("csv: the decimal fast path equals std::from_chars", "[csv]") {
+  std::uint64_t state = 12345;
+  const auto next = [&state] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return state >> 11;
+  };
+  for (int i = 0; i < 200000; ++i) {
+    std::string t = (next() % 2) ? "-" : "";
+    const int int_digits = static_cast<int>(next() % 8);
+    const int frac_digits = static_cast<int>(next() % 9);
+    for (int k = 0; k < int_digits; ++k) t += static_cast<char>('0' + next() % 10);
+    if (frac_digits > 0 || int_digits == 0) t += '.';
+    for (int k = 0; k < frac_digits; ++k) t += static_cast<char>('0' + next() % 10);
+    double fast = 0, ref = 0;
+    const auto r = std::from_chars(t.data(), t.data() + t.size(), ref);
+    const bool ok = fast_decimal(t.data(), t.data() + t.size(), fast);
+    if (r.ec != std::errc() || r.ptr != t.data() + t.size()) {
+      INFO(t);
+      CHECK_FALSE(ok);
+      continue;
+    }
+    if (ok && fast != ref) {
+      INFO(t);
+      CHECK(fast == ref);
+    }
+  }
+  double v = 7;
+  for (const char* bad : {"", "-", ".", "-.", "1e3", "1.2.3", "0x1", "1234567890123456", "+1"}) {
+    INFO(bad);
+    CHECK_FALSE(fast_decimal(bad, bad + std::strlen(bad), v));
+  }
+  CHECK(v == 7);
+  CHECK(fast_decimal("-0.5", "-0.5" + 4, v));
+  CHECK(v == -0.5);
 }

@@ -4,6 +4,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 #include <charconv>
+#include <cstdint>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -23,6 +24,44 @@ std::string_view trim(std::string_view s) {
 }
 
 }  // namespace
+
+bool fast_decimal(const char* b, const char* e, double& out) {
+  // Clinger's fast path: with at most 15 significant digits the mantissa is an
+  // exact double, 10^k (k ≤ 22) is exact, so one division is correctly rounded
+  // and the result equals std::from_chars'. Anything else goes to from_chars.
+  static constexpr double pow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                     1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+                                     1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+  const char* p = b;
+  const bool neg = p != e && *p == '-';
+  if (neg) ++p;
+  std::uint64_t m = 0;
+  int digits = 0, frac = 0;
+  const char* int_start = p;
+  while (p != e && static_cast<unsigned>(*p - '0') < 10u) {
+    m = m * 10 + static_cast<unsigned>(*p - '0');
+    ++p;
+    ++digits;
+  }
+  const bool have_int = p != int_start;
+  if (p != e && *p == '.') {
+    ++p;
+    const char* f0 = p;
+    while (p != e && static_cast<unsigned>(*p - '0') < 10u) {
+      m = m * 10 + static_cast<unsigned>(*p - '0');
+      ++p;
+      ++digits;
+    }
+    frac = static_cast<int>(p - f0);
+    if (!have_int && frac == 0) return false;
+  } else if (!have_int) {
+    return false;
+  }
+  if (p != e || digits > 15 || frac > 22) return false;
+  const double v = static_cast<double>(m) / pow10[frac];
+  out = neg ? -v : v;
+  return true;
+}
 
 std::string quote_for_message(std::string_view text) {
   constexpr std::size_t max_chars = 40;
@@ -168,20 +207,26 @@ void CsvReader::split(std::string_view line) {
   fields_.clear();
   const char* base = line.data();
   const std::size_t n = line.size();
-  if (!std::memchr(base, '"', n)) {
-    // Fast path: no quotes on the line.
-    std::size_t pos = 0;
-    for (;;) {
-      const void* d = std::memchr(base + pos, delim_, n - pos);
-      const std::size_t stop = d ? static_cast<std::size_t>(static_cast<const char*>(d) - base) : n;
-      std::size_t b = pos, e = stop;
+  // Fast path: one pass over the line splitting at the delimiter; a quote sends
+  // the line to the general path below.
+  {
+    std::size_t start = 0;
+    bool quoted = false;
+    for (std::size_t i = 0; i <= n; ++i) {
+      const char c = i < n ? base[i] : delim_;
+      if (c == '"') {
+        quoted = true;
+        break;
+      }
+      if (c != delim_) continue;
+      std::size_t b = start, e = i;
       while (b < e && is_blank(base[b])) ++b;
       while (e > b && is_blank(base[e - 1])) --e;
       fields_.push_back(Field{std::string_view(base + b, e - b), b});
-      if (!d) break;
-      pos = stop + 1;
+      start = i + 1;
     }
-    return;
+    if (!quoted) return;
+    fields_.clear();
   }
   // Quoted fields are unescaped into unquoted_, sized once so views stay valid.
   if (unquoted_.size() < n) unquoted_.resize(n);
@@ -269,6 +314,7 @@ double CsvReader::number(std::size_t i, std::string_view name) const {
   const char* e = b + t.size();
   if (*b == '+' && e - b > 1 && b[1] != '-' && b[1] != '+') ++b;
   double v = 0.0;
+  if (fast_decimal(b, e, v)) return v;
   const auto r = std::from_chars(b, e, v, std::chars_format::general);
   if (r.ec == std::errc::result_out_of_range)
     fail(i, "column '" + std::string(name) + "': number out of range, got " + quote_for_message(t));

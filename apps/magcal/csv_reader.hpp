@@ -128,6 +128,11 @@ class CsvReader {
   long header_line_{0};
 };
 
+/// Parses a plain decimal [-]digits[.digits] with at most 15 significant digits
+/// exactly as std::from_chars would (correctly rounded), faster. Returns false
+/// (out untouched) for anything else, which the caller hands to from_chars.
+bool fast_decimal(const char* begin, const char* end, double& out);
+
 /// A field's text for an error message: at most 40 characters, control bytes
 /// escaped (\xNN), in double quotes.
 std::string quote_for_message(std::string_view text);
