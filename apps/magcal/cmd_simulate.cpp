@@ -1,6 +1,6 @@
 #include "cmd_simulate.hpp"
 
-#include "atomic_file.hpp"
+#include "atomic_output.hpp"
 #include "errors.hpp"
 
 #include <magcal/date.hpp>

@@ -1,6 +1,6 @@
 #include "model_convert.hpp"
 
-#include "atomic_file.hpp"
+#include "atomic_output.hpp"
 #include "errors.hpp"
 
 #include <algorithm>
