@@ -324,6 +324,10 @@ template <class Scalar> struct HuberOptions {
   Scalar k{Scalar(1.345)};      ///< threshold in robust σ (1.345: 95 % efficiency)
   int max_iterations{20};
   Scalar tolerance{Scalar(1e-6)};  ///< stop when max weight change < tolerance
+  /// Hard cut-off (robust σ): residuals beyond it get weight 0 ("skipped Huber").
+  /// Plain Huber keeps a bounded but non-zero pull k·σ per outlier, which for many
+  /// same-signed gross outliers (10 % at 40σ) still biases the fit; ≤ 0 disables.
+  Scalar reject{Scalar(5)};
 };
 
 /// What the robust re-weighting did.
@@ -335,13 +339,14 @@ struct RobustInfo {
 };
 
 /// Huber weights from per-sample standardised residuals e_i ≥ 0 (in units of σ):
-/// w_i = 1 if e_i ≤ k, else k / e_i. Returns the number of down-weighted samples.
+/// w_i = 1 if e_i ≤ k, 0 if reject > 0 and e_i > reject, else k / e_i.
+/// Returns the number of down-weighted (incl. rejected) samples.
 template <class Scalar>
-long huber_weights(const std::vector<Scalar>& e, Scalar k, std::vector<Scalar>& w) {
+long huber_weights(const std::vector<Scalar>& e, Scalar k, std::vector<Scalar>& w, Scalar reject = Scalar(0)) {
   w.resize(e.size());
   long down = 0;
   for (std::size_t i = 0; i < e.size(); ++i) {
-    w[i] = (e[i] <= k) ? Scalar(1) : k / e[i];
+    w[i] = (e[i] <= k) ? Scalar(1) : (reject > 0 && e[i] > reject) ? Scalar(0) : k / e[i];
     if (w[i] < Scalar(1)) ++down;
   }
   return down;
@@ -386,7 +391,7 @@ LsqSolution<Scalar, P, K> solve_least_squares_huber(
   std::vector<Scalar> wv;
   for (int it = 0; it < opt.max_iterations && s.ok(); ++it) {
     const Eigen::Matrix<Scalar, Eigen::Dynamic, K> res = Y - A * s.x;
-    info.downweighted = huber_weights(standardized_residuals<Scalar, K>(res), opt.k, wv);
+    info.downweighted = huber_weights(standardized_residuals<Scalar, K>(res), opt.k, wv, opt.reject);
     Scalar change = 0;
     for (Eigen::Index i = 0; i < n; ++i) {
       change = std::max(change, std::abs(wv[static_cast<std::size_t>(i)] - w(i)));

@@ -7,3 +7,6 @@
 #include "magcal/sample.hpp"
 #include "magcal/calibration.hpp"
 #include "magcal/date.hpp"
+#include "magcal/lsq_solver.hpp"
+#include "magcal/coverage.hpp"
+#include "magcal/calibration_fit.hpp"

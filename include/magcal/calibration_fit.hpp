@@ -1,0 +1,719 @@
+#pragma once
+/// @file calibration_fit.hpp
+/// @brief Fitting a Calibration (calibrated = soft_iron·(raw − bias)) from samples:
+/// reference-aided models (bias, diagonal = the paper, affine) against the model
+/// field rotated into the body frame, h = R_l^b·h_ned = Sample::field_body(), and
+/// reference-free baselines (sphere, ellipsoid); automatic model choice from the
+/// parameter covariance; streaming (CalibrationAccumulator, O(1) memory, no
+/// allocation per sample) and batch (fit_calibration, optional Huber IRLS).
+///
+/// Models (h' raw reading, h reference, both body frame, µT):
+///   - bias:     h_i = h'_i − b_i                         (3 unknowns)
+///   - diagonal: h_i = A_i h'_i − B_i, per axis i          (3 × 2 unknowns; A = 1/γ, B = b/γ,
+///               paper eqs. 7–9 with z given its own pair); soft_iron = diag(A), bias = B/A
+///   - affine:   h = M h' − c, one N×4 design [h'ᵀ −1], 3 RHS (12 unknowns);
+///               soft_iron = M, bias = M⁻¹c
+///   - sphere:   |h' − b|² = r², linear in (b, r² − |b|²); soft_iron = (|F|/r) I
+///   - ellipsoid: algebraic quadric uᵀQu + 2gᵀu = 1; bias = centre, soft_iron =
+///               |F|·sqrtm(Q/s) (s = 1 + cᵀQc), Q/s must be positive definite.
+/// |F| is the mean model total field of the samples.
+///
+/// Numerics: all models are fitted in normalised coordinates u = (h' − o)/s0,
+/// v = h/s0 with o = h'_0 − h_0 (first sample: a hard-iron guess, so the quadric
+/// does not pass through the origin) and s0 = |h_ned,0|; results are mapped back.
+/// Batch and streaming use the same o, s0 and the same solver finish, so they agree.
+///
+/// Automatic choice (FitOptions::kind empty): for each reference-aided candidate
+/// m the expected squared heading error over the evaluation attitudes
+/// (coverage.hpp) is estimated as
+///     score_m = mean_j var_m,j + max(0, mean_j Δ_m,j² − mean_j (var_ref,j − var_m,j))
+/// where var is the covariance-propagated heading variance, Δ the heading
+/// difference to the richest well-determined fit (ref, normally affine) and
+/// var_ref − var_m the variance of that difference when m is correct (for nested
+/// least-squares models the restricted fit is efficient, so Cov(ψ_m, ψ_ref) ≈ Var ψ_m,
+/// Hausman). The estimated model-error bias² is thus Δ² minus its noise, clipped
+/// at 0, and counted only when significant (Δ² > 3·(var_ref − var_m), about the 95 %
+/// point of a Hausman-type test with ~2 effective degrees of freedom): a poorly
+/// determined richer fit can hide a bias but must not invent one. Each candidate is
+/// compared with every richer well-fitted model and the largest bias estimate is
+/// kept. The smallest score wins; auto_reason lists the scores.
+
+#include "magcal/calibration.hpp"
+#include "magcal/coverage.hpp"
+#include "magcal/heading.hpp"
+#include "magcal/lsq_solver.hpp"
+#include "magcal/sample.hpp"
+#include "magcal/status.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+
+#include <cstdio>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace magcal {
+
+/// Options of a calibration fit.
+template <class Scalar> struct FitOptions {
+  /// Model to fit; empty = automatic choice among affine, diagonal, bias.
+  std::optional<FitKind> kind{};
+  /// Angle/sample thresholds (used unless coverage_by_uncertainty).
+  CoverageThresholds<Scalar> coverage{};
+  /// false: coverage is reported but never fails the fit.
+  bool enforce_coverage{true};
+  /// true: "enough data" = predicted heading σ ≤ max_predicted_heading_sigma_deg
+  /// (and min_samples) instead of the angle thresholds.
+  bool coverage_by_uncertainty{false};
+  Scalar max_predicted_heading_sigma_deg{Scalar(0.5)};
+  /// Huber IRLS on the batch path (fit_calibration); ignored by the accumulator.
+  bool robust{false};
+  HuberOptions<Scalar> huber{};
+  EvaluationAttitudes<Scalar> evaluation{};
+  Scalar rank_tolerance{default_rank_tolerance<Scalar>()};
+  /// Errors-in-variables correction of the affine and diagonal fits: the raw
+  /// reading h' is a regressor with noise σ_n, which biases plain least squares
+  /// towards smaller gains by σ_n²/spread² (large under small swing). The normal
+  /// equations are corrected, (AᵀWA − W·diag(σ_n², 0))x = AᵀWy, when the result
+  /// stays positive definite.
+  bool errors_in_variables{true};
+  /// Magnetometer white-noise σ_n per axis (µT); < 0: estimated from second
+  /// differences of consecutive raw readings (var(Δ²h') = 6σ_n², valid when the
+  /// sample rate is high compared with the motion).
+  Scalar mag_noise_uT{-1};
+};
+
+/// One candidate considered by the automatic choice.
+template <class Scalar> struct FitCandidate {
+  FitKind kind{FitKind::affine};
+  Status status{Status::invalid_input};
+  Scalar variance_deg2{0};     ///< mean predicted heading variance (deg²)
+  Scalar model_bias2_deg2{0};  ///< estimated model-error bias² (deg²)
+  Scalar score_deg2{0};        ///< expected squared heading error = variance + bias²
+};
+
+/// Result of a calibration fit.
+template <class Scalar> struct FitResult {
+  Status status{Status::invalid_input};
+  std::string reason;       ///< why not ok (empty when ok)
+  FitKind kind{FitKind::diagonal};
+  std::string auto_reason;  ///< why auto chose `kind` (empty when the kind was given)
+  /// The fitted calibration. Always finite; identity when no fit was possible.
+  /// Filled also when only coverage failed, but then status is not ok.
+  Calibration<Scalar> calibration{Calibration<Scalar>::identity()};
+  Vector3<Scalar> residual_rms_uT{Vector3<Scalar>::Zero()};  ///< per body axis (sphere/ellipsoid: radial, all 3 equal)
+  /// Covariance of θ = (soft_iron row-major, bias µT); zero for sphere/ellipsoid.
+  CalibrationCovariance<Scalar> covariance{CalibrationCovariance<Scalar>::Zero()};
+  Eigen::Matrix<Scalar, 12, 1> stddev{Eigen::Matrix<Scalar, 12, 1>::Zero()};  ///< sqrt(diag(covariance))
+  bool has_covariance{false};
+  int rank{0};          ///< numerical rank (sum over sub-problems)
+  int unknowns{0};      ///< number of unknowns of the model
+  Scalar condition{0};  ///< worst condition number of the (equilibrated) sub-problems
+  long n_samples{0};    ///< samples used (reference-aided: with reference heading)
+  /// Predicted RMS heading error (deg, 1σ) at the evaluation attitudes; 0 if !has_covariance.
+  Scalar predicted_heading_sigma_deg{0};
+  CoverageReport<Scalar> coverage{};
+  RobustInfo robust{};
+  std::vector<FitCandidate<Scalar>> candidates;  ///< auto only
+  /// Raw-noise σ (µT) used for the errors-in-variables correction (0: none).
+  Scalar mag_noise_uT{0};
+  bool ok() const { return status == Status::ok; }
+};
+
+namespace detail {
+
+/// One solved model, before the choice.
+template <class Scalar> struct ModelFit {
+  Status status{Status::invalid_input};
+  std::string reason;
+  Calibration<Scalar> cal{Calibration<Scalar>::identity()};
+  CalibrationCovariance<Scalar> cov{CalibrationCovariance<Scalar>::Zero()};
+  bool has_cov{false};
+  Vector3<Scalar> rms{Vector3<Scalar>::Zero()};
+  int rank{0}, unknowns{0};
+  Scalar condition{0};
+  long n{0};
+};
+
+template <class Scalar> bool finite_cal(const Calibration<Scalar>& c) {
+  return all_finite(c.soft_iron) && all_finite(c.bias);
+}
+
+inline std::string fmt(double v, const char* f = "%.3g") {
+  char b[48];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+}  // namespace detail
+
+/// Streaming calibration: feed samples one at a time; every model's incremental
+/// QR is updated at once, plus coverage. O(1) memory, no allocation in add().
+template <class Scalar> class CalibrationAccumulator {
+ public:
+  /// Adds one sample with weight w (default 1). Samples with non-finite values,
+  /// a zero quaternion, or w ≤ 0 are ignored (counted in rejected()). Samples
+  /// without a reference heading feed only sphere/ellipsoid and tilt coverage.
+  void add(const Sample<Scalar>& s, Scalar weight = Scalar(1)) {
+    const Scalar qn = s.q_nb.norm();
+    if (!(weight > 0) || !detail::all_finite(s.mag_raw) || !detail::all_finite(s.field_ned) ||
+        !detail::all_finite(s.q_nb.coeffs()) || !(qn > Scalar(1e-6)) || !std::isfinite(weight)) {
+      ++rejected_;
+      return;
+    }
+    const Vector3<Scalar> h = s.field_body();
+    if (n_ == 0 && !fixed_norm_) {
+      o_ = s.mag_raw - h;
+      const Scalar f = s.field_ned.norm();
+      s0_ = f > 0 ? f : std::max(s.mag_raw.norm(), Scalar(1));
+    }
+    ++n_;
+    // Second differences of consecutive raw readings (noise estimate).
+    const bool ref = s.has_reference_heading;
+    if (n_prev_ >= 2) {
+      const Vector3<Scalar> d2 = s.mag_raw - 2 * prev1_ + prev2_;
+      d2sum_ += weight * d2.cwiseAbs2();
+      d2w_ += weight;
+      if (ref && prev_ref1_ && prev_ref2_) {
+        const Vector3<Scalar> e2 = h - 2 * prevh1_ + prevh2_;
+        spp_ += weight * d2 * d2.transpose();
+        sph_ += weight * d2 * e2.transpose();
+        shh_ += weight * e2 * e2.transpose();
+        sw_ += weight;
+      }
+    }
+    prev2_ = prev1_;
+    prev1_ = s.mag_raw;
+    prevh2_ = prevh1_;
+    prevh1_ = h;
+    prev_ref2_ = prev_ref1_;
+    prev_ref1_ = ref;
+    n_prev_ = std::min(n_prev_ + 1, 2);
+    coverage_.add(s.q_nb, s.has_reference_heading);
+    fsum_ += weight * s.field_ned;
+    fnorm_sum_ += weight * s.field_ned.norm();
+    wsum_ += weight;
+    const Vector3<Scalar> u = (s.mag_raw - o_) / s0_;
+    // Reference-free models.
+    sphere_.add_row(Eigen::Matrix<Scalar, 4, 1>(2 * u.x(), 2 * u.y(), 2 * u.z(), Scalar(1)),
+                    Eigen::Matrix<Scalar, 1, 1>(u.squaredNorm()), weight);
+    Eigen::Matrix<Scalar, 9, 1> q;
+    q << u.x() * u.x(), u.y() * u.y(), u.z() * u.z(), 2 * u.x() * u.y(), 2 * u.x() * u.z(),
+        2 * u.y() * u.z(), 2 * u.x(), 2 * u.y(), 2 * u.z();
+    ellipsoid_.add_row(q, Eigen::Matrix<Scalar, 1, 1>(Scalar(1)), weight);
+    if (!s.has_reference_heading) return;
+    ++n_ref_;
+    const Vector3<Scalar> v = h / s0_;
+    affine_.add_row(Eigen::Matrix<Scalar, 4, 1>(u.x(), u.y(), u.z(), Scalar(-1)), v, weight);
+    for (int i = 0; i < 3; ++i)
+      diagonal_[i].add_row(Eigen::Matrix<Scalar, 2, 1>(u(i), Scalar(-1)), Eigen::Matrix<Scalar, 1, 1>(v(i)), weight);
+    bias_.add_row(Eigen::Matrix<Scalar, 1, 1>(Scalar(1)), u - v, weight);
+  }
+
+  /// Solves with options `opt` (opt.robust is ignored here; see fit_calibration).
+  FitResult<Scalar> solve(const FitOptions<Scalar>& opt = FitOptions<Scalar>()) const;
+
+  /// Solves one model (no choice, no coverage decision). eiv_noise_uT > 0 applies
+  /// the errors-in-variables correction with that raw-noise σ (affine, diagonal).
+  detail::ModelFit<Scalar> solve_model(FitKind k, Scalar rank_tolerance = default_rank_tolerance<Scalar>(),
+                                       Scalar eiv_noise_uT = Scalar(0)) const;
+
+  /// Raw-noise σ per axis (µT) from second differences of consecutive samples
+  /// (0 if < 3 samples): the smaller of var(Δ²h')/6 (contains the motion) and
+  /// var(Δ²h' − T Δ²h)/6 with T = soft_iron⁻¹ of `cal` (motion removed, contains
+  /// the reference noise); both are upper bounds of σ_n².
+  Vector3<Scalar> estimated_mag_noise_uT(const Calibration<Scalar>* cal = nullptr) const {
+    if (!(d2w_ > 0)) return Vector3<Scalar>::Zero();
+    Vector3<Scalar> v = d2sum_ / (Scalar(6) * d2w_);
+    if (cal && sw_ > 0) {
+      const Matrix3<Scalar> T = cal->soft_iron.inverse();
+      if (detail::all_finite(T)) {
+        const Matrix3<Scalar> E = spp_ - T * sph_.transpose() - sph_ * T.transpose() + T * shh_ * T.transpose();
+        for (int i = 0; i < 3; ++i) v(i) = std::min(v(i), std::max(Scalar(0), E(i, i) / (Scalar(6) * sw_)));
+      }
+    }
+    return v.cwiseSqrt();
+  }
+
+  long samples() const { return n_; }                 ///< accepted samples
+  long reference_samples() const { return n_ref_; }   ///< with reference heading
+  long rejected() const { return rejected_; }
+  const CoverageAccumulator<Scalar>& coverage() const { return coverage_; }
+  /// Weighted mean model field (NED, µT).
+  Vector3<Scalar> mean_field_ned() const { return wsum_ > 0 ? Vector3<Scalar>(fsum_ / wsum_) : Vector3<Scalar>::Zero(); }
+  /// Weighted mean model total intensity |F| (µT).
+  Scalar mean_field_norm() const { return wsum_ > 0 ? fnorm_sum_ / wsum_ : Scalar(0); }
+  /// Normalisation offset o (µT) and scale s0 (µT) fixed by the first sample.
+  const Vector3<Scalar>& offset() const { return o_; }
+  Scalar scale() const { return s0_; }
+  /// Use the normalisation of another accumulator (needed for identical batch re-fits).
+  /// Precondition: called before the first add().
+  void set_normalization(const Vector3<Scalar>& o, Scalar s0) { o_ = o; s0_ = s0; fixed_norm_ = true; }
+
+ private:
+  detail::ModelFit<Scalar> from_affine_form(FitKind k, const Matrix3<Scalar>& M, const Vector3<Scalar>& c,
+                                            const Eigen::Matrix<Scalar, 12, 12>& cov_phi) const;
+
+  IncrementalQR<Scalar, 4, 3> affine_;
+  IncrementalQR<Scalar, 2, 1> diagonal_[3];
+  IncrementalQR<Scalar, 1, 3> bias_;
+  IncrementalQR<Scalar, 4, 1> sphere_;
+  IncrementalQR<Scalar, 9, 1> ellipsoid_;
+  CoverageAccumulator<Scalar> coverage_;
+  Vector3<Scalar> o_{Vector3<Scalar>::Zero()};
+  Scalar s0_{1};
+  Vector3<Scalar> fsum_{Vector3<Scalar>::Zero()};
+  Scalar fnorm_sum_{0}, wsum_{0};
+  long n_{0}, n_ref_{0}, rejected_{0};
+  bool fixed_norm_{false};
+  Vector3<Scalar> prev1_{Vector3<Scalar>::Zero()}, prev2_{Vector3<Scalar>::Zero()};
+  Vector3<Scalar> d2sum_{Vector3<Scalar>::Zero()};
+  Scalar d2w_{0};
+  Vector3<Scalar> prevh1_{Vector3<Scalar>::Zero()}, prevh2_{Vector3<Scalar>::Zero()};
+  bool prev_ref1_{false}, prev_ref2_{false};
+  Matrix3<Scalar> spp_{Matrix3<Scalar>::Zero()}, sph_{Matrix3<Scalar>::Zero()}, shh_{Matrix3<Scalar>::Zero()};
+  Scalar sw_{0};
+  int n_prev_{0};
+};
+
+// Maps a fit in the normalised affine form v = M u − c̃ (ϕ = (vec M row-major, c̃),
+// covariance cov_phi) to θ = (soft_iron, bias): bias = o + s0 M⁻¹ c̃,
+// d bias = M⁻¹ (s0 dc̃ − dM (bias − o)).
+template <class Scalar>
+detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::from_affine_form(
+    FitKind k, const Matrix3<Scalar>& M, const Vector3<Scalar>& c, const Eigen::Matrix<Scalar, 12, 12>& cov_phi) const {
+  detail::ModelFit<Scalar> f;
+  Eigen::FullPivLU<Matrix3<Scalar>> lu(M);
+  if (!lu.isInvertible() || !detail::all_finite(M) || !detail::all_finite(c)) {
+    f.status = Status::rank_deficient;
+    f.reason = std::string(to_string(k)) + ": fitted soft-iron matrix is singular";
+    return f;
+  }
+  const Matrix3<Scalar> Mi = lu.inverse();
+  const Vector3<Scalar> d = s0_ * (Mi * c);
+  f.cal.fit = k;
+  f.cal.soft_iron = M;
+  f.cal.bias = o_ + d;
+  Eigen::Matrix<Scalar, 12, 12> J = Eigen::Matrix<Scalar, 12, 12>::Zero();
+  J.template topLeftCorner<9, 9>().setIdentity();
+  for (int i = 0; i < 3; ++i)
+    for (int kk = 0; kk < 3; ++kk) J.template block<3, 1>(9, 3 * i + kk) = -Mi.col(i) * d(kk);
+  J.template bottomRightCorner<3, 3>() = s0_ * Mi;
+  f.cov = J * cov_phi * J.transpose();
+  f.has_cov = true;
+  if (!detail::finite_cal(f.cal) || !detail::all_finite(f.cov)) {
+    f.cal = Calibration<Scalar>::identity();
+    f.cov.setZero();
+    f.status = Status::rank_deficient;
+    f.reason = std::string(to_string(k)) + ": non-finite parameters";
+    return f;
+  }
+  f.status = Status::ok;
+  return f;
+}
+
+template <class Scalar>
+detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_model(FitKind k, Scalar tol, Scalar eiv) const {
+  detail::ModelFit<Scalar> f;
+  Eigen::Matrix<Scalar, 12, 12> cov_phi = Eigen::Matrix<Scalar, 12, 12>::Zero();
+  Matrix3<Scalar> M = Matrix3<Scalar>::Identity();
+  Vector3<Scalar> c = Vector3<Scalar>::Zero();
+  auto fail = [&](Status st, const std::string& why, int rank, int unk, Scalar cond) {
+    detail::ModelFit<Scalar> r;
+    r.status = st;
+    r.reason = std::string(to_string(k)) + ": " + why;
+    r.rank = rank;
+    r.unknowns = unk;
+    r.condition = std::isfinite(cond) ? cond : std::numeric_limits<Scalar>::max();
+    r.n = (k == FitKind::sphere || k == FitKind::ellipsoid) ? n_ : n_ref_;
+    return r;
+  };
+  auto cond_of = [](Scalar cnd) { return std::isfinite(cnd) ? cnd : std::numeric_limits<Scalar>::max(); };
+  switch (k) {
+    case FitKind::affine: {
+      const auto s = affine_.solve(tol);
+      if (!s.ok()) return fail(s.status, s.reason, s.rank, 12, s.condition);
+      Eigen::Matrix<Scalar, 4, 3> x = s.x;
+      Eigen::Matrix<Scalar, 4, 4> cu = s.cov_unit;
+      if (eiv > 0) {
+        const Eigen::Matrix<Scalar, 4, 4> R = affine_.r();
+        Eigen::Matrix<Scalar, 4, 4> N = R.transpose() * R;
+        const Scalar su2 = (eiv / s0_) * (eiv / s0_) * affine_.weight_sum();
+        for (int j = 0; j < 3; ++j) N(j, j) -= su2;
+        Eigen::LLT<Eigen::Matrix<Scalar, 4, 4>> llt(N);
+        if (llt.info() == Eigen::Success) {
+          const Eigen::Matrix<Scalar, 4, 3> xc = llt.solve(R.transpose() * affine_.qty());
+          const Eigen::Matrix<Scalar, 4, 4> cc = llt.solve(Eigen::Matrix<Scalar, 4, 4>::Identity());
+          // Sandwich covariance N_c⁻¹ N N_c⁻¹: grows as the correction gets strong.
+          if (detail::all_finite(xc) && detail::all_finite(cc)) { x = xc; cu = cc * (R.transpose() * R) * cc; }
+        }
+      }
+      Eigen::Matrix<Scalar, 3, 1> sig2 = s.sigma2;
+      if (eiv > 0 && s.n_rows > s.rank) {
+        const Eigen::Matrix<Scalar, 4, 3> dz = affine_.qty() - affine_.r() * x;
+        const Scalar wdof = s.weight_sum / Scalar(s.n_rows) * Scalar(s.n_rows - s.rank);
+        sig2 = (affine_.rss() + dz.colwise().squaredNorm().transpose()) / wdof;
+      }
+      for (int i = 0; i < 3; ++i) {
+        M.row(i) = x.col(i).template head<3>().transpose();
+        c(i) = x(3, i);
+        const Eigen::Matrix<Scalar, 4, 4> C = sig2(i) * cu;
+        const int idx[4] = {3 * i, 3 * i + 1, 3 * i + 2, 9 + i};
+        for (int a = 0; a < 4; ++a)
+          for (int b = 0; b < 4; ++b) cov_phi(idx[a], idx[b]) = C(a, b);
+      }
+      f = from_affine_form(k, M, c, cov_phi);
+      f.rms = s.residual_rms * s0_;
+      f.rank = 3 * s.rank;
+      f.condition = cond_of(s.condition);
+      break;
+    }
+    case FitKind::diagonal: {
+      int rank = 0;
+      Scalar cond = 0;
+      for (int i = 0; i < 3; ++i) {
+        const auto s = diagonal_[i].solve(tol);
+        rank += s.rank;
+        cond = std::max(cond, cond_of(s.condition));
+        if (!s.ok()) return fail(s.status, "axis " + std::string(1, char('x' + i)) + ": " + s.reason, rank, 6, cond);
+        Eigen::Matrix<Scalar, 2, 1> x = s.x;
+        Eigen::Matrix<Scalar, 2, 2> cu = s.cov_unit;
+        if (eiv > 0) {
+          const Eigen::Matrix<Scalar, 2, 2> R = diagonal_[i].r();
+          Eigen::Matrix<Scalar, 2, 2> N = R.transpose() * R;
+          N(0, 0) -= (eiv / s0_) * (eiv / s0_) * diagonal_[i].weight_sum();
+          Eigen::LLT<Eigen::Matrix<Scalar, 2, 2>> llt(N);
+          if (llt.info() == Eigen::Success) {
+            const Eigen::Matrix<Scalar, 2, 1> xc = llt.solve(R.transpose() * diagonal_[i].qty());
+            const Eigen::Matrix<Scalar, 2, 2> cc = llt.solve(Eigen::Matrix<Scalar, 2, 2>::Identity());
+            if (detail::all_finite(xc) && detail::all_finite(cc)) { x = xc; cu = cc * (R.transpose() * R) * cc; }
+          }
+        }
+        Scalar sig2 = s.sigma2(0);
+        if (eiv > 0 && s.n_rows > s.rank) {
+          const Eigen::Matrix<Scalar, 2, 1> dz = diagonal_[i].qty() - diagonal_[i].r() * x;
+          sig2 = (diagonal_[i].rss()(0) + dz.squaredNorm()) /
+                 (s.weight_sum / Scalar(s.n_rows) * Scalar(s.n_rows - s.rank));
+        }
+        M(i, i) = x(0, 0);
+        c(i) = x(1, 0);
+        const Eigen::Matrix<Scalar, 2, 2> C = sig2 * cu;
+        const int idx[2] = {4 * i, 9 + i};
+        for (int a = 0; a < 2; ++a)
+          for (int b = 0; b < 2; ++b) cov_phi(idx[a], idx[b]) = C(a, b);
+        f.rms(i) = s.residual_rms(0) * s0_;
+      }
+      const Vector3<Scalar> rms = f.rms;
+      f = from_affine_form(k, M, c, cov_phi);
+      f.rms = rms;
+      f.rank = rank;
+      f.condition = cond;
+      break;
+    }
+    case FitKind::bias: {
+      const auto s = bias_.solve(tol);
+      if (!s.ok()) return fail(s.status, s.reason, 3 * s.rank, 3, s.condition);
+      for (int i = 0; i < 3; ++i) {
+        c(i) = s.x(0, i);
+        cov_phi(9 + i, 9 + i) = s.covariance(i)(0, 0);
+      }
+      f = from_affine_form(k, M, c, cov_phi);
+      f.rms = s.residual_rms.transpose() * s0_;
+      f.rank = 3 * s.rank;
+      f.condition = cond_of(s.condition);
+      break;
+    }
+    case FitKind::sphere: {
+      const auto s = sphere_.solve(tol);
+      if (!s.ok()) return fail(s.status, s.reason, s.rank, 4, s.condition);
+      const Vector3<Scalar> b = s.x.col(0).template head<3>();
+      const Scalar r2 = s.x(3, 0) + b.squaredNorm();
+      const Scalar F = mean_field_norm();
+      if (!(r2 > 0) || !(F > 0)) return fail(Status::check_failed, "non-positive fitted radius² or model field", s.rank, 4, s.condition);
+      const Scalar r = std::sqrt(r2);
+      f.cal.fit = k;
+      f.cal.bias = o_ + s0_ * b;
+      f.cal.soft_iron = (F / (s0_ * r)) * Matrix3<Scalar>::Identity();
+      // Algebraic residual e ≈ 2 r δ (normalised units) → radial residual, raw µT.
+      f.rms.setConstant(s.residual_rms(0) / (2 * r) * s0_);
+      f.rank = s.rank;
+      f.condition = cond_of(s.condition);
+      f.status = detail::finite_cal(f.cal) ? Status::ok : Status::rank_deficient;
+      break;
+    }
+    case FitKind::ellipsoid: {
+      const auto s = ellipsoid_.solve(tol);
+      if (!s.ok()) return fail(s.status, s.reason, s.rank, 9, s.condition);
+      const auto& x = s.x;
+      Matrix3<Scalar> Q;
+      Q << x(0, 0), x(3, 0), x(4, 0), x(3, 0), x(1, 0), x(5, 0), x(4, 0), x(5, 0), x(2, 0);
+      const Vector3<Scalar> g(x(6, 0), x(7, 0), x(8, 0));
+      Eigen::FullPivLU<Matrix3<Scalar>> lu(Q);
+      if (!lu.isInvertible()) return fail(Status::rank_deficient, "quadric matrix is singular", s.rank, 9, s.condition);
+      const Vector3<Scalar> ctr = -lu.solve(g);
+      const Scalar sc = Scalar(1) + ctr.dot(Q * ctr);
+      const Matrix3<Scalar> Qn = Q / sc;
+      Eigen::SelfAdjointEigenSolver<Matrix3<Scalar>> es(Qn);
+      const Vector3<Scalar> ev = es.eigenvalues();
+      if (!(sc > 0) || !(ev.minCoeff() > 0))
+        return fail(Status::check_failed,
+                    "fitted quadric is not an ellipsoid (Q/s eigenvalues " + detail::fmt(double(ev(0))) + ", " +
+                        detail::fmt(double(ev(1))) + ", " + detail::fmt(double(ev(2))) + "; need all > 0)",
+                    s.rank, 9, s.condition);
+      const Scalar F = mean_field_norm();
+      if (!(F > 0)) return fail(Status::invalid_input, "model field is zero", s.rank, 9, s.condition);
+      const Matrix3<Scalar> W = es.eigenvectors() * ev.cwiseSqrt().asDiagonal() * es.eigenvectors().transpose();
+      f.cal.fit = k;
+      f.cal.bias = o_ + s0_ * ctr;
+      f.cal.soft_iron = W * (F / s0_);
+      f.rms.setConstant(s.residual_rms(0) / (2 * sc) * F);
+      f.rank = s.rank;
+      f.condition = cond_of(s.condition);
+      f.status = detail::finite_cal(f.cal) ? Status::ok : Status::rank_deficient;
+      break;
+    }
+  }
+  f.unknowns = k == FitKind::affine ? 12 : k == FitKind::diagonal ? 6 : k == FitKind::ellipsoid ? 9 : k == FitKind::sphere ? 4 : 3;
+  f.n = (k == FitKind::sphere || k == FitKind::ellipsoid) ? n_ : n_ref_;
+  if (f.status == Status::ok && !detail::finite_cal(f.cal)) {
+    f.status = Status::rank_deficient;
+    f.reason = std::string(to_string(k)) + ": non-finite parameters";
+  }
+  if (f.status != Status::ok) { f.cal = Calibration<Scalar>::identity(); f.cov.setZero(); f.has_cov = false; }
+  return f;
+}
+
+template <class Scalar>
+FitResult<Scalar> CalibrationAccumulator<Scalar>::solve(const FitOptions<Scalar>& opt) const {
+  constexpr Scalar kBiasSignificance = Scalar(3);
+  FitResult<Scalar> r;
+  r.coverage = coverage_.report(opt.coverage);
+  const Vector3<Scalar> F = mean_field_ned();
+  const EvaluationAttitudes<Scalar>& ev = opt.evaluation;
+  const Scalar r2d2 = rad_to_deg(Scalar(1)) * rad_to_deg(Scalar(1));
+  detail::ModelFit<Scalar> chosen;
+  Scalar eiv = 0;
+  if (opt.errors_in_variables) {
+    // One σ for all axes (the mean variance): the per-axis estimates differ only by noise.
+    if (opt.mag_noise_uT >= 0) {
+      eiv = opt.mag_noise_uT;
+    } else {
+      // T from the uncorrected fit (affine, else diagonal) removes the motion.
+      detail::ModelFit<Scalar> plain = solve_model(FitKind::affine, opt.rank_tolerance, Scalar(0));
+      if (plain.status != Status::ok) plain = solve_model(FitKind::diagonal, opt.rank_tolerance, Scalar(0));
+      const Vector3<Scalar> sn = estimated_mag_noise_uT(plain.status == Status::ok ? &plain.cal : nullptr);
+      eiv = std::sqrt(sn.cwiseAbs2().mean());
+    }
+  }
+  r.mag_noise_uT = eiv;
+  if (opt.kind) {
+    chosen = solve_model(*opt.kind, opt.rank_tolerance, eiv);
+    r.kind = *opt.kind;
+  } else {
+    // Candidates from the richest down; the reference is the richest that is ok.
+    const FitKind order[3] = {FitKind::affine, FitKind::diagonal, FitKind::bias};
+    detail::ModelFit<Scalar> fits[3];
+    int ref = -1;
+    for (int i = 0; i < 3; ++i) {
+      fits[i] = solve_model(order[i], opt.rank_tolerance, eiv);
+      if (ref < 0 && fits[i].status == Status::ok) ref = i;
+    }
+    if (ref < 0) {
+      chosen = fits[2];
+      r.kind = FitKind::bias;
+      r.auto_reason = "no reference-aided model could be fitted: " + fits[0].reason + "; " + fits[1].reason + "; " + fits[2].reason;
+    } else {
+      const int ne = ev.count();
+      std::vector<Scalar> var[3];
+      Scalar mean_var[3] = {0, 0, 0};
+      for (int i = 0; i < 3; ++i)
+        if (fits[i].status == Status::ok) {
+          var[i].resize(static_cast<std::size_t>(ne));
+          mean_var[i] = predicted_heading_variance(fits[i].cal, fits[i].cov, F, ev, var[i].data());
+        }
+      int best = -1;
+      for (int i = 0; i < 3; ++i) {
+        FitCandidate<Scalar> c;
+        c.kind = order[i];
+        c.status = fits[i].status;
+        if (fits[i].status == Status::ok) {
+          // Model-error bias² against every richer well-fitted model; the largest
+          // estimate wins (a noisy richer model only hides bias, it cannot create it).
+          Scalar bias2 = 0;
+          for (int rr = 0; rr < i; ++rr) {
+            if (fits[rr].status != Status::ok) continue;
+            Scalar d2 = 0, dv = 0;
+            for (int j = 0; j < ne; ++j) {
+              const Scalar d = heading_difference(fits[i].cal, fits[rr].cal, ev.attitude(j), F);
+              d2 += d * d;
+              dv += var[rr][static_cast<std::size_t>(j)] - var[i][static_cast<std::size_t>(j)];
+            }
+            d2 /= Scalar(ne);
+            dv = std::max(Scalar(0), dv / Scalar(ne));
+            // Count the bias only when the difference is significant: under "m is
+            // correct" d2 ≈ dv·χ²_ν/ν with few effective degrees of freedom (the 40
+            // attitudes are strongly correlated); 3·dv is about the 95 % point for ν = 2.
+            if (d2 > kBiasSignificance * dv) bias2 = std::max(bias2, d2 - dv);
+          }
+          c.variance_deg2 = mean_var[i] * r2d2;
+          c.model_bias2_deg2 = bias2 * r2d2;
+          c.score_deg2 = c.variance_deg2 + c.model_bias2_deg2;
+          if (best < 0 || c.score_deg2 < r.candidates[static_cast<std::size_t>(best)].score_deg2) best = i;
+        }
+        r.candidates.push_back(c);
+      }
+      chosen = fits[best];
+      r.kind = order[best];
+      r.auto_reason = std::string("chose ") + to_string(r.kind) + ": lowest expected squared heading error at " +
+                      std::to_string(ne) + " evaluation attitudes (predicted variance + model-error bias² "
+                      "estimated against the richer fits)";
+      for (const auto& c : r.candidates) {
+        r.auto_reason += std::string("; ") + to_string(c.kind) + " ";
+        if (c.status == Status::ok)
+          r.auto_reason += detail::fmt(std::sqrt(double(c.score_deg2)), "%.3f") + "° (σ " +
+                           detail::fmt(std::sqrt(double(c.variance_deg2)), "%.3f") + "°, bias " +
+                           detail::fmt(std::sqrt(double(c.model_bias2_deg2)), "%.3f") + "°)";
+        else
+          r.auto_reason += std::string(to_string(c.status));
+      }
+    }
+  }
+  r.calibration = chosen.cal;
+  r.residual_rms_uT = chosen.rms;
+  r.covariance = chosen.cov;
+  r.has_covariance = chosen.has_cov;
+  r.stddev = chosen.cov.diagonal().cwiseMax(Scalar(0)).cwiseSqrt();
+  r.rank = chosen.rank;
+  r.unknowns = chosen.unknowns;
+  r.condition = chosen.condition;
+  r.n_samples = chosen.n;
+  if (chosen.has_cov && chosen.status == Status::ok)
+    r.predicted_heading_sigma_deg = predicted_heading_sigma_deg(chosen.cal, chosen.cov, F, ev);
+  if (chosen.status != Status::ok) {
+    r.status = chosen.status;
+    r.reason = chosen.reason;
+    return r;
+  }
+  r.status = Status::ok;
+  if (opt.enforce_coverage) {
+    if (opt.coverage_by_uncertainty) {
+      if (chosen.n < opt.coverage.min_samples) {
+        r.status = Status::too_few_samples;
+        r.reason = std::to_string(chosen.n) + " samples < " + std::to_string(opt.coverage.min_samples) + " required";
+      } else if (!r.has_covariance) {
+        r.status = Status::insufficient_coverage;
+        r.reason = std::string(to_string(r.kind)) + " has no covariance to predict heading uncertainty from";
+      } else if (!(r.predicted_heading_sigma_deg <= opt.max_predicted_heading_sigma_deg)) {
+        r.status = Status::insufficient_coverage;
+        r.reason = "predicted heading uncertainty " + detail::fmt(double(r.predicted_heading_sigma_deg), "%.2f") +
+                   "° > " + detail::fmt(double(opt.max_predicted_heading_sigma_deg), "%.2f") + "° allowed";
+      }
+    } else if (!r.coverage.ok()) {
+      r.status = r.coverage.status;
+      r.reason = r.coverage.reason;
+    }
+  }
+  return r;
+}
+
+namespace detail {
+/// Per-sample residual (3 components, µT) of a fitted calibration: reference-aided
+/// kinds h − cal(h'); sphere/ellipsoid |cal(h')| − |F| in the first component.
+template <class Scalar>
+Vector3<Scalar> sample_residual(const Calibration<Scalar>& cal, const Sample<Scalar>& s) {
+  const Vector3<Scalar> c = cal.apply(s.mag_raw);
+  if (cal.fit == FitKind::sphere || cal.fit == FitKind::ellipsoid)
+    return Vector3<Scalar>(c.norm() - s.field_ned.norm(), Scalar(0), Scalar(0));
+  return s.field_body() - c;
+}
+}  // namespace detail
+
+namespace detail {
+/// Robust raw-noise σ (µT, mean over axes of the variance): 1.4826·MAD/√6 of the
+/// second differences of consecutive raw readings, and of the same with the
+/// reference motion removed (Δ²h' − soft_iron⁻¹ Δ²h); per axis the smaller.
+template <class Scalar>
+Scalar robust_mag_noise_uT(const std::vector<Sample<Scalar>>& samples, const Calibration<Scalar>& cal) {
+  if (samples.size() < 3) return Scalar(0);
+  const Matrix3<Scalar> T = cal.soft_iron.inverse();
+  const bool comp = all_finite(T);
+  Scalar var = 0;
+  for (int ax = 0; ax < 3; ++ax) {
+    std::vector<Scalar> a, b;
+    a.reserve(samples.size());
+    b.reserve(samples.size());
+    for (std::size_t i = 2; i < samples.size(); ++i) {
+      const Vector3<Scalar> d2 = samples[i].mag_raw - 2 * samples[i - 1].mag_raw + samples[i - 2].mag_raw;
+      if (!all_finite(d2)) continue;
+      a.push_back(d2(ax));
+      if (comp && samples[i].has_reference_heading && samples[i - 1].has_reference_heading &&
+          samples[i - 2].has_reference_heading) {
+        const Vector3<Scalar> e2 = samples[i].field_body() - 2 * samples[i - 1].field_body() + samples[i - 2].field_body();
+        b.push_back(d2(ax) - (T * e2)(ax));
+      }
+    }
+    Scalar s = robust_sigma_mad(a);
+    if (!b.empty()) s = std::min(s, robust_sigma_mad(b));
+    var += s * s / Scalar(6) / Scalar(3);
+  }
+  return std::sqrt(var);
+}
+}  // namespace detail
+
+/// Batch calibration fit of a whole log. Without opt.robust it is exactly the
+/// streaming CalibrationAccumulator fed in order. With opt.robust, Huber IRLS:
+/// per sample the residual vector of the chosen model (µT), standardised per axis
+/// by 1.4826·MAD, combined as e_i = sqrt(mean_k (r_ik/σ_k)²), weight
+/// min(1, k/e_i); re-fit until the weights change by < tolerance.
+/// @return FitResult (never throws; status says why a fit is unusable)
+template <class Scalar>
+FitResult<Scalar> fit_calibration(const std::vector<Sample<Scalar>>& samples, const FitOptions<Scalar>& opt) {
+  CalibrationAccumulator<Scalar> acc;
+  for (const auto& s : samples) acc.add(s);
+  FitResult<Scalar> r = acc.solve(opt);
+  if (!opt.robust || r.status == Status::invalid_input || r.status == Status::too_few_samples ||
+      r.status == Status::rank_deficient || r.status == Status::check_failed)
+    return r;
+  RobustInfo info;
+  info.used = true;
+  std::vector<Scalar> w(samples.size(), Scalar(1)), wn;
+  FitOptions<Scalar> o2 = opt;
+  o2.kind = r.kind;  // the model is chosen once, on the unweighted data
+  const bool estimate_noise = opt.errors_in_variables && opt.mag_noise_uT < 0;
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 3> res(static_cast<Eigen::Index>(samples.size()), 3);
+  for (int it = 0; it < opt.huber.max_iterations; ++it) {
+    for (std::size_t i = 0; i < samples.size(); ++i)
+      res.row(static_cast<Eigen::Index>(i)) = detail::sample_residual(r.calibration, samples[i]).transpose();
+    std::vector<Scalar> e;
+    if (r.kind == FitKind::sphere || r.kind == FitKind::ellipsoid) {
+      const Eigen::Matrix<Scalar, Eigen::Dynamic, 1> c0 = res.col(0);
+      e = standardized_residuals<Scalar, 1>(c0);
+    } else {
+      e = standardized_residuals<Scalar, 3>(res);
+    }
+    info.downweighted = huber_weights(e, opt.huber.k, wn, opt.huber.reject);
+    Scalar change = 0;
+    for (std::size_t i = 0; i < w.size(); ++i) change = std::max(change, std::abs(wn[i] - w[i]));
+    w = wn;
+    // Outliers inflate the streaming second-difference noise estimate; use a MAD one.
+    if (estimate_noise) o2.mag_noise_uT = detail::robust_mag_noise_uT(samples, r.calibration);
+    CalibrationAccumulator<Scalar> a2;
+    a2.set_normalization(acc.offset(), acc.scale());
+    for (std::size_t i = 0; i < samples.size(); ++i) a2.add(samples[i], w[i]);
+    FitResult<Scalar> r2 = a2.solve(o2);
+    info.iterations = it + 1;
+    if (r2.status == Status::invalid_input || r2.status == Status::rank_deficient || r2.status == Status::too_few_samples ||
+        r2.status == Status::check_failed)
+      break;
+    r2.candidates = r.candidates;
+    r2.auto_reason = r.auto_reason;
+    r = r2;
+    if (change < opt.huber.tolerance) { info.converged = true; break; }
+  }
+  r.robust = info;
+  return r;
+}
+
+}  // namespace magcal
