@@ -666,7 +666,9 @@ Scalar robust_mag_noise_uT(const std::vector<Sample<Scalar>>& samples, const Cal
 /// streaming CalibrationAccumulator fed in order. With opt.robust, Huber IRLS:
 /// per sample the residual vector of the chosen model (µT), standardised per axis
 /// by 1.4826·MAD, combined as e_i = sqrt(mean_k (r_ik/σ_k)²), weight
-/// min(1, k/e_i); re-fit until the weights change by < tolerance.
+/// min(1, k/e_i); re-fit until the weights change by < tolerance; then the same
+/// with weight 0 beyond huber.reject σ until settled again. The raw-noise σ of the
+/// errors-in-variables correction is then re-estimated robustly (MAD).
 /// @return FitResult (never throws; status says why a fit is unusable)
 template <class Scalar>
 FitResult<Scalar> fit_calibration(const std::vector<Sample<Scalar>>& samples, const FitOptions<Scalar>& opt) {
@@ -683,7 +685,9 @@ FitResult<Scalar> fit_calibration(const std::vector<Sample<Scalar>>& samples, co
   o2.kind = r.kind;  // the model is chosen once, on the unweighted data
   const bool estimate_noise = opt.errors_in_variables && opt.mag_noise_uT < 0;
   Eigen::Matrix<Scalar, Eigen::Dynamic, 3> res(static_cast<Eigen::Index>(samples.size()), 3);
+  bool phase2 = !(opt.huber.reject > 0);
   for (int it = 0; it < opt.huber.max_iterations; ++it) {
+    if (!phase2 && it >= opt.huber.max_iterations / 2) phase2 = true;
     for (std::size_t i = 0; i < samples.size(); ++i)
       res.row(static_cast<Eigen::Index>(i)) = detail::sample_residual(r.calibration, samples[i]).transpose();
     std::vector<Scalar> e;
@@ -693,7 +697,9 @@ FitResult<Scalar> fit_calibration(const std::vector<Sample<Scalar>>& samples, co
     } else {
       e = standardized_residuals<Scalar, 3>(res);
     }
-    info.downweighted = huber_weights(e, opt.huber.k, wn, opt.huber.reject);
+    // Phase 1: plain Huber (convex, unique optimum) until it settles; phase 2 adds
+    // the hard cut-off, which is not convex and needs a good start.
+    info.downweighted = huber_weights(e, opt.huber.k, wn, phase2 ? opt.huber.reject : Scalar(0));
     Scalar change = 0;
     for (std::size_t i = 0; i < w.size(); ++i) change = std::max(change, std::abs(wn[i] - w[i]));
     w = wn;
@@ -710,7 +716,10 @@ FitResult<Scalar> fit_calibration(const std::vector<Sample<Scalar>>& samples, co
     r2.candidates = r.candidates;
     r2.auto_reason = r.auto_reason;
     r = r2;
-    if (change < opt.huber.tolerance) { info.converged = true; break; }
+    if (change < opt.huber.tolerance) {
+      if (phase2) { info.converged = true; break; }
+      phase2 = true;
+    }
   }
   r.robust = info;
   return r;

@@ -322,7 +322,7 @@ template <class Scalar> Scalar robust_sigma_mad(const std::vector<Scalar>& v) {
 /// Huber IRLS settings.
 template <class Scalar> struct HuberOptions {
   Scalar k{Scalar(1.345)};      ///< threshold in robust σ (1.345: 95 % efficiency)
-  int max_iterations{20};
+  int max_iterations{50};
   Scalar tolerance{Scalar(1e-6)};  ///< stop when max weight change < tolerance
   /// Hard cut-off (robust σ): residuals beyond it get weight 0 ("skipped Huber").
   /// Plain Huber keeps a bounded but non-zero pull k·σ per outlier, which for many
