@@ -2,6 +2,7 @@
 // a message and an exit code, in this one place.
 #include "cmd_convert_model.hpp"
 #include "cmd_field.hpp"
+#include "cmd_import.hpp"
 #include "errors.hpp"
 
 #include <CLI/CLI.hpp>
@@ -20,6 +21,7 @@ int main(int argc, char** argv) {
   // Subcommands (one setup_x per cmd_x.hpp):
   setup_field(app);
   setup_convert_model(app);
+  setup_import(app);
 
   try {
     app.parse(argc, argv);

@@ -9,3 +9,4 @@
 #include "magcal/date.hpp"
 #include "magcal/reference_field.hpp"
 #include "magcal/field_cache.hpp"
+#include "magcal/stream_merge.hpp"
