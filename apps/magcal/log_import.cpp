@@ -433,6 +433,8 @@ ImportSpec px4_preset(const std::string& prefix, const std::string& mag_topic) {
     s.position = p;
     break;
   }
+  if (!s.position)
+    s.no_position_note = "no " + prefix + "_vehicle_gps_position_0.csv or " + prefix + "_sensor_gps_0.csv";
   return s;
 }
 
@@ -480,8 +482,12 @@ std::vector<ImportedRow> merge_streams(const ImportSpec& spec, ImportSummary& su
     if (!spec.alt_m) miss.push_back("--alt");
     if (!spec.decimal_year) miss.push_back("--date");
     if (!miss.empty())
-      throw CliError(exit_usage, "no position stream: give --position FILE, or the constants --lat, --lon, --alt "
-                                 "and --date (missing: " + join(miss) + ")");
+      throw CliError(exit_usage, spec.no_position_note.empty()
+                                     ? "no position stream: give --position FILE, or the constants --lat, --lon, "
+                                       "--alt and --date (missing: " + join(miss) + ")"
+                                     : "no position stream (" + spec.no_position_note +
+                                           "): give the constants --lat, --lon, --alt and --date (missing: " +
+                                           join(miss) + ")");
   } else if (!spec.decimal_year && spec.position->decimal_year.empty() && spec.position->utc.empty()) {
     throw CliError(exit_usage, "no date: the position stream has no decimal_year or utc column; give --date");
   }

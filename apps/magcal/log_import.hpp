@@ -81,6 +81,7 @@ struct ImportSpec {
   std::optional<double> lat_deg, lon_deg, alt_m, decimal_year;  ///< constants (override the stream)
   double max_attitude_gap_s{1.0};     ///< mag samples in a longer attitude interval are dropped
   double gap_factor{5.0};             ///< a gap is an interval > gap_factor × median (reported)
+  std::string no_position_note;       ///< why a preset found no position stream (for the error)
 };
 
 /// One output row (docs/log-format.md columns).
