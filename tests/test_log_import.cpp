@@ -132,6 +132,44 @@ TEST_CASE("import: slerp between sparse attitude samples and attitude gaps", "[i
   CHECK(merge_streams(s, sum).size() == 4);
 }
 
+TEST_CASE("import: Euler attitude in NED degrees and in ENU radians for a FLU (ROS) body", "[import]") {
+  ImportSpec s;
+  s.mag = mag_spec_from_columns(write_tmp("euler_mag.csv", "t,a,b,c\n0,20,-3,45\n0.5,20,-3,45\n"),
+                                {{"t", "t"}, {"x", "a"}, {"y", "b"}, {"z", "c"}});
+  s.attitude = attitude_spec_from_columns(write_tmp("euler_att.csv", "t,h,p,r\n0,350,10,-20\n1,10,10,-20\n"),
+                                          {{"t", "t"}, {"heading", "h"}, {"pitch", "p"}, {"roll", "r"}});
+  s.lat_deg = s.lon_deg = s.alt_m = 0.0;
+  s.decimal_year = 2025.0;
+  ImportSummary sum;
+  auto rows = merge_streams(s, sum);
+  REQUIRE(rows.size() == 2);
+  // midway between heading 350° and 10° is 0° (slerp crosses north, not 180°)
+  const EulerAngles<double> e = euler_from_quaternion(rows[1].q_nb);
+  CHECK(std::abs(rad_to_deg(e.heading_rad)) < 1e-9);
+  CHECK(rad_to_deg(e.pitch_rad) == Approx(10.0).epsilon(1e-12));
+  CHECK(rad_to_deg(e.roll_rad) == Approx(-20.0).epsilon(1e-12));
+  CHECK(rows[1].mag_uT == Eigen::Vector3d(20, -3, 45));
+
+  // ROS REP 103: ENU world, FLU body, yaw counter-clockwise from east, radians.
+  // yaw 30° (pointing 60° east of north), level; the FLU axes map to magcal's FRD
+  // body as x=x, y=-y, z=-z (a rotation), applied to the mag and the attitude.
+  s.attitude = attitude_spec_from_columns(
+      write_tmp("euler_enu.csv", "t,y,p,r\n0,0.5235987755982988,0,0\n1,0.5235987755982988,0,0\n"),
+      {{"t", "t"}, {"heading", "y"}, {"pitch", "p"}, {"roll", "r"}});
+  s.attitude.rad_per_angle_unit = 1.0;
+  s.attitude.frame = AttitudeFrame::enu;
+  s.attitude_of_sensor = true;
+  std::string why;
+  REQUIRE(parse_axis_map("x=x,y=-y,z=-z", s.axis_map, why) == Status::ok);
+  rows = merge_streams(s, sum);
+  REQUIRE(rows.size() == 2);
+  const EulerAngles<double> f = euler_from_quaternion(rows[0].q_nb);
+  CHECK(rad_to_deg(f.heading_rad) == Approx(60.0).epsilon(1e-12));
+  CHECK(std::abs(rad_to_deg(f.pitch_rad)) < 1e-9);
+  CHECK(std::abs(rad_to_deg(f.roll_rad)) < 1e-9);
+  CHECK(rows[0].mag_uT == Eigen::Vector3d(20, 3, -45));
+}
+
 TEST_CASE("import: exact errors for bad mappings", "[import][errors]") {
   std::map<std::string, std::string> m;
   CHECK(parse_stream_columns("t=time,w=x", "--mag-columns", {"t", "x", "y", "z"}, m) ==

@@ -37,6 +37,9 @@ std::map<std::string, std::string> columns(const std::string& text, const std::s
 
 ImportSpec build_import_spec(const ImportOptions& o) {
   ImportSpec s;
+  if (o.preset != "px4" && !o.ulog_prefix.empty()) throw CliError(exit_usage, "--ulog-prefix needs --preset px4");
+  if (o.preset != "px4" && o.mag_topic != "vehicle_magnetometer")
+    throw CliError(exit_usage, "--mag-topic needs --preset px4");
   if (o.preset == "px4") {
     reject_with_preset(o);
     if (o.ulog_prefix.empty()) throw CliError(exit_usage, "--preset px4 needs --ulog-prefix DIR/LOG");
@@ -47,7 +50,6 @@ ImportSpec build_import_spec(const ImportOptions& o) {
     if (o.input.empty()) throw CliError(exit_usage, "--preset broad needs the BROAD CSV file as argument");
     s = broad_preset(o.input);
   } else if (o.preset.empty()) {
-    if (!o.ulog_prefix.empty()) throw CliError(exit_usage, "--ulog-prefix needs --preset px4");
     if (!o.input.empty()) throw CliError(exit_usage, "a FILE argument needs --preset broad (generic import uses --mag, --attitude, --position)");
     std::vector<std::string> miss;
     if (o.mag_file.empty()) miss.push_back("--mag");

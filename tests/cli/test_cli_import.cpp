@@ -183,6 +183,9 @@ TEST_CASE("magcal import: exact errors, exit codes, no output on failure", "[cli
        "magcal: error: " + log.mag_file + ":1: missing column 'MX' (--mag-columns x=MX) (did you mean 'mx'?)\n"},
       {"import --preset px4 --ulog-prefix x --mag-columns t=a -o '" + out + "'", 2,
        "magcal: error: --mag-columns cannot be used with --preset px4 (the preset fixes the files, columns and units)\n"},
+      {"import --preset broad x.csv --ulog-prefix p -o '" + out + "'", 2,
+       "magcal: error: --ulog-prefix needs --preset px4\n"},
+      {"import --preset ardupilot -o '" + out + "'", 2, "magcal: error: --preset: expected px4 or broad, got 'ardupilot'\n"},
       {"import --mag a.csv -o '" + out + "'", 2,
        "magcal: error: generic import needs --mag FILE, --attitude FILE, --mag-columns and --attitude-columns, or a "
        "--preset (missing: --attitude, --mag-columns, --attitude-columns)\n"},
