@@ -274,6 +274,7 @@ TEST_CASE("PX4 preset on the real sample_log_small export", "[import][px4][real]
   // the same log without its GPS file: an error unless the constants are given
   const auto dir = magcal::test::tmp_dir() / "px4_nogps";
   std::filesystem::create_directories(dir);
+  std::filesystem::remove(dir / "log_sensor_gps_0.csv");  // left by an interrupted run
   for (const char* t : {"vehicle_magnetometer_0", "vehicle_attitude_0"})
     std::filesystem::copy_file(px4_prefix() + "_" + t + ".csv", dir / (std::string("log_") + t + ".csv"),
                                std::filesystem::copy_options::overwrite_existing);
@@ -290,6 +291,27 @@ TEST_CASE("PX4 preset on the real sample_log_small export", "[import][px4][real]
   CHECK(merge_streams(ng, s1).size() == 318);
   CHECK(s1.position_source == "constants");
   CHECK(s1.date_source == "--date");
+
+  // a PX4 v1.14+ sensor_gps file (degrees, metres) instead: rows without a 3D fix
+  // (fix_type < 3, time_utc_usec 0) are skipped, the others interpolated
+  magcal::test::write_tmp("px4_nogps/log_sensor_gps_0.csv",
+                          "timestamp,time_utc_usec,latitude_deg,longitude_deg,altitude_ellipsoid_m,fix_type\n"
+                          "20000000,0,0.0,0.0,0.0,0\n"
+                          "21000000,1618986659128697,63.5,10.5,100.0,3\n"
+                          "22000000,1618986660128697,63.6,10.7,110.0,4\n");
+  const ImportSpec sg = px4_preset((dir / "log").string(), "vehicle_magnetometer");
+  REQUIRE(sg.position.has_value());
+  CHECK(sg.position->lat == "latitude_deg");
+  const auto rg = merge_streams(sg, s1);
+  CHECK(s1.position.rows == 2);
+  CHECK(s1.position.skipped == 1);
+  REQUIRE(rg.size() == 318);
+  CHECK(rg.front().lat_deg == 63.5);  // held before the first fix
+  CHECK(rg.back().alt_m == 110.0);    // held after the last
+  for (const auto& r : rg)
+    if (std::abs(r.time_s - 21.5) < 0.011) CHECK(r.lat_deg == Approx(63.5 + 0.1 * (r.time_s - 21.0)).epsilon(1e-12));
+  CHECK(rg.front().decimal_year == Approx(rows[0].decimal_year).epsilon(1e-12));  // same UTC offset as the real GPS
+  std::filesystem::remove(dir / "log_sensor_gps_0.csv");
 
   CHECK(usage_error([] { px4_preset(px4_prefix(), "mag"); }) ==
         "--mag-topic: expected vehicle_magnetometer, sensor_mag or sensor_mag_N, got 'mag'");
