@@ -9,4 +9,7 @@
 #include "magcal/date.hpp"
 #include "magcal/reference_field.hpp"
 #include "magcal/field_cache.hpp"
+#include "magcal/simulate.hpp"
+#include "magcal/quality.hpp"
+#include "magcal/environment_monitor.hpp"
 #include "magcal/stream_merge.hpp"
