@@ -3,6 +3,7 @@
 #include "cmd_convert_model.hpp"
 #include "cmd_field.hpp"
 #include "cmd_simulate.hpp"
+#include "cmd_import.hpp"
 #include "errors.hpp"
 
 #include <CLI/CLI.hpp>
@@ -22,6 +23,7 @@ int main(int argc, char** argv) {
   setup_field(app);
   setup_convert_model(app);
   setup_simulate(app);
+  setup_import(app);
 
   try {
     app.parse(argc, argv);

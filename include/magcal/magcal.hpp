@@ -15,3 +15,4 @@
 #include "magcal/simulate.hpp"
 #include "magcal/quality.hpp"
 #include "magcal/environment_monitor.hpp"
+#include "magcal/stream_merge.hpp"
