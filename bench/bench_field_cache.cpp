@@ -2,11 +2,7 @@
 // evaluations scale with distance travelled, not with the number of samples.
 // Prints a table (and the command that made it). Not part of the test suite.
 //
-// Build and run (until it is registered in bench/CMakeLists.txt with
-//   add_executable(bench_field_cache bench_field_cache.cpp)
-//   target_link_libraries(bench_field_cache PRIVATE magcal::magcal magcal_warnings)):
-//     g++ -O2 -std=c++17 -Iinclude -I/usr/include/eigen3 bench/bench_field_cache.cpp -lGeographicLib
-//         -o /tmp/bench_field_cache && /tmp/bench_field_cache data/magnetic
+// Run: cmake --build build --target bench_field_cache && build/bench/bench_field_cache data/magnetic
 #include <magcal/field_cache.hpp>
 
 #include <chrono>

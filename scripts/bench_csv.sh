@@ -3,9 +3,7 @@
 # MB megabytes (default 200): scripts/bench_csv.sh [MB]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-out="${MAGCAL_BUILD_DIR:-build}/bench_csv_throughput"
-mkdir -p "$(dirname "$out")"
-g++ -std=c++17 -O2 -DNDEBUG -Iapps/magcal -Iinclude -I/usr/include/eigen3 \
-  bench/csv_throughput.cpp apps/magcal/csv_reader.cpp apps/magcal/log_reader.cpp \
-  apps/magcal/log_options.cpp -o "$out"
+build="${MAGCAL_BUILD_DIR:-build}"
+cmake --build "$build" --target bench_csv_throughput
+out="$build/bench/bench_csv_throughput"
 "$out" "${1:-200}" "${TMPDIR:-/tmp}/magcal_bench_log_$$.csv"

@@ -305,9 +305,9 @@ TEST_CASE("log: quaternion wins over Euler angles; its norm is checked", "[log]"
   CHECK(c.records[0].q_nb.norm() == Approx(1.0).epsilon(1e-15));
   CHECK(c.records[0].q_nb.w() == Approx(1.0));
   CHECK(c.summary.normalised_quaternions == 1);
-  REQUIRE(c.warnings.size() == 2);
-  CHECK(c.warnings[0] == "1: both a quaternion (qw, qx, qy, qz) and Euler angles are present: "
-                         "using the quaternion (well conditioned at pitch ±90°)");
+  // The quaternion is used silently (magcal's own logs carry both); only the
+  // normalisation is reported.
+  REQUIRE(c.warnings.size() == 1);
   CHECK(log_error("log_q_norm.csv", h + "0,1,2,3,0,0,0,0.5,0.5,0,0,0,0,2026\n") ==
         "log_q_norm.csv:2:15: column 'qw': quaternion (qw, qx, qy, qz) has norm 0.7071067811865476, "
         "expected 1 within 0.01 (scaled, or not a quaternion?)");

@@ -147,10 +147,8 @@ LogReader::LogReader(const std::string& path, const LogOptions& opts, LogWarning
   // Attitude: a complete quaternion wins over Euler angles.
   const int nq = has(k_qw) + has(k_qx) + has(k_qy) + has(k_qz);
   if (nq == 4) {
+    // magcal's own logs (simulate, import) carry both on purpose: no warning.
     summary_.attitude = AttitudeSource::quaternion;
-    if (has(k_pitch) || has(k_roll) || has(k_heading))
-      m.warning(hl, "both a quaternion (qw, qx, qy, qz) and Euler angles are present: using the "
-                    "quaternion (well conditioned at pitch ±90°)");
   } else if (nq > 0) {
     for (int k : {k_qw, k_qx, k_qy, k_qz})
       if (!has(k)) miss(k, "a quaternion needs all of qw, qx, qy, qz");
