@@ -1,3 +1,13 @@
 # One executable per benchmark; each prints a table and the command that made it.
 add_executable(bench_monitor bench_monitor.cpp)
 target_link_libraries(bench_monitor PRIVATE magcal::magcal magcal_warnings)
+
+# Accuracy: heading error after calibration on a different (validation) walk.
+find_package(Threads REQUIRED)
+add_executable(bench_accuracy bench_accuracy.cpp)
+target_link_libraries(bench_accuracy PRIVATE magcal::magcal magcal_warnings Threads::Threads)
+target_compile_definitions(bench_accuracy PRIVATE MAGCAL_SOURCE_DATA_DIR="${MAGCAL_SOURCE_DATA_DIR}")
+if(MAGCAL_BUILD_TESTS)
+  # Smoke run only (checks that it runs; no accuracy or timing thresholds).
+  add_test(NAME bench_accuracy_quick COMMAND bench_accuracy --quick)
+endif()

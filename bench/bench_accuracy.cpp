@@ -1,0 +1,278 @@
+// Accuracy benchmark: heading error after calibration, cross-trajectory (the
+// paper's test): calibrate on one walk (scenario × coverage), evaluate on a
+// DIFFERENT walk (Scenario::validation: 8 headings 45° apart, ±5° tilt, 80 s)
+// with the same sensor.
+//
+// Simulation (include/magcal/simulate.hpp, 50 Hz): random sensor errors with soft
+// iron on (hard iron ±10–60 µT, scale 0.85–1.15, symmetric soft iron ±0.03,
+// non-orthogonality ±1.15°), white noise 0.3 µT; reference heading noise 1°, tilt
+// noise 0.5°. Earth field: IGRF-14 at Calgary (51.05° N, 114.07° W, 1045 m,
+// 2025.5), loaded from data/magnetic. Initial headings of the calibration and the
+// validation walks are drawn per seed (uniform 0–360°).
+//
+// Metrics on the validation walk, |ψ_mag − ψ_ref| (heading.hpp heading_error):
+//  - calibration-only: the calibrated NOISE-FREE reading with the TRUE attitude
+//    (what the calibration itself costs);
+//  - per-sample: the calibrated noisy reading with the reference attitude (what a
+//    user would see against the reference; has a floor of ≈1.5° from the noise).
+// mean = mean over seeds of the per-seed mean |error|; rms and p95 over all
+// validation samples of all seeds. fail = fits whose status was not ok (their
+// returned calibration, identity when no fit was possible, is still evaluated).
+// Coverage thresholds are reported but not enforced (enforce_coverage = false),
+// so that every method is measured at every coverage.
+//
+// Usage: bench_accuracy [--seeds N] [--quick] [--markdown] [--threads N]
+//   --quick: 3 seeds and 4 rows (a smoke run); results do not depend on --threads.
+#include "magcal/calibration_fit.hpp"
+#include "magcal/heading.hpp"
+#include "magcal/reference_field.hpp"
+#include "magcal/simulate.hpp"
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <thread>
+#include <vector>
+
+using namespace magcal;
+
+namespace {
+
+constexpr int kMethods = 6;
+// auto first, then the fixed kinds.
+const char* const kMethodNames[kMethods] = {"auto", "affine", "diagonal", "bias", "sphere", "ellipsoid"};
+const FitKind kFixed[kMethods - 1] = {FitKind::affine, FitKind::diagonal, FitKind::bias, FitKind::sphere,
+                                      FitKind::ellipsoid};
+
+struct Row {
+  Scenario scenario;
+  double turn_deg;   ///< heading turn (handheld: corner angle; tumble: unused)
+  double swing_deg;  ///< pitch/roll change, peak to peak (tumble: unused)
+};
+
+/// Errors of one (row, seed, method): |heading error| (deg) per validation sample.
+struct MethodErrors {
+  std::vector<float> calib_only_deg, per_sample_deg;
+  bool ok{true};
+};
+
+struct SeedResult {
+  std::array<MethodErrors, kMethods> m;
+  FitKind auto_kind{FitKind::affine};
+};
+
+SeedResult run_one(const Row& row, std::uint64_t seed, const Eigen::Vector3d& field_ned_uT) {
+  SimRng hrng = SimRng::stream(seed, 100);
+  SimConfig cal;
+  cal.trajectory = default_trajectory(row.scenario);
+  if (row.scenario != Scenario::tumble) {
+    cal.trajectory.heading_turn_deg = row.turn_deg;
+    cal.trajectory.swing_deg = row.swing_deg;
+  }
+  cal.trajectory.initial_heading_deg = hrng.uniform(0, 360);
+  const SimLog log = simulate(cal, field_ned_uT, seed);
+
+  SimConfig val;
+  val.trajectory = default_trajectory(Scenario::validation);
+  val.trajectory.initial_heading_deg = hrng.uniform(0, 360);
+  val.sensor = log.sensor;  // the same magnetometer, a different walk and noise
+  const SimLog vlog = simulate(val, field_ned_uT, seed ^ 0x5A5A5A5A5A5A5A5AULL);
+
+  CalibrationAccumulator<double> acc;
+  for (const Sample<double>& s : to_samples<double>(log)) acc.add(s);
+  FitOptions<double> opt;
+  opt.enforce_coverage = false;
+
+  std::array<Calibration<double>, kMethods> cals;
+  SeedResult r;
+  {
+    const FitResult<double> f = acc.solve(opt);
+    cals[0] = f.calibration;
+    r.m[0].ok = f.ok();
+    r.auto_kind = f.kind;
+  }
+  for (int i = 1; i < kMethods; ++i) {
+    FitOptions<double> o = opt;
+    o.kind = kFixed[i - 1];
+    const FitResult<double> f = acc.solve(o);
+    cals[i] = f.calibration;
+    r.m[i].ok = f.ok();
+  }
+  const double D = declination_of(field_ned_uT);
+  for (int i = 0; i < kMethods; ++i) {
+    MethodErrors& e = r.m[i];
+    e.calib_only_deg.reserve(vlog.samples.size());
+    e.per_sample_deg.reserve(vlog.samples.size());
+    for (const SimSample& s : vlog.samples) {
+      const Eigen::Vector3d clean = cals[i].apply(vlog.sensor.distort(s.field_body_uT));
+      e.calib_only_deg.push_back(static_cast<float>(std::abs(rad_to_deg(heading_error(clean, s.q_true, D)))));
+      const Eigen::Vector3d noisy = cals[i].apply(s.mag_raw_uT);
+      e.per_sample_deg.push_back(static_cast<float>(std::abs(rad_to_deg(heading_error(noisy, s.q_ref, D)))));
+    }
+  }
+  return r;
+}
+
+struct Stats {
+  double mean{0}, rms{0}, p95{0};
+};
+
+/// mean over seeds of per-seed means; rms and p95 over the pooled samples.
+Stats stats(const std::vector<const std::vector<float>*>& per_seed) {
+  Stats s;
+  std::vector<float> pooled;
+  double sum2 = 0;
+  for (const std::vector<float>* v : per_seed) {
+    double sum = 0;
+    for (float x : *v) {
+      sum += x;
+      sum2 += double(x) * x;
+    }
+    s.mean += sum / double(v->size());
+    pooled.insert(pooled.end(), v->begin(), v->end());
+  }
+  s.mean /= double(per_seed.size());
+  s.rms = std::sqrt(sum2 / double(pooled.size()));
+  const std::size_t k = static_cast<std::size_t>(std::ceil(0.95 * double(pooled.size()))) - 1;
+  std::nth_element(pooled.begin(), pooled.begin() + static_cast<std::ptrdiff_t>(k), pooled.end());
+  s.p95 = pooled[k];
+  return s;
+}
+
+std::string fmt_row_label(const Row& r) {
+  char b[64];
+  if (r.scenario == Scenario::tumble)
+    std::snprintf(b, sizeof b, "%-9s %5s %5s", to_string(r.scenario), "all", "all");
+  else
+    std::snprintf(b, sizeof b, "%-9s %5.0f %5.0f", to_string(r.scenario), r.turn_deg, r.swing_deg);
+  return b;
+}
+
+int usage(const char* argv0) {
+  std::fprintf(stderr, "usage: %s [--seeds N] [--quick] [--markdown] [--threads N]\n", argv0);
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int seeds = 20;
+  bool quick = false, markdown = false, seeds_given = false;
+  unsigned threads = std::max(1u, std::min(2u, std::thread::hardware_concurrency()));
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--quick")) quick = true;
+    else if (!std::strcmp(argv[i], "--markdown")) markdown = true;
+    else if (!std::strcmp(argv[i], "--seeds") && i + 1 < argc) {
+      seeds = std::atoi(argv[++i]);
+      seeds_given = true;
+      if (seeds < 1) return usage(argv[0]);
+    } else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) {
+      const int t = std::atoi(argv[++i]);
+      if (t < 1) return usage(argv[0]);
+      threads = static_cast<unsigned>(t);
+    } else return usage(argv[0]);
+  }
+  if (quick && !seeds_given) seeds = 3;
+
+  // Earth field: IGRF-14 at Calgary.
+  Eigen::Vector3d field_ned_uT;
+  try {
+    const ReferenceField model = ReferenceField::load("igrf14", {MAGCAL_SOURCE_DATA_DIR "/magnetic"});
+    field_ned_uT = model.evaluate(2025.5, 51.05, -114.07, 1045.0).ned_nT / 1000.0;
+  } catch (const ReferenceFieldError& e) {
+    std::fprintf(stderr, "bench_accuracy: %s\n", e.what());
+    return 1;
+  }
+
+  std::vector<Row> rows;
+  if (quick) {
+    rows = {{Scenario::dangling, 70, 20}, {Scenario::handheld, 90, 20}, {Scenario::pocket, 70, 40},
+            {Scenario::tumble, 0, 0}};
+  } else {
+    for (double turn : {30.0, 50.0, 70.0, 90.0, 180.0, 360.0})
+      for (double swing : {5.0, 10.0, 20.0, 30.0}) rows.push_back({Scenario::dangling, turn, swing});
+    for (double swing : {5.0, 10.0, 20.0, 30.0}) rows.push_back({Scenario::handheld, 90, swing});
+    for (double turn : {30.0, 70.0, 180.0, 360.0})
+      for (double swing : {20.0, 40.0}) rows.push_back({Scenario::pocket, turn, swing});
+    rows.push_back({Scenario::tumble, 0, 0});
+  }
+
+  const double F = field_ned_uT.norm(), H = field_ned_uT.head<2>().norm();
+  const char* lead = markdown ? "" : "# ";
+  std::printf("%sbench_accuracy: %d seeds/row, %zu rows, validation = Scenario::validation (8 headings, +-5 deg tilt, 80 s)\n",
+              lead, seeds, rows.size());
+  std::printf("%sfield IGRF-14 Calgary 2025.5: N %.2f E %.2f D %.2f uT (F %.2f, H %.2f, I %.2f deg, D %.2f deg)\n", lead,
+              field_ned_uT.x(), field_ned_uT.y(), field_ned_uT.z(), F, H, rad_to_deg(inclination_of(field_ned_uT)),
+              rad_to_deg(declination_of(field_ned_uT)));
+  std::printf("%ssensor: soft iron on, noise 0.3 uT; reference: heading noise 1 deg, tilt noise 0.5 deg; 50 Hz\n", lead);
+  std::printf("%sheading error |deg|: calib = noise-free reading + true attitude; sample = noisy reading + reference attitude\n",
+              lead);
+  if (markdown) {
+    std::printf("\n| scenario | turn° | swing° | method | calib mean | calib rms | calib p95 | sample mean | sample rms | sample p95 | fail |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+  } else {
+    std::printf("%-9s %5s %5s %-9s | %7s %7s %7s | %7s %7s %7s | %4s\n", "scenario", "turn", "swing", "method",
+                "c.mean", "c.rms", "c.p95", "s.mean", "s.rms", "s.p95", "fail");
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<std::string> histograms;
+  for (const Row& row : rows) {
+    std::vector<SeedResult> res(static_cast<std::size_t>(seeds));
+    std::atomic<int> next{0};
+    auto worker = [&]() {
+      for (int k = next++; k < seeds; k = next++)
+        res[static_cast<std::size_t>(k)] = run_one(row, 1000u + static_cast<std::uint64_t>(k), field_ned_uT);
+    };
+    std::vector<std::thread> pool;
+    for (unsigned t = 1; t < threads; ++t) pool.emplace_back(worker);
+    worker();
+    for (std::thread& t : pool) t.join();
+
+    for (int m = 0; m < kMethods; ++m) {
+      std::vector<const std::vector<float>*> c, s;
+      int fails = 0;
+      for (const SeedResult& r : res) {
+        c.push_back(&r.m[m].calib_only_deg);
+        s.push_back(&r.m[m].per_sample_deg);
+        fails += r.m[m].ok ? 0 : 1;
+      }
+      const Stats sc = stats(c), ss = stats(s);
+      const std::string label = fmt_row_label(row);
+      if (markdown) {
+        char a[32] = "all", b[32] = "all";
+        if (row.scenario != Scenario::tumble) {
+          std::snprintf(a, sizeof a, "%.0f", row.turn_deg);
+          std::snprintf(b, sizeof b, "%.0f", row.swing_deg);
+        }
+        std::printf("| %s | %s | %s | %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %d |\n", to_string(row.scenario), a,
+                    b, kMethodNames[m], sc.mean, sc.rms, sc.p95, ss.mean, ss.rms, ss.p95, fails);
+      } else {
+        std::printf("%s %-9s | %7.2f %7.2f %7.2f | %7.2f %7.2f %7.2f | %4d\n", label.c_str(), kMethodNames[m], sc.mean,
+                    sc.rms, sc.p95, ss.mean, ss.rms, ss.p95, fails);
+      }
+    }
+    int hist[3] = {0, 0, 0};
+    for (const SeedResult& r : res)
+      hist[r.auto_kind == FitKind::affine ? 0 : r.auto_kind == FitKind::diagonal ? 1 : 2]++;
+    char h[160];
+    std::snprintf(h, sizeof h, "%s auto chose: affine %d, diagonal %d, bias %d", fmt_row_label(row).c_str(), hist[0],
+                  hist[1], hist[2]);
+    histograms.push_back(h);
+    if (!markdown) std::printf("%s\n", h);
+    std::fflush(stdout);
+  }
+  if (markdown) {
+    std::printf("\nAuto choice per row (of %d seeds):\n\n```\n", seeds);
+    for (const std::string& h : histograms) std::printf("%s\n", h.c_str());
+    std::printf("```\n");
+  }
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::fprintf(stderr, "bench_accuracy: %.1f s with %u thread(s)\n", secs, threads);
+  return 0;
+}
