@@ -21,8 +21,10 @@
 // Coverage thresholds are reported but not enforced (enforce_coverage = false),
 // so that every method is measured at every coverage.
 //
-// Usage: bench_accuracy [--seeds N] [--quick] [--markdown] [--threads N]
+// Usage: bench_accuracy [--seeds N] [--quick] [--markdown] [--threads N] [--auto-gate G]
 //   --quick: 3 seeds and 4 rows (a smoke run); results do not depend on --threads.
+//   --auto-gate G: also print "auto-gate", a PROTOTYPE of the automatic choice with
+//   the model-error significance gate G instead of calibration_fit.hpp's 3.
 #include "magcal/calibration_fit.hpp"
 #include "magcal/heading.hpp"
 #include "magcal/reference_field.hpp"
@@ -44,9 +46,9 @@ using namespace magcal;
 
 namespace {
 
-constexpr int kMethods = 6;
-// auto first, then the fixed kinds.
-const char* const kMethodNames[kMethods] = {"auto", "affine", "diagonal", "bias", "sphere", "ellipsoid"};
+constexpr int kMethods = 7;
+// auto first, then the fixed kinds, then the prototype choice (printed only with --auto-gate).
+const char* const kMethodNames[kMethods] = {"auto", "affine", "diagonal", "bias", "sphere", "ellipsoid", "auto-gate"};
 const FitKind kFixed[kMethods - 1] = {FitKind::affine, FitKind::diagonal, FitKind::bias, FitKind::sphere,
                                       FitKind::ellipsoid};
 
@@ -65,9 +67,53 @@ struct MethodErrors {
 struct SeedResult {
   std::array<MethodErrors, kMethods> m;
   FitKind auto_kind{FitKind::affine};
+  FitKind proto_kind{FitKind::affine};
 };
 
-SeedResult run_one(const Row& row, std::uint64_t seed, const Eigen::Vector3d& field_ned_uT) {
+/// PROTOTYPE of a change to the automatic choice (calibration_fit.hpp is not
+/// edited here): the same score as CalibrationAccumulator::solve (predicted
+/// variance + model-error bias² against every richer fit), but the bias² counts
+/// when Δ² > gate·(var_ref − var_m) instead of the fixed 3. gate = 3 reproduces
+/// auto. Uses the same errors-in-variables σ as `auto_fit`.
+FitKind prototype_choice(const CalibrationAccumulator<double>& acc, const FitResult<double>& auto_fit, double gate) {
+  const FitKind order[3] = {FitKind::affine, FitKind::diagonal, FitKind::bias};
+  const EvaluationAttitudes<double> ev;
+  const Eigen::Vector3d F = acc.mean_field_ned();
+  const int ne = ev.count();
+  detail::ModelFit<double> fits[3];
+  std::vector<double> var[3];
+  for (int i = 0; i < 3; ++i) {
+    fits[i] = acc.solve_model(order[i], default_rank_tolerance<double>(), auto_fit.mag_noise_uT);
+    if (fits[i].status == Status::ok) {
+      var[i].resize(static_cast<std::size_t>(ne));
+      predicted_heading_variance(fits[i].cal, fits[i].cov, F, ev, var[i].data());
+    }
+  }
+  int best = -1;
+  double best_score = 0;
+  for (int i = 0; i < 3; ++i) {
+    if (fits[i].status != Status::ok) continue;
+    double bias2 = 0, mean_var = 0;
+    for (int j = 0; j < ne; ++j) mean_var += var[i][static_cast<std::size_t>(j)] / ne;
+    for (int rr = 0; rr < i; ++rr) {
+      if (fits[rr].status != Status::ok) continue;
+      double d2 = 0, dv = 0;
+      for (int j = 0; j < ne; ++j) {
+        const double d = heading_difference(fits[i].cal, fits[rr].cal, ev.attitude(j), F);
+        d2 += d * d;
+        dv += var[rr][static_cast<std::size_t>(j)] - var[i][static_cast<std::size_t>(j)];
+      }
+      d2 /= ne;
+      dv = std::max(0.0, dv / ne);
+      if (d2 > gate * dv) bias2 = std::max(bias2, d2 - dv);
+    }
+    const double score = mean_var + bias2;
+    if (best < 0 || score < best_score) { best = i; best_score = score; }
+  }
+  return best < 0 ? auto_fit.kind : order[best];
+}
+
+SeedResult run_one(const Row& row, std::uint64_t seed, const Eigen::Vector3d& field_ned_uT, double gate) {
   SimRng hrng = SimRng::stream(seed, 100);
   SimConfig cal;
   cal.trajectory = default_trajectory(row.scenario);
@@ -97,15 +143,23 @@ SeedResult run_one(const Row& row, std::uint64_t seed, const Eigen::Vector3d& fi
     r.m[0].ok = f.ok();
     r.auto_kind = f.kind;
   }
-  for (int i = 1; i < kMethods; ++i) {
+  for (int i = 1; i < kMethods - 1; ++i) {
     FitOptions<double> o = opt;
     o.kind = kFixed[i - 1];
     const FitResult<double> f = acc.solve(o);
     cals[i] = f.calibration;
     r.m[i].ok = f.ok();
   }
+  const int nm = gate > 0 ? kMethods : kMethods - 1;
+  if (gate > 0) {
+    const FitKind k = prototype_choice(acc, acc.solve(opt), gate);
+    const int idx = k == FitKind::affine ? 1 : k == FitKind::diagonal ? 2 : 3;
+    cals[kMethods - 1] = cals[idx];
+    r.m[kMethods - 1].ok = r.m[idx].ok;
+    r.proto_kind = k;
+  }
   const double D = declination_of(field_ned_uT);
-  for (int i = 0; i < kMethods; ++i) {
+  for (int i = 0; i < nm; ++i) {
     MethodErrors& e = r.m[i];
     e.calib_only_deg.reserve(vlog.samples.size());
     e.per_sample_deg.reserve(vlog.samples.size());
@@ -155,7 +209,7 @@ std::string fmt_row_label(const Row& r) {
 }
 
 int usage(const char* argv0) {
-  std::fprintf(stderr, "usage: %s [--seeds N] [--quick] [--markdown] [--threads N]\n", argv0);
+  std::fprintf(stderr, "usage: %s [--seeds N] [--quick] [--markdown] [--threads N] [--auto-gate G]\n", argv0);
   return 2;
 }
 
@@ -164,6 +218,7 @@ int usage(const char* argv0) {
 int main(int argc, char** argv) {
   int seeds = 20;
   bool quick = false, markdown = false, seeds_given = false;
+  double gate = 0;  // > 0: print the prototype choice
   unsigned threads = std::max(1u, std::min(2u, std::thread::hardware_concurrency()));
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--quick")) quick = true;
@@ -176,6 +231,9 @@ int main(int argc, char** argv) {
       const int t = std::atoi(argv[++i]);
       if (t < 1) return usage(argv[0]);
       threads = static_cast<unsigned>(t);
+    } else if (!std::strcmp(argv[i], "--auto-gate") && i + 1 < argc) {
+      gate = std::atof(argv[++i]);
+      if (!(gate > 0)) return usage(argv[0]);
     } else return usage(argv[0]);
   }
   if (quick && !seeds_given) seeds = 3;
@@ -227,14 +285,14 @@ int main(int argc, char** argv) {
     std::atomic<int> next{0};
     auto worker = [&]() {
       for (int k = next++; k < seeds; k = next++)
-        res[static_cast<std::size_t>(k)] = run_one(row, 1000u + static_cast<std::uint64_t>(k), field_ned_uT);
+        res[static_cast<std::size_t>(k)] = run_one(row, 1000u + static_cast<std::uint64_t>(k), field_ned_uT, gate);
     };
     std::vector<std::thread> pool;
     for (unsigned t = 1; t < threads; ++t) pool.emplace_back(worker);
     worker();
     for (std::thread& t : pool) t.join();
 
-    for (int m = 0; m < kMethods; ++m) {
+    for (int m = 0; m < (gate > 0 ? kMethods : kMethods - 1); ++m) {
       std::vector<const std::vector<float>*> c, s;
       int fails = 0;
       for (const SeedResult& r : res) {
@@ -264,6 +322,15 @@ int main(int argc, char** argv) {
     std::snprintf(h, sizeof h, "%s auto chose: affine %d, diagonal %d, bias %d", fmt_row_label(row).c_str(), hist[0],
                   hist[1], hist[2]);
     histograms.push_back(h);
+    if (gate > 0) {
+      int hp[3] = {0, 0, 0};
+      for (const SeedResult& r : res)
+        hp[r.proto_kind == FitKind::affine ? 0 : r.proto_kind == FitKind::diagonal ? 1 : 2]++;
+      std::snprintf(h, sizeof h, "%s auto-gate %g chose: affine %d, diagonal %d, bias %d", fmt_row_label(row).c_str(),
+                    gate, hp[0], hp[1], hp[2]);
+      histograms.push_back(h);
+      if (!markdown) std::printf("%s\n", h);
+    }
     if (!markdown) std::printf("%s\n", h);
     std::fflush(stdout);
   }
