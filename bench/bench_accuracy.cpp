@@ -322,6 +322,7 @@ int main(int argc, char** argv) {
     std::snprintf(h, sizeof h, "%s auto chose: affine %d, diagonal %d, bias %d", fmt_row_label(row).c_str(), hist[0],
                   hist[1], hist[2]);
     histograms.push_back(h);
+    if (!markdown) std::printf("%s\n", h);
     if (gate > 0) {
       int hp[3] = {0, 0, 0};
       for (const SeedResult& r : res)
@@ -331,7 +332,6 @@ int main(int argc, char** argv) {
       histograms.push_back(h);
       if (!markdown) std::printf("%s\n", h);
     }
-    if (!markdown) std::printf("%s\n", h);
     std::fflush(stdout);
   }
   if (markdown) {
