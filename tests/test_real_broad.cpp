@@ -91,7 +91,7 @@ HeadingStats heading_stats(const RealLog& log, const Calibration<double>& cal, c
 
 }  // namespace
 
-TEST_CASE("real BROAD data: calibration of a corrupted trial 02 matches the device's calibration on trial 05",
+TEST_CASE("real BROAD data: calibration of a corrupted trial 02 matches the device calibration on trial 05",
           "[real][broad]") {
   MAGCAL_REQUIRE_SHARED();
   const std::filesystem::path dir = test::shared_dir() / "data/real/broad";
