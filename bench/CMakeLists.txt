@@ -9,3 +9,13 @@ if(TARGET magcal_app)
   add_executable(bench_csv_throughput csv_throughput.cpp)
   target_link_libraries(bench_csv_throughput PRIVATE magcal_app magcal_warnings)
 endif()
+
+# Accuracy: heading error after calibration on a different (validation) walk.
+find_package(Threads REQUIRED)
+add_executable(bench_accuracy bench_accuracy.cpp)
+target_link_libraries(bench_accuracy PRIVATE magcal::magcal magcal_warnings Threads::Threads)
+target_compile_definitions(bench_accuracy PRIVATE MAGCAL_SOURCE_DATA_DIR="${MAGCAL_SOURCE_DATA_DIR}")
+if(MAGCAL_BUILD_TESTS)
+  # Smoke run only (checks that it runs; no accuracy or timing thresholds).
+  add_test(NAME bench_accuracy_quick COMMAND bench_accuracy --quick)
+endif()
