@@ -53,6 +53,10 @@ if(MAGCAL_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
+if(MAGCAL_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+
 if(MAGCAL_BUILD_BENCH AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt")
   add_subdirectory(bench)
 endif()
