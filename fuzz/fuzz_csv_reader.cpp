@@ -40,7 +40,8 @@ std::string csv_transcript(const std::string& path, std::size_t chunk) {
       if (csv.field_count() != csv.header().size()) die("row field count differs from the header");
       t += std::to_string(csv.line()) + ":";
       for (std::size_t i = 0; i < csv.field_count(); ++i) {
-        t += "[" + std::string(csv.field(i)) + "@" + std::to_string(csv.column(i)) + "=";
+        // column(i) costs O(line length): record it for the first fields only.
+        t += "[" + std::string(csv.field(i)) + "@" + (i < 64 ? std::to_string(csv.column(i)) : "") + "=";
         try {
           const double v = csv.number(i, "c");
           if (!std::isfinite(v)) die("CsvReader::number returned a non-finite value");

@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Installs the Debian packages magcal needs, only those that are missing.
+# With --fuzz also clang and its libFuzzer/sanitizer runtimes (scripts/fuzz.sh).
 set -euo pipefail
 pkgs=(cmake ninja-build g++ libeigen3-dev libgeographiclib-dev libcli11-dev catch2
       nlohmann-json3-dev libbenchmark-dev)
+if [ "${1:-}" = "--fuzz" ]; then pkgs+=(clang libclang-rt-14-dev); fi
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -120,9 +120,17 @@ CsvReader::CsvReader(const std::string& path, char delimiter, std::size_t chunk_
     split(line);
     header_line_ = line_no_;
     header_.reserve(fields_.size());
+    header_columns_.reserve(fields_.size());
+    // Columns in one pass (raw offsets increase): column(i) per field would be
+    // quadratic in the line length for a hostile header of 10^5 fields.
+    long col = 1;
+    std::size_t pos = 0;
     for (std::size_t i = 0; i < fields_.size(); ++i) {
+      const std::size_t off = fields_[i].raw_offset;
+      for (; pos < off && pos < line_.size(); ++pos)
+        if ((static_cast<unsigned char>(line_[pos]) & 0xC0) != 0x80) ++col;
       header_.emplace_back(fields_[i].text);
-      header_columns_.push_back(column(i));
+      header_columns_.push_back(off > line_.size() ? col + static_cast<long>(off - line_.size()) : col);
     }
     return;
   }

@@ -39,6 +39,9 @@ std::string strip_unit_suffix(const std::string& k) {
 
 constexpr int max_repeated_warnings = 5;
 
+/// Header fields searched for a "did you mean" suggestion (a real log has tens).
+constexpr std::size_t max_suggestion_fields = 1000;
+
 }  // namespace
 
 std::size_t edit_distance(const std::string& a, const std::string& b) {
@@ -122,15 +125,23 @@ LogReader::LogReader(const std::string& path, const LogOptions& opts, LogWarning
   const auto miss = [&](int k, const std::string& alternative) {
     std::string s = "missing column '" + m.name[k] + "'";
     if (m.name[k] != keys[k]) s += " (" + keys[k] + ", from --columns)";
-    // Suggest the closest unused header name.
+    // Suggest the closest unused header name among the first
+    // max_suggestion_fields (a hostile header with 10^5 fields or a 1 MiB name
+    // must not take minutes). The distance is at least the length difference,
+    // so names too long or too short to be within the limit are skipped.
     std::size_t best = std::string::npos;
     std::size_t best_d = 0;
     const std::string stripped = strip_unit_suffix(m.name[k]);
-    for (std::size_t i = 0; i < header.size(); ++i) {
+    const std::size_t limit = std::max<std::size_t>(2, m.name[k].size() / 3);
+    const auto len_diff = [](std::size_t a, std::size_t b) { return a > b ? a - b : b - a; };
+    const std::size_t n_search = std::min(header.size(), max_suggestion_fields);
+    for (std::size_t i = 0; i < n_search; ++i) {
       if (used[i] || header[i].empty()) continue;
+      if (std::min(len_diff(header[i].size(), m.name[k].size()),
+                   len_diff(header[i].size(), stripped.size())) > limit)
+        continue;
       const std::size_t d = std::min(edit_distance(header[i], m.name[k]),
                                      edit_distance(header[i], stripped));
-      const std::size_t limit = std::max<std::size_t>(2, m.name[k].size() / 3);
       if (d <= limit && (best == std::string::npos || d < best_d)) {
         best = i;
         best_d = d;
@@ -242,7 +253,15 @@ bool LogReader::next(LogRecord& r) {
   m.prev_time = r.time_s;
   m.prev_line = r.line;
 
-  r.mag_uT = Eigen::Vector3d(m.num(k_mx), m.num(k_my), m.num(k_mz)) * m.mag_factor;
+  for (int a = 0; a < 3; ++a) {
+    const int k = k_mx + a;
+    const double raw = m.num(k);
+    r.mag_uT[a] = raw * m.mag_factor;
+    // A finite reading can overflow in the conversion (1e307 G is 1e309 uT).
+    if (!std::isfinite(r.mag_uT[a]))
+      m.fail(k, "number out of range in uT (--mag-unit " + std::string(to_string(m.opts.mag_unit)) +
+                    "), got " + fmt(raw));
+  }
 
   r.has_heading = true;
   switch (summary_.attitude) {
