@@ -241,3 +241,17 @@ TEST_CASE("csv: the decimal fast path equals std::from_chars", "[csv]") {
   CHECK(fast_decimal("-0.5", "-0.5" + 4, v));
   CHECK(v == -0.5);
 }
+
+TEST_CASE("csv: a header of 10^5 fields is read in one pass (found by fuzzing)", "[csv]") {
+  // Regression: header columns were computed per field from the line start,
+  // quadratic in the line length (hours for a 1 MiB header of short fields).
+  std::string h;
+  for (int i = 0; i < 100000; ++i) h += "\xC3\xA9,";  // 2-byte characters
+  h += "last\n";
+  CsvReader csv(write_tmp("csv_wide_header.csv", h + std::string(100000, ',') + "\n"));
+  REQUIRE(csv.header().size() == 100001);
+  CHECK(csv.header_column(0) == 1);
+  CHECK(csv.header_column(1) == 3);
+  CHECK(csv.header_column(100000) == 200001);  // characters, not bytes
+  CHECK(csv.header().back() == "last");
+}

@@ -367,3 +367,33 @@ TEST_CASE("log options: declared once with validators", "[log]") {
   CHECK(rejects({"--date", "2026-13-01"}));
   CHECK_FALSE(rejects({"--date", "2026.5"}));
 }
+
+TEST_CASE("log: a huge header fails fast with the missing-column message (found by fuzzing)", "[log]") {
+  // Regression: the "did you mean" search ran an edit distance against every
+  // header field for every missing column (minutes for 10^5 fields or a 1 MiB
+  // name). Now only the first 1000 fields, of a length within reach, are tried.
+  std::string wide;
+  for (int i = 0; i < 100000; ++i) wide += "ab,";
+  wide += "mag_y,mag_z,pitch_deg,roll_deg,lat_deg,lon_deg,decimal_year\n0\n";
+  CHECK(log_error("log_wide_header.csv", "time_s,mag_x," + wide) ==
+        "log_wide_header.csv:2:2: expected 100009 fields as in the header, got 1 (the row ends "
+        "before column 'mag_x')");
+  CHECK(log_error("log_wide_header_missing.csv", "time," + wide) ==
+        "log_wide_header_missing.csv:1: missing column 'time_s' (did you mean 'time'?); missing "
+        "column 'mag_x'");
+  const std::string long_name = "time_s," + std::string(1000000, 'm') + ",mag_y,mag_z\n0,1,2,3\n";
+  CHECK(log_error("log_long_name.csv", long_name) ==
+        "log_long_name.csv:1: missing column 'mag_x'; missing column 'heading_deg' (or give qw, "
+        "qx, qy, qz); missing column 'pitch_deg' (or give qw, qx, qy, qz); missing column "
+        "'roll_deg' (or give qw, qx, qy, qz); missing column 'lat_deg' (or give --lat); missing "
+        "column 'lon_deg' (or give --lon); missing column 'decimal_year' (or a 'date' column, or "
+        "give --date)");
+}
+
+TEST_CASE("log: a reading that overflows in the unit conversion (found by fuzzing)", "[log]") {
+  // Regression: 1e307 G is finite in the file but 1e309 uT = inf in the record.
+  LogOptions o;
+  o.mag_unit = MagUnit::G;
+  CHECK(log_error("log_mag_overflow.csv", std::string(full_header) + "0,1,2,-1e307,0,0,0,0,0,0,2026\n", o) ==
+        "log_mag_overflow.csv:2:7: column 'mag_z': number out of range in uT (--mag-unit G), got -1e+307");
+}

@@ -261,3 +261,18 @@ TEST_CASE("params: calibration in and out", "[params]") {
   set_calibration(d, c);
   CHECK_FALSE(d.scale);
 }
+
+TEST_CASE("params: a subnormal soft iron and a huge format_version (found by fuzzing)", "[params]") {
+  // Regression: 1e-310·I passed the relative singularity test but its inverse
+  // (the scale) is infinite.
+  CHECK(params_error("params_subnormal.json",
+                     with("soft_iron", {{1e-310, 0, 0}, {0, 1e-310, 0}, {0, 0, 1e-310}})) ==
+        "params_subnormal.json: key 'soft_iron' is singular (singular values 0.000000, 0.000000, "
+        "0.000000): it cannot be a calibration");
+  // Regression: 2^64 − 1 was reported as format_version -1.
+  auto j = nlohmann::json::parse(params_to_json(full_doc()));
+  j["format_version"] = std::uint64_t(18446744073709551615u);
+  CHECK(params_error("params_version_huge.json", j.dump()) ==
+        "params_version_huge.json: format_version 18446744073709551615 is not supported (this "
+        "magcal reads 1 to 1)");
+}

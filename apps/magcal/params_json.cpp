@@ -210,7 +210,7 @@ ParamsDoc params_from_json(const std::string& text, const std::string& file) {
   if (!fv.is_number_integer()) r.fail("key 'format_version' must be an integer");
   const long long v = fv.get<long long>();
   if (v < 1 || v > params_format_version)
-    r.fail("format_version " + std::to_string(v) + " is not supported (this magcal reads 1 to " +
+    r.fail("format_version " + fv.dump() + " is not supported (this magcal reads 1 to " +
            std::to_string(params_format_version) + ")");
   d.format_version = static_cast<int>(v);
   if (j.contains("magcal_version")) d.magcal_version = r.string(j["magcal_version"], "magcal_version");
@@ -225,7 +225,9 @@ ParamsDoc params_from_json(const std::string& text, const std::string& file) {
   d.soft_iron = r.mat3(r.need(j, "soft_iron", "soft_iron"), "soft_iron");
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(d.soft_iron);
   const Eigen::Vector3d sv = svd.singularValues();
-  if (!(sv[2] > 1e-9 * sv[0]) || !(sv[0] > 0.0))
+  // Also singular in practice: an inverse (the scale) that is not finite, as
+  // for a subnormal soft_iron like 1e-310·I (|inverse entries| ≤ 1/sv[2]).
+  if (!(sv[2] > 1e-9 * sv[0]) || !(sv[0] > 0.0) || !(1.0 / sv[2] < 1e300))
     r.fail("key 'soft_iron' is singular (singular values " + std::to_string(sv[0]) + ", " +
            std::to_string(sv[1]) + ", " + std::to_string(sv[2]) + "): it cannot be a calibration");
   if (j.contains("scale")) {
