@@ -1,7 +1,9 @@
 // magcal command-line tool: registers the subcommands and maps every error to
 // a message and an exit code, in this one place.
+#include "cmd_calibrate.hpp"
 #include "cmd_convert_model.hpp"
 #include "cmd_field.hpp"
+#include "cmd_heading.hpp"
 #include "cmd_simulate.hpp"
 #include "errors.hpp"
 
@@ -22,6 +24,8 @@ int main(int argc, char** argv) {
   setup_field(app);
   setup_convert_model(app);
   setup_simulate(app);
+  setup_calibrate(app);
+  setup_heading(app);
 
   try {
     app.parse(argc, argv);

@@ -1,0 +1,378 @@
+#include "cmd_calibrate.hpp"
+
+#include "atomic_output.hpp"
+#include "errors.hpp"
+#include "log_samples.hpp"
+#include "params_json.hpp"
+
+#include <magcal/calibration_fit.hpp>
+#include <magcal/heading.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <vector>
+
+namespace magcal::cli {
+
+namespace {
+
+constexpr double log_median_min = 1e-3;
+constexpr double log_median_step = 1.0025;
+
+std::string fmt(const char* f, double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, std::isfinite(v) ? v : 0.0);
+  return b;
+}
+
+std::string deg(double v) { return fmt("%.0f°", v); }
+
+/// Scalar RMS over the three axes: sqrt(mean_i rms_i²).
+double rms3(const Eigen::Vector3d& v) { return std::sqrt(v.squaredNorm() / 3.0); }
+
+CheckDoc to_doc(const QualityCheck& c) {
+  CheckDoc d;
+  d.name = c.name;
+  d.value = c.value;
+  d.limit = c.limit;
+  d.passed = c.passed;
+  d.code = c.passed ? "ok" : c.code();
+  d.message = c.message;
+  return d;
+}
+
+/// Is a non-ok fit status explained by coverage (so the coverage checks already say it)?
+bool coverage_caused(const FitResult<double>& r, bool by_uncertainty) {
+  if (r.status == Status::insufficient_coverage) return true;
+  if (r.status == Status::too_few_samples) return by_uncertainty || r.reason == r.coverage.reason;
+  return false;
+}
+
+std::vector<Sample<double>> read_robust_set(const CalibrateOptions& o, const ReferenceField& model, long records) {
+  const long stride = std::max(1L, (records + robust_max_samples - 1) / robust_max_samples);
+  std::vector<Sample<double>> samples;
+  samples.reserve(static_cast<std::size_t>(std::min(records, robust_max_samples)));
+  LogSampleReader reader(o.input, o.log, model, o.model, false);
+  LogSample ls;
+  long i = 0;
+  while (reader.next(ls))
+    if (i++ % stride == 0) samples.push_back(ls.sample);
+  if (stride > 1)
+    std::cerr << "magcal: warning: --robust uses every " << stride << "th record (" << samples.size()
+              << " of " << records << ")\n";
+  return samples;
+}
+
+void print_report(std::ostream& out, const CalibrateOptions& o, const ParamsDoc& doc, const FitResult<double>& r,
+                  const LogSummary& summary, const QualityReport& checks, bool written) {
+  out << "magcal calibrate: " << o.input << ": " << summary.records << " records ("
+      << (summary.records - summary.rows_without_heading) << " with reference heading)\n";
+  if (doc.reference_field) {
+    const ReferenceFieldDoc& f = *doc.reference_field;
+    out << "reference field " << f.model << " at " << fmt("%.3f", f.decimal_year) << ", lat "
+        << fmt("%.5f", f.lat_deg) << "°, lon " << fmt("%.5f", f.lon_deg) << "°, " << fmt("%.0f", f.alt_m)
+        << " m: N " << fmt("%.3f", f.field_ned_uT.x()) << ", E " << fmt("%.3f", f.field_ned_uT.y()) << ", D "
+        << fmt("%.3f", f.field_ned_uT.z()) << " µT, declination " << fmt("%.2f", f.declination_deg)
+        << "°, inclination " << fmt("%.2f", f.inclination_deg) << "°\n";
+  }
+  out << "coverage: heading span " << deg(r.coverage.heading_span_deg) << ", pitch span "
+      << deg(r.coverage.pitch_span_deg) << ", roll span " << deg(r.coverage.roll_span_deg) << ", "
+      << r.coverage.n_samples << " samples\n";
+  out << "fit: " << doc.fit << (o.fit == "auto" ? " (auto)" : "") << (o.robust ? ", robust" : "") << "\n";
+  if (!doc.auto_reason.empty()) out << "  " << doc.auto_reason << "\n";
+  out << "  bias (µT):        " << fmt("%9.3f", doc.bias_uT.x()) << " " << fmt("%9.3f", doc.bias_uT.y()) << " "
+      << fmt("%9.3f", doc.bias_uT.z()) << "\n";
+  for (int i = 0; i < 3; ++i)
+    out << (i == 0 ? "  soft iron:        " : "                    ") << fmt("%9.5f", doc.soft_iron(i, 0)) << " "
+        << fmt("%9.5f", doc.soft_iron(i, 1)) << " " << fmt("%9.5f", doc.soft_iron(i, 2)) << "\n";
+  if (doc.residual_rms_uT)
+    out << "  residual RMS (µT): " << fmt("%.3f", doc.residual_rms_uT->x()) << " "
+        << fmt("%.3f", doc.residual_rms_uT->y()) << " " << fmt("%.3f", doc.residual_rms_uT->z()) << "\n";
+  if (doc.heading_std_deg) out << "  predicted heading uncertainty: " << fmt("%.2f", *doc.heading_std_deg) << "° (1σ)\n";
+  out << "checks:\n";
+  for (const QualityCheck& c : checks.checks) {
+    char line[160];
+    std::snprintf(line, sizeof line, "  %-4s %-22s %10.3f %-7s (%s %g)\n", c.passed ? "ok" : "FAIL", c.name.c_str(),
+                  c.value, c.unit.c_str(), c.bound == CheckBound::maximum ? "max" : "min", c.limit);
+    out << line;
+    if (!c.passed) out << "       " << c.message << "\n";
+  }
+  if (checks.passed())
+    out << "result: passed; wrote " << o.output << "\n";
+  else
+    out << "result: REJECTED (" << checks.failed_count() << " check(s) failed); "
+        << (written ? "wrote " + o.output + " anyway (--force, \"passed\": false)" : o.output + " not written")
+        << "\n";
+}
+
+}  // namespace
+
+void LogMedian::add(double v) {
+  if (!(v > 0.0) || !std::isfinite(v)) return;
+  int b = static_cast<int>(std::floor(std::log(v / log_median_min) / std::log(log_median_step)));
+  b = std::clamp(b, 0, bins - 1);
+  ++counts_[static_cast<std::size_t>(b)];
+  ++n_;
+}
+
+double LogMedian::median() const {
+  if (n_ == 0) return 0.0;
+  const std::uint64_t need = (n_ + 1) / 2;
+  std::uint64_t cum = 0;
+  for (int b = 0; b < bins; ++b) {
+    cum += counts_[static_cast<std::size_t>(b)];
+    if (cum >= need) return log_median_min * std::pow(log_median_step, b + 0.5);
+  }
+  return 0.0;
+}
+
+QualityReport coverage_checks(const CoverageReport<double>& c, const CoverageThresholds<double>& t,
+                              bool by_uncertainty) {
+  QualityReport q;
+  const double n = static_cast<double>(c.n_samples);
+  q.add(make_external_check("coverage_samples", n, static_cast<double>(t.min_samples), CheckBound::minimum,
+                            "samples", "too_few_samples",
+                            c.samples_ok ? std::to_string(c.n_samples) + " samples"
+                                         : std::to_string(c.n_samples) + " samples < " +
+                                               std::to_string(t.min_samples) +
+                                               " required; record longer or lower --min-samples"));
+  if (by_uncertainty) return q;
+  auto span = [&q](const char* name, const char* what, double v, double lim, const char* remedy, const char* opt) {
+    const bool ok = v >= lim;
+    std::string msg = std::string(what) + " span " + deg(v) + (ok ? " ≥ " : " < ") + deg(lim) + " required";
+    if (!ok) msg += std::string("; ") + remedy + " or lower " + opt;
+    q.add(make_external_check(name, v, lim, CheckBound::minimum, "deg", std::string(name) + "_too_small", msg));
+  };
+  span("heading_span", "heading", c.heading_span_deg, t.min_heading_span_deg, "turn further",
+       "--min-heading-span");
+  span("pitch_span", "pitch", c.pitch_span_deg, t.min_pitch_span_deg, "tilt the device further up and down",
+       "--min-pitch-span");
+  span("roll_span", "roll", c.roll_span_deg, t.min_roll_span_deg, "tilt the device further left and right",
+       "--min-roll-span");
+  return q;
+}
+
+void setup_calibrate(CLI::App& app) {
+  auto opt = std::make_shared<CalibrateOptions>();
+  CLI::App* sub = app.add_subcommand(
+      "calibrate",
+      "Fit a magnetometer calibration from a log with a reference attitude (Wahdan et al.),\n"
+      "check coverage and quality, and write the params JSON (docs/params.schema.json).");
+  sub->add_option("log", opt->input, "log CSV (docs/log-format.md)")->required()->check(CLI::ExistingFile);
+  sub->add_option("-o,--output", opt->output, "params JSON to write")->required();
+  sub->add_option("--fit", opt->fit,
+                  "model: auto (lowest expected heading error among affine, diagonal, bias), diagonal "
+                  "(the paper), affine, bias, sphere, ellipsoid")
+      ->check(CLI::IsMember({"auto", "diagonal", "affine", "bias", "sphere", "ellipsoid"}))
+      ->capture_default_str();
+  add_model_options(*sub, opt->model);
+  add_log_options(*sub, opt->log);
+  CoverageThresholds<double>& t = opt->coverage;
+  sub->add_option("--min-heading-span", t.min_heading_span_deg, "coverage: smallest heading span (deg)")
+      ->check(CLI::Range(0.0, 360.0))->capture_default_str();
+  sub->add_option("--min-pitch-span", t.min_pitch_span_deg, "coverage: smallest pitch span (deg)")
+      ->check(CLI::Range(0.0, 180.0))->capture_default_str();
+  sub->add_option("--min-roll-span", t.min_roll_span_deg, "coverage: smallest roll span (deg)")
+      ->check(CLI::Range(0.0, 360.0))->capture_default_str();
+  sub->add_option("--min-samples", t.min_samples, "coverage: fewest samples")
+      ->check(CLI::Range(1L, 1000000000L))->capture_default_str();
+  sub->add_flag("--coverage-by-uncertainty", opt->coverage_by_uncertainty,
+                "enough data = predicted heading uncertainty <= --max-heading-sigma (instead of the spans)");
+  sub->add_flag("--robust", opt->robust,
+                "Huber re-weighting against outliers (keeps at most " + std::to_string(robust_max_samples) +
+                    " samples in memory)");
+  QualityLimits<double>& l = opt->limits;
+  sub->add_option("--max-heading-sigma", l.max_heading_sigma_deg,
+                  "largest predicted heading uncertainty (deg, 1 sigma); also the coverage criterion of "
+                  "--coverage-by-uncertainty")
+      ->check(CLI::Range(0.0, 180.0))->capture_default_str();
+  sub->add_option("--min-scale", l.min_scale, "quality: smallest scale factor")
+      ->check(CLI::Range(0.0, 1e6))->capture_default_str();
+  sub->add_option("--max-scale", l.max_scale, "quality: largest scale factor")
+      ->check(CLI::Range(0.0, 1e6))->capture_default_str();
+  sub->add_option("--max-bias", l.max_bias_uT, "quality: largest |bias| (uT)")
+      ->check(CLI::Range(0.0, 1e9))->capture_default_str();
+  sub->add_option("--max-heading-mean", l.max_heading_mean_deg, "quality: largest mean |heading error| (deg)")
+      ->check(CLI::Range(0.0, 180.0))->capture_default_str();
+  sub->add_option("--max-heading-p95", l.max_heading_p95_deg, "quality: largest p95 |heading error| (deg)")
+      ->check(CLI::Range(0.0, 180.0))->capture_default_str();
+  sub->add_option("--max-intensity-diff", l.max_intensity_diff_uT,
+                  "quality: largest |mean(|h| - F)| (uT)")
+      ->check(CLI::Range(0.0, 1e9))->capture_default_str();
+  sub->add_option("--max-inclination-diff", l.max_inclination_diff_deg,
+                  "quality: largest |mean inclination difference| (deg)")
+      ->check(CLI::Range(0.0, 180.0))->capture_default_str();
+  sub->add_option("--max-horizontal-diff", l.max_horizontal_diff_uT,
+                  "quality: largest RMS north/east difference (uT)")
+      ->check(CLI::Range(0.0, 1e9))->capture_default_str();
+  sub->add_option("--max-vertical-diff", l.max_vertical_diff_uT, "quality: largest RMS down difference (uT)")
+      ->check(CLI::Range(0.0, 1e9))->capture_default_str();
+  sub->add_option("--max-residual-rms", l.max_residual_rms_uT, "quality: largest fit residual RMS (uT)")
+      ->check(CLI::Range(0.0, 1e9))->capture_default_str();
+  sub->add_flag("--force", opt->force, "write the params file even when rejected (with \"passed\": false)");
+  sub->add_option("--report", opt->report, "also write a JSON report (written even when rejected)");
+  sub->callback([opt]() { run_calibrate(*opt); });
+}
+
+void run_calibrate(const CalibrateOptions& o) {
+  const ReferenceField model = load_model(o.model);
+
+  // Pass 1: the streaming fit and the unit check.
+  CalibrationAccumulator<double> acc;
+  LogMedian mag_norm;
+  LogSummary summary;
+  LogRecord first;
+  {
+    LogSampleReader reader(o.input, o.log, model, o.model);
+    LogSample ls;
+    while (reader.next(ls)) {
+      if (reader.summary().records == 1) first = ls.record;
+      acc.add(ls.sample);
+      mag_norm.add(ls.sample.mag_raw.norm());
+    }
+    summary = reader.summary();
+  }
+  const std::string hint = unit_hint(mag_norm.median(), acc.mean_field_norm(), o.log.mag_unit);
+  if (!hint.empty()) throw InputError(o.input, 0, 0, hint);
+
+  // Solve.
+  FitOptions<double> fo;
+  if (o.fit != "auto") {
+    FitKind k{};
+    if (!parse_fit_kind(o.fit.c_str(), k)) throw CliError(exit_usage, "--fit: unknown model '" + o.fit + "'");
+    fo.kind = k;
+  }
+  fo.coverage = o.coverage;
+  fo.coverage_by_uncertainty = o.coverage_by_uncertainty;
+  fo.max_predicted_heading_sigma_deg = o.limits.max_heading_sigma_deg;
+  fo.robust = o.robust;
+  FitResult<double> r;
+  if (o.robust) {
+    const std::vector<Sample<double>> set = read_robust_set(o, model, summary.records);
+    r = fit_calibration(set, fo);
+  } else {
+    r = acc.solve(fo);
+  }
+  const Calibration<double>& cal = r.calibration;
+
+  // Checks: coverage, the fit itself, then quality over every record (pass 3).
+  QualityReport checks = coverage_checks(r.coverage, o.coverage, o.coverage_by_uncertainty);
+  if (!r.ok()) {
+    if (coverage_caused(r, o.coverage_by_uncertainty)) {
+      if (o.coverage_by_uncertainty)
+        checks.add(make_external_check("coverage", 0, 1, CheckBound::minimum, "", to_string(r.status),
+                                       r.reason +
+                                           "; record a longer walk with more turning and tilting, or raise "
+                                           "--max-heading-sigma"));
+    } else {
+      checks.add(make_external_check("fit", 0, 1, CheckBound::minimum, "", to_string(r.status),
+                                     "the fit failed: " + r.reason +
+                                         "; record a walk with more turning and tilting, or choose a simpler --fit"));
+    }
+  }
+  QualityAccumulator<double> qacc(cal);
+  {
+    LogSampleReader reader(o.input, o.log, model, o.model, false);
+    LogSample ls;
+    while (reader.next(ls)) qacc.add(ls.sample);
+  }
+  FitSummary<double> fs;
+  if (r.ok() || coverage_caused(r, o.coverage_by_uncertainty)) {
+    fs.residual_rms_uT = rms3(r.residual_rms_uT);
+    if (r.has_covariance) fs.heading_sigma_deg = r.predicted_heading_sigma_deg;
+  }
+  for (QualityCheck& c : evaluate_quality(qacc, fs, o.limits).checks) checks.add(std::move(c));
+  const bool passed = checks.passed();
+
+  // The params document.
+  ParamsDoc doc;
+  set_calibration(doc, cal);
+  ReferenceFieldDoc rf;
+  rf.model = model.name();
+  rf.decimal_year = first.decimal_year;
+  rf.date = o.log.date_text;
+  rf.lat_deg = first.lat_deg;
+  rf.lon_deg = first.lon_deg;
+  rf.alt_m = first.alt_m;
+  rf.field_ned_uT = acc.mean_field_ned();
+  rf.declination_deg = rad_to_deg(declination_of(rf.field_ned_uT));
+  rf.inclination_deg = rad_to_deg(inclination_of(rf.field_ned_uT));
+  rf.total_uT = rf.field_ned_uT.norm();
+  doc.reference_field = rf;
+  CoverageDoc cd;
+  cd.heading_span_deg = r.coverage.heading_span_deg;
+  cd.pitch_span_deg = r.coverage.pitch_span_deg;
+  cd.roll_span_deg = r.coverage.roll_span_deg;
+  cd.samples = r.coverage.n_samples;
+  doc.coverage = cd;
+  doc.residual_rms_uT = r.residual_rms_uT;
+  if (r.has_covariance) {
+    UncertaintyDoc u;
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) u.soft_iron_std(i, j) = r.stddev(3 * i + j);
+      u.bias_std_uT(i) = r.stddev(9 + i);
+      const double a = cal.soft_iron(i, i);
+      u.scale_std(i) = a != 0.0 ? r.stddev(4 * i) / (a * a) : 0.0;  // γ = 1/A, σγ = σA/A²
+    }
+    doc.uncertainty = u;
+    doc.heading_std_deg = r.predicted_heading_sigma_deg;
+  }
+  doc.auto_reason = r.auto_reason;
+  doc.passed = passed;
+  for (const QualityCheck& c : checks.checks) doc.checks.push_back(to_doc(c));
+
+  const bool write = passed || o.force;
+  // Build every output before writing any, so that a failure leaves none half-written.
+  const std::string params_text = params_to_json(doc);
+  std::string report_text;
+  if (!o.report.empty()) {
+    nlohmann::ordered_json j;
+    j["input"] = o.input;
+    j["records"] = summary.records;
+    j["records_without_heading"] = summary.rows_without_heading;
+    j["fit_status"] = to_string(r.status);
+    j["fit_reason"] = r.reason;
+    j["passed"] = passed;
+    j["params_written"] = write;
+    j["params_file"] = o.output;
+    j["predicted_heading_sigma_deg"] = r.predicted_heading_sigma_deg;
+    j["mag_noise_uT"] = r.mag_noise_uT;
+    j["condition"] = r.condition;
+    nlohmann::ordered_json cands = nlohmann::ordered_json::array();
+    for (const FitCandidate<double>& c : r.candidates)
+      cands.push_back({{"fit", to_string(c.kind)},
+                       {"status", to_string(c.status)},
+                       {"variance_deg2", c.variance_deg2},
+                       {"model_bias2_deg2", c.model_bias2_deg2},
+                       {"score_deg2", c.score_deg2}});
+    j["candidates"] = cands;
+    j["params"] = nlohmann::ordered_json::parse(params_text);
+    report_text = j.dump(2) + "\n";
+  }
+  std::unique_ptr<AtomicOutputFile> params_file, report_file;
+  if (write) params_file = std::make_unique<AtomicOutputFile>(o.output);
+  if (!o.report.empty()) report_file = std::make_unique<AtomicOutputFile>(o.report);
+  if (params_file) params_file->write(params_text);
+  if (report_file) report_file->write(report_text);
+  if (params_file) params_file->commit();
+  if (report_file) report_file->commit();
+
+  print_report(std::cout, o, doc, r, summary, checks, write);
+  std::cout.flush();
+  if (!passed) {
+    std::string why;
+    for (const QualityCheck& c : checks.checks)
+      if (!c.passed) why += (why.empty() ? "" : "; ") + c.message;
+    throw CliError(exit_rejected, "calibration rejected: " + why +
+                                      (write ? " (" + o.output + " written anyway: --force)"
+                                             : " (" + o.output + " not written)"));
+  }
+}
+
+}  // namespace magcal::cli

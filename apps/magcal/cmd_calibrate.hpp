@@ -1,0 +1,81 @@
+#pragma once
+// magcal calibrate: fit a magnetometer calibration from a log (docs/log-format.md)
+// against the model earth field rotated into the body frame with the log's
+// reference attitude; check coverage and quality; write the params JSON
+// (docs/params.schema.json).
+//
+// Passes over the log (memory does not grow with the log):
+//  1. stream every record into a CalibrationAccumulator (calibration_fit.hpp) and a
+//     log-scale histogram of |mag| (the unit check);
+//  2. --robust only: re-read the log keeping at most robust_max_samples samples
+//     (every k-th record, k = ceil(records / robust_max_samples)) for the Huber
+//     re-weighting of fit_calibration();
+//  3. re-read the log into a QualityAccumulator (quality.hpp) with the fitted
+//     calibration: the post-calibration checks are computed on every record.
+#include "log_options.hpp"
+#include "model_options.hpp"
+
+#include <magcal/coverage.hpp>
+#include <magcal/quality.hpp>
+
+#include <CLI/CLI.hpp>
+
+#include <array>
+#include <cstdint>
+#include <string>
+
+namespace magcal::cli {
+
+/// Largest number of samples --robust keeps in memory (≈ 100 bytes each).
+constexpr long robust_max_samples = 200000;
+
+struct CalibrateOptions {
+  std::string input;                  ///< log CSV
+  std::string output;                 ///< params JSON to write
+  std::string fit{"auto"};            ///< auto or a FitKind name
+  ModelOptions model;
+  LogOptions log;
+  CoverageThresholds<double> coverage{};
+  bool coverage_by_uncertainty{false};
+  bool robust{false};
+  QualityLimits<double> limits{};
+  bool force{false};                  ///< write params even when rejected (passed: false)
+  std::string report;                 ///< optional JSON report (written even when rejected)
+};
+
+/// Median of positive values in O(1) memory: log-spaced bins of 0.25 % relative
+/// width from 1e-3 to 1e9 (values outside are clamped into the end bins). The
+/// median is reported as the geometric centre of its bin, so its relative error
+/// is at most 0.125 % inside the range.
+class LogMedian {
+ public:
+  /// Adds a value; non-finite or non-positive values are ignored.
+  void add(double v);
+  /// The median (0 when empty).
+  double median() const;
+  /// Values added.
+  std::uint64_t count() const { return n_; }
+
+ private:
+  static constexpr int bins = 11070;  // ln(1e12) / ln(1.0025) ≈ 11066
+  std::array<std::uint32_t, bins> counts_{};
+  std::uint64_t n_{0};
+};
+
+/// Coverage as uniform checks ("heading_span", "pitch_span", "roll_span",
+/// "coverage_samples"), each with the remedy, e.g. "heading span 41° < 70°
+/// required; turn further or lower --min-heading-span". With by_uncertainty the
+/// angle checks are left out (the predicted heading uncertainty decides).
+QualityReport coverage_checks(const CoverageReport<double>& coverage, const CoverageThresholds<double>& t,
+                              bool by_uncertainty);
+
+/// Registers the calibrate subcommand.
+void setup_calibrate(CLI::App& app);
+/// Runs it.
+/// @throws InputError (bad log, unit mistake), CliError(exit_model) (model
+///   missing or outside its validity), CliError(exit_rejected) (coverage or
+///   quality failed; the params file is written only with --force),
+///   CliError(exit_io) (output not writable).
+void run_calibrate(const CalibrateOptions& options);
+
+}  // namespace magcal::cli

@@ -1,0 +1,161 @@
+#include "cmd_heading.hpp"
+
+#include "atomic_output.hpp"
+#include "errors.hpp"
+#include "log_samples.hpp"
+#include "params_json.hpp"
+
+#include <magcal/calibration.hpp>
+#include <magcal/frames.hpp>
+#include <magcal/heading.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+namespace magcal::cli {
+
+namespace {
+
+nlohmann::ordered_json stats_json(const HeadingErrorStats& s) {
+  nlohmann::ordered_json j;
+  j["samples"] = s.count();
+  j["mean_abs_deg"] = s.mean_abs_deg();
+  j["rms_deg"] = s.rms_deg();
+  j["p95_abs_deg"] = s.p95_deg();
+  j["max_abs_deg"] = s.max_abs_deg();
+  return j;
+}
+
+void print_stats(std::ostream& out, const char* name, const HeadingErrorStats& s) {
+  char line[160];
+  std::snprintf(line, sizeof line, "  %-11s %8.3f %8.3f %8.3f %8.3f\n", name, s.mean_abs_deg(), s.rms_deg(),
+                s.p95_deg(), s.max_abs_deg());
+  out << line;
+}
+
+}  // namespace
+
+void HeadingErrorStats::add(double e) {
+  if (!std::isfinite(e)) return;
+  hist_.add(std::abs(e));
+  sum_abs_ += std::abs(e);
+  sum_sq_ += e * e;
+}
+
+double HeadingErrorStats::mean_abs_deg() const {
+  return count() ? sum_abs_ / static_cast<double>(count()) : 0.0;
+}
+
+double HeadingErrorStats::rms_deg() const {
+  return count() ? std::sqrt(sum_sq_ / static_cast<double>(count())) : 0.0;
+}
+
+std::string heading_trace_header() {
+  return "time_s,heading_ref_deg,heading_raw_deg,heading_mag_deg,error_deg,raw_error_deg,pitch_deg,roll_deg,"
+         "in_stats";
+}
+
+void setup_heading(CLI::App& app) {
+  auto opt = std::make_shared<HeadingOptions>();
+  CLI::App* sub = app.add_subcommand(
+      "heading",
+      "Apply a calibration to a log: per-row magnetometer heading (raw and calibrated, tilt-compensated)\n"
+      "against the log's reference heading, and error statistics.");
+  sub->add_option("log", opt->input, "log CSV (docs/log-format.md)")->required()->check(CLI::ExistingFile);
+  sub->add_option("--params", opt->params, "params JSON written by magcal calibrate")->required();
+  sub->add_option("-o,--output", opt->output, "trace CSV to write ('-': stdout)")->required();
+  sub->add_option("--summary", opt->summary, "also write the statistics as JSON");
+  sub->add_option("--max-abs-pitch", opt->max_abs_pitch_deg,
+                  "leave rows with |pitch| above this (deg) out of the statistics (kept in the trace, "
+                  "in_stats = 0)")
+      ->check(CLI::Range(0.0, 90.0));
+  add_model_options(*sub, opt->model);
+  add_log_options(*sub, opt->log);
+  sub->callback([opt]() { run_heading(*opt); });
+}
+
+void run_heading(const HeadingOptions& o) {
+  const ParamsDoc doc = read_params(o.params);
+  const Calibration<double> cal = calibration_of(doc);
+  const ReferenceField model = load_model(o.model);
+
+  HeadingErrorStats cal_stats, raw_stats;
+  long rows = 0, no_heading = 0, excluded_pitch = 0;
+  {
+    AtomicOutputFile trace(o.output);
+    std::ostream& out = trace.stream();
+    out << heading_trace_header() << "\n";
+    LogSampleReader reader(o.input, o.log, model, o.model);
+    LogSample ls;
+    char line[320];
+    while (reader.next(ls)) {
+      ++rows;
+      const Sample<double>& s = ls.sample;
+      const double D = deg_to_rad(ls.declination_deg);
+      const EulerAngles<double> e = euler_from_quaternion(s.q_nb);
+      const double pitch_deg = rad_to_deg(e.pitch_rad);
+      const double roll_deg = rad_to_deg(e.roll_rad);
+      const Eigen::Vector3d h_cal = cal.apply(s.mag_raw);
+      if (!s.has_reference_heading) {
+        // Only the tilt is a reference: headings from pitch/roll, no error.
+        ++no_heading;
+        const double raw_deg = rad_to_deg(heading_from_field(s.mag_raw, e.pitch_rad, e.roll_rad, D));
+        const double mag_deg = rad_to_deg(heading_from_field(h_cal, e.pitch_rad, e.roll_rad, D));
+        std::snprintf(line, sizeof line, "%.6f,,%.4f,%.4f,,,%.4f,%.4f,0\n", s.time_s, raw_deg, mag_deg, pitch_deg,
+                      roll_deg);
+        out << line;
+        continue;
+      }
+      const double ref_deg = wrap_360_deg(rad_to_deg(e.heading_rad));
+      const double err_deg = rad_to_deg(heading_error(h_cal, s.q_nb, D));
+      const double raw_err_deg = rad_to_deg(heading_error(s.mag_raw, s.q_nb, D));
+      const double mag_deg = rad_to_deg(heading_from_field(h_cal, s.q_nb, D));
+      const double raw_deg = rad_to_deg(heading_from_field(s.mag_raw, s.q_nb, D));
+      const bool counted = !o.max_abs_pitch_deg || std::abs(pitch_deg) <= *o.max_abs_pitch_deg;
+      if (counted) {
+        cal_stats.add(err_deg);
+        raw_stats.add(raw_err_deg);
+      } else {
+        ++excluded_pitch;
+      }
+      std::snprintf(line, sizeof line, "%.6f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d\n", s.time_s, ref_deg, raw_deg,
+                    mag_deg, err_deg, raw_err_deg, pitch_deg, roll_deg, counted ? 1 : 0);
+      out << line;
+    }
+    if (o.summary.empty()) {
+      trace.commit();
+    } else {
+      nlohmann::ordered_json j;
+      j["input"] = o.input;
+      j["params"] = o.params;
+      j["fit"] = doc.fit;
+      j["rows"] = rows;
+      j["rows_without_heading"] = no_heading;
+      j["rows_excluded_pitch"] = excluded_pitch;
+      if (o.max_abs_pitch_deg) j["max_abs_pitch_deg"] = *o.max_abs_pitch_deg;
+      j["p95_resolution_deg"] = HeadingErrorHistogram::fine_width_deg;
+      j["calibrated"] = stats_json(cal_stats);
+      j["raw"] = stats_json(raw_stats);
+      AtomicOutputFile summary(o.summary);
+      summary.write(j.dump(2) + "\n");
+      trace.commit();
+      summary.commit();
+    }
+  }
+  std::ostream& out = o.output == "-" ? std::cerr : std::cout;
+  out << "magcal heading: " << o.input << ": " << rows << " rows, " << cal_stats.count() << " in the statistics";
+  if (no_heading) out << ", " << no_heading << " without reference heading";
+  if (excluded_pitch) out << ", " << excluded_pitch << " with |pitch| > " << *o.max_abs_pitch_deg << "°";
+  out << "\n";
+  out << "heading error (deg) vs reference, fit " << doc.fit << ":\n";
+  out << "              mean|e|      RMS      p95      max\n";
+  print_stats(out, "calibrated", cal_stats);
+  print_stats(out, "raw", raw_stats);
+  if (o.output != "-") out << "wrote " << o.output << (o.summary.empty() ? "" : " and " + o.summary) << "\n";
+}
+
+}  // namespace magcal::cli

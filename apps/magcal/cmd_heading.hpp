@@ -1,0 +1,62 @@
+#pragma once
+// magcal heading: apply a calibration (params JSON) to a log and compare the
+// magnetometer heading with the log's reference heading, row by row (a trace CSV)
+// and as statistics (mean |error|, RMS, p95, max), calibrated and raw.
+//
+// Per row: heading_ref_deg is the heading of the log's attitude q_nb (ZYX,
+// frames.hpp); heading_mag_deg / heading_raw_deg are the tilt-compensated
+// magnetometer headings of the calibrated / uncalibrated reading, using the same
+// attitude's tilt and the model declination at the row's position and date
+// (heading.hpp heading_from_field(field_body, q_nb, D)); error_deg / raw_error_deg
+// = magnetometer − reference wrapped to (−180, 180], computed by heading_error(),
+// which rotates the whole field into NED with q_nb and so stays well defined near
+// pitch ±90° (where the Euler heading and roll are not separable).
+#include "log_options.hpp"
+#include "model_options.hpp"
+
+#include <magcal/quality.hpp>
+
+#include <CLI/CLI.hpp>
+
+#include <optional>
+#include <string>
+
+namespace magcal::cli {
+
+struct HeadingOptions {
+  std::string input;    ///< log CSV
+  std::string params;   ///< params JSON (magcal calibrate)
+  std::string output;   ///< trace CSV
+  std::string summary;  ///< optional summary JSON
+  std::optional<double> max_abs_pitch_deg;  ///< rows with |pitch| above are left out of the statistics
+  ModelOptions model;
+  LogOptions log;
+};
+
+/// Streaming statistics of heading errors (degrees): mean |e|, RMS, max |e| exact;
+/// p95 |e| from HeadingErrorHistogram (quality.hpp: 0.02° bins below 20°, 1° bins
+/// up to 180°; reported as the upper bin edge, at most one bin high).
+class HeadingErrorStats {
+ public:
+  /// Adds one error (deg); non-finite values are ignored.
+  void add(double error_deg);
+  std::uint64_t count() const { return hist_.count(); }
+  double mean_abs_deg() const;  ///< 0 when empty
+  double rms_deg() const;       ///< 0 when empty
+  double p95_deg() const { return hist_.percentile(0.95); }
+  double max_abs_deg() const { return hist_.max(); }
+
+ private:
+  HeadingErrorHistogram hist_;
+  double sum_abs_{0}, sum_sq_{0};
+};
+
+/// The trace CSV header (no newline).
+std::string heading_trace_header();
+
+/// Registers the heading subcommand.
+void setup_heading(CLI::App& app);
+/// Runs it. @throws InputError (bad log or params), CliError(exit_model), CliError(exit_io).
+void run_heading(const HeadingOptions& options);
+
+}  // namespace magcal::cli

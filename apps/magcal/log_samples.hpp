@@ -1,0 +1,53 @@
+#pragma once
+// Reading a log as calibration samples: each validated LogRecord (log_reader.hpp)
+// with the model field at its position and date (CachedReferenceField, nT → µT),
+// the model's validity enforced (model_options.hpp check_validity). Shared by
+// calibrate and heading; one record in memory at a time.
+#include "log_options.hpp"
+#include "log_reader.hpp"
+#include "model_options.hpp"
+
+#include <magcal/field_cache.hpp>
+#include <magcal/reference_field.hpp>
+#include <magcal/sample.hpp>
+
+#include <string>
+
+namespace magcal::cli {
+
+/// One log row as a sample, with the model field it was paired with.
+struct LogSample {
+  LogRecord record;          ///< the validated row (line, position, date, raw µT, q_nb)
+  Sample<double> sample;     ///< mag_raw µT body, q_nb body→NED, field_ned µT
+  double declination_deg{0};  ///< model declination at the row (deg, east positive)
+};
+
+/// Streams a log as samples (see file comment).
+class LogSampleReader {
+ public:
+  /// Opens the log. @throws InputError as LogReader.
+  /// @param model the loaded model (copied, cheap)
+  /// @param model_opts for --allow-extrapolation (validity violations: CliError(exit_model),
+  ///   or one warning per log on stderr when allowed)
+  /// @param warnings false: the reader's warnings are not printed (a second pass)
+  LogSampleReader(const std::string& path, const LogOptions& log_opts, const ReferenceField& model,
+                  const ModelOptions& model_opts, bool warnings = true);
+  /// Reads the next row. @return false at the end.
+  /// @throws InputError for a bad row, CliError(exit_model) for a date/height outside the model.
+  bool next(LogSample& out);
+  /// The reader's counters.
+  const LogSummary& summary() const { return reader_.summary(); }
+  /// Model evaluations made so far (cache misses).
+  std::size_t evaluations() const { return field_.evaluations(); }
+
+ private:
+  LogReader reader_;
+  CachedReferenceField field_;
+  ModelOptions model_opts_;
+  ReferenceField model_;
+  bool have_last_{false};
+  bool warned_{false};
+  double last_year_{0}, last_alt_{0};
+};
+
+}  // namespace magcal::cli
