@@ -6,5 +6,10 @@ cd "$(dirname "$0")/.."
 scripts/deps.sh
 scripts/build.sh
 echo
-echo "== magcal field at a sample location (Calgary, 2026-06-01, WMM2025)"
-build/apps/magcal/magcal field --lat 51.08 --lon -114.13 --alt 1100 --date 2026-06-01
+echo "== magcal calibrate: fit a calibration from the bundled 60 s dangling-hand walk"
+mkdir -p build/quickstart
+build/apps/magcal/magcal calibrate data/samples/dangling_walk.csv -o build/quickstart/params.json
+echo
+echo "== magcal heading: calibrated vs raw heading against the reference"
+build/apps/magcal/magcal heading data/samples/dangling_walk.csv --params build/quickstart/params.json \
+  -o build/quickstart/trace.csv
