@@ -1,0 +1,135 @@
+// Runs the built `magcal heading` on simulated logs.
+#include "cmd_heading.hpp"
+#include "test_support.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+namespace fs = std::filesystem;
+
+#ifdef MAGCAL_CLI
+
+namespace {
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::ostringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+int run_cli(const std::string& args, const fs::path& out, const fs::path& err) {
+  const std::string cmd = std::string("\"") + MAGCAL_CLI + "\" " + args + " >\"" + out.string() + "\" 2>\"" +
+                          err.string() + "\"";
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path d = magcal::test::tmp_dir() / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+const std::string where = "--lat 51.08 --lon -114.13 --alt 1100 --date 2026-06-01 ";
+
+}  // namespace
+
+TEST_CASE("magcal heading: trace columns; calibrated error much smaller than raw on a validation walk",
+          "[cli][heading]") {
+  const fs::path d = fresh_dir("cli_heading_validation");
+  // Same sensor (seed) for the calibration walk and the validation walk.
+  REQUIRE(run_cli("simulate " + where + "--scenario dangling --seed 11 --duration-s 60 --heading-turn-deg 120 -o " +
+                      (d / "cal.csv").string(),
+                  d / "out", d / "err") == 0);
+  REQUIRE(run_cli("simulate " + where + "--scenario validation --seed 11 -o " + (d / "val.csv").string(), d / "out",
+                  d / "err") == 0);
+  REQUIRE(run_cli("calibrate " + (d / "cal.csv").string() + " -o " + (d / "params.json").string(), d / "out",
+                  d / "err") == 0);
+  REQUIRE(run_cli("heading " + (d / "val.csv").string() + " --params " + (d / "params.json").string() + " -o " +
+                      (d / "trace.csv").string() + " --summary " + (d / "summary.json").string(),
+                  d / "out", d / "err") == 0);
+  std::ifstream f(d / "trace.csv");
+  std::string header;
+  std::getline(f, header);
+  CHECK(header == magcal::cli::heading_trace_header());
+  CHECK(header.rfind("time_s,heading_ref_deg,heading_raw_deg,heading_mag_deg,error_deg", 0) == 0);
+  // Recompute the statistics from the trace and compare with the summary.
+  std::string line;
+  double sum_abs = 0, max_abs = 0;
+  long n = 0;
+  while (std::getline(f, line)) {
+    std::vector<std::string> c;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) c.push_back(cell);
+    REQUIRE(c.size() == 9);
+    const double ref = std::stod(c[1]), mag = std::stod(c[3]), err = std::stod(c[4]);
+    double diff = mag - ref;
+    while (diff > 180) diff -= 360;
+    while (diff <= -180) diff += 360;
+    CHECK(diff == Approx(err).margin(2e-3));
+    sum_abs += std::abs(err);
+    max_abs = std::max(max_abs, std::abs(err));
+    ++n;
+  }
+  const auto s = nlohmann::json::parse(slurp(d / "summary.json"));
+  CHECK(s["calibrated"]["samples"] == n);
+  CHECK(s["calibrated"]["mean_abs_deg"].get<double>() == Approx(sum_abs / double(n)).margin(1e-3));
+  CHECK(s["calibrated"]["max_abs_deg"].get<double>() == Approx(max_abs).margin(1e-3));
+  const double cal_rms = s["calibrated"]["rms_deg"].get<double>();
+  const double raw_rms = s["raw"]["rms_deg"].get<double>();
+  CHECK(cal_rms < 3.0);
+  CHECK(cal_rms * 5 < raw_rms);
+  CHECK(s["calibrated"]["p95_abs_deg"].get<double>() <= s["calibrated"]["max_abs_deg"].get<double>());
+  CHECK(slurp(d / "out").find("calibrated") != std::string::npos);
+}
+
+TEST_CASE("magcal heading: --max-abs-pitch flags rows and leaves them out", "[cli][heading]") {
+  const fs::path d = fresh_dir("cli_heading_pitch");
+  REQUIRE(run_cli("simulate " + where + "--scenario dangling --seed 12 --duration-s 10 -o " + (d / "log.csv").string(),
+                  d / "out", d / "err") == 0);
+  { std::ofstream(d / "p.json") << R"({"format_version":1,"fit":"bias","unit":"uT","passed":true,"bias":[0,0,0],"soft_iron":[[1,0,0],[0,1,0],[0,0,1]]})"; }
+  REQUIRE(run_cli("heading " + (d / "log.csv").string() + " --params " + (d / "p.json").string() + " -o " +
+                      (d / "t.csv").string() + " --max-abs-pitch 3 --summary " + (d / "s.json").string(),
+                  d / "out", d / "err") == 0);
+  const auto s = nlohmann::json::parse(slurp(d / "s.json"));
+  CHECK(s["rows_excluded_pitch"].get<long>() > 0);
+  CHECK(s["calibrated"]["samples"].get<long>() + s["rows_excluded_pitch"].get<long>() == s["rows"].get<long>());
+  CHECK(slurp(d / "t.csv").find(",0\n") != std::string::npos);
+}
+
+TEST_CASE("magcal heading: a malformed params file is a located input error", "[cli][heading]") {
+  const fs::path d = fresh_dir("cli_heading_bad_params");
+  REQUIRE(run_cli("simulate " + where + "--scenario dangling --seed 13 --duration-s 2 -o " + (d / "log.csv").string(),
+                  d / "out", d / "err") == 0);
+  { std::ofstream(d / "bad.json") << "{\n  \"fit\": \"affine\",\n  \"bias_uT\": [1, 2,\n}\n"; }
+  CHECK(run_cli("heading " + (d / "log.csv").string() + " --params " + (d / "bad.json").string() + " -o " +
+                    (d / "t.csv").string(),
+                d / "out", d / "err") == 3);
+  CHECK(slurp(d / "err").rfind("magcal: error: " + (d / "bad.json").string() + ":4:1: ", 0) == 0);
+  CHECK(!fs::exists(d / "t.csv"));
+  { std::ofstream(d / "bad2.json") << R"({"format_version":1,"fit":"affine","unit":"uT","passed":true,"bias":[0,0,0]})"; }
+  CHECK(run_cli("heading " + (d / "log.csv").string() + " --params " + (d / "bad2.json").string() + " -o " +
+                    (d / "t.csv").string(),
+                d / "out", d / "err") == 3);
+  CHECK(slurp(d / "err").find("soft_iron") != std::string::npos);
+}
+
+#endif
+
+TEST_CASE("HeadingErrorStats: mean, RMS, p95, max", "[cli][heading]") {
+  magcal::cli::HeadingErrorStats s;
+  CHECK(s.rms_deg() == 0.0);
+  for (int i = 1; i <= 100; ++i) s.add(i % 2 ? -0.1 * i : 0.1 * i);
+  s.add(std::nan(""));
+  CHECK(s.count() == 100);
+  CHECK(s.mean_abs_deg() == Approx(5.05));
+  CHECK(s.max_abs_deg() == Approx(10.0));
+  CHECK(s.p95_deg() == Approx(9.5).margin(0.021));
+  CHECK(s.rms_deg() == Approx(std::sqrt(338.35 / 10.0)).epsilon(1e-6));
+}
