@@ -39,12 +39,13 @@ int main(int argc, char** argv) {
     long bytes = 0;
     for (long i = 0; bytes < static_cast<long>(mb * 1e6); ++i) {
       char row[256];
+      const auto d = [i](long m, long off = 0) { return static_cast<double>(i % m - off); };
       const int n = std::snprintf(row, sizeof row,
                                   "%.3f,%.4f,%.4f,%.4f,%.3f,%.3f,%.3f,51.0791234,-114.1312345,"
                                   "1103.25,2026.4147\n",
-                                  i * 0.01, 20.0 + (i % 1000) * 0.0137, -3.5 + (i % 777) * 0.011,
-                                  45.25 - (i % 555) * 0.009, (i % 36000) * 0.01,
-                                  ((i % 2000) - 1000) * 0.005, ((i % 3000) - 1500) * 0.004);
+                                  static_cast<double>(i) * 0.01, 20.0 + d(1000) * 0.0137,
+                                  -3.5 + d(777) * 0.011, 45.25 - d(555) * 0.009, d(36000) * 0.01,
+                                  d(2000, 1000) * 0.005, d(3000, 1500) * 0.004);
       std::fwrite(row, 1, static_cast<std::size_t>(n), f);
       bytes += n;
     }
