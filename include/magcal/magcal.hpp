@@ -12,3 +12,6 @@
 #include "magcal/simulate.hpp"
 #include "magcal/quality.hpp"
 #include "magcal/environment_monitor.hpp"
+#include "magcal/lsq_solver.hpp"
+#include "magcal/coverage.hpp"
+#include "magcal/calibration_fit.hpp"
