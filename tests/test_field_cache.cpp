@@ -1,6 +1,7 @@
 // CachedReferenceField: the gradient bounds hold, the cached value stays within
 // tolerance of a fresh evaluation, evaluations scale with distance travelled,
 // and a cache hit does not allocate.
+#include "alloc_counter.hpp"
 #include "test_support.hpp"
 
 #include <magcal/field_cache.hpp>
@@ -12,34 +13,7 @@
 #include <random>
 #include <sstream>
 
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-// Counting replacements of the global (non-aligned) allocation functions, all
-// of them so that every new/delete pair matches (sanitizers check); they only count.
-namespace {
-void* counted_alloc(std::size_t size) noexcept {
-  ++g_allocations;
-  return std::malloc(size == 0 ? 1 : size);
-}
-}  // namespace
-void* operator new(std::size_t size) {
-  if (void* p = counted_alloc(size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) {
-  if (void* p = counted_alloc(size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept { return counted_alloc(size); }
-void* operator new[](std::size_t size, const std::nothrow_t&) noexcept { return counted_alloc(size); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
-void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
+// The counting global allocator is in test_alloc_counter.cpp (shared).
 
 using magcal::CachedReferenceField;
 using magcal::FieldChangeBounds;
@@ -175,9 +149,9 @@ TEST_CASE("A cache hit does not allocate; validity is re-checked on every call",
   CachedReferenceField cache(f, 10.0);
   (void)cache.evaluate(2029.99999, 10.0, 20.0, 0.0);
   REQUIRE(cache.evaluations() == 1);
-  const long before = g_allocations.load();
+  const long before = magcal::test::allocation_count();
   const magcal::FieldValue& v = cache.evaluate(2030.00001, 10.0, 20.0, 1.0);
-  const long after = g_allocations.load();
+  const long after = magcal::test::allocation_count();
   CHECK(cache.evaluations() == 1);
   CHECK(after == before);
   CHECK_FALSE(v.time_in_range);  // crossed MaxTime within the tolerance

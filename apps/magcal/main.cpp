@@ -2,6 +2,7 @@
 // a message and an exit code, in this one place.
 #include "cmd_convert_model.hpp"
 #include "cmd_field.hpp"
+#include "cmd_monitor.hpp"
 #include "cmd_simulate.hpp"
 #include "errors.hpp"
 
@@ -22,6 +23,7 @@ int main(int argc, char** argv) {
   setup_field(app);
   setup_convert_model(app);
   setup_simulate(app);
+  setup_monitor(app);
 
   try {
     app.parse(argc, argv);

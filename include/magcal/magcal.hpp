@@ -15,3 +15,4 @@
 #include "magcal/lsq_solver.hpp"
 #include "magcal/coverage.hpp"
 #include "magcal/calibration_fit.hpp"
+#include "magcal/online_calibrator.hpp"

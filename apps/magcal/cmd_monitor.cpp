@@ -1,0 +1,175 @@
+#include "cmd_monitor.hpp"
+
+#include "atomic_output.hpp"
+#include "errors.hpp"
+#include "log_reader.hpp"
+#include "params_json.hpp"
+
+#include <magcal/field_cache.hpp>
+#include <magcal/heading.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+namespace magcal::cli {
+
+namespace {
+
+/// Rounds for the JSON text (the values are finite: the library never emits NaN).
+double r6(double v) { return std::isfinite(v) ? std::round(v * 1e6) / 1e6 : 0.0; }
+
+nlohmann::json vec_json(const Eigen::Vector3d& v) { return {r6(v.x()), r6(v.y()), r6(v.z())}; }
+
+nlohmann::json calibration_json(const OnlineEvent<double>& e) {
+  nlohmann::json p;
+  p["fit"] = to_string(e.calibration.fit);
+  p["bias_uT"] = vec_json(e.calibration.bias);
+  nlohmann::json m = nlohmann::json::array();
+  for (int i = 0; i < 3; ++i) m.push_back(vec_json(e.calibration.soft_iron.row(i).transpose()));
+  p["soft_iron"] = m;
+  p["heading_std_deg"] = r6(e.heading_sigma_deg);
+  p["residual_rms_uT"] = r6(e.residual_rms_uT);
+  p["samples"] = e.samples;
+  return p;
+}
+
+}  // namespace
+
+std::string event_json_line(const OnlineEvent<double>& e) {
+  nlohmann::json j;
+  j["time_s"] = r6(e.time_s);
+  j["event"] = to_string(e.kind);
+  j["state"] = to_string(e.state);
+  j["reason"] = std::string(e.reason());
+  switch (e.kind) {
+    case OnlineEventKind::calibrated:
+    case OnlineEventKind::refined:
+    case OnlineEventKind::recalibrated: j["params"] = calibration_json(e); break;
+    case OnlineEventKind::rejected:
+      if (e.has_calibration) j["candidate"] = calibration_json(e);
+      break;
+    default: break;
+  }
+  if (e.has_monitor) {
+    nlohmann::json d;
+    d["deviation_uT"] = r6(e.monitor.deviation_uT);
+    d["intensity_diff_uT"] = r6(e.monitor.intensity_diff_uT);
+    d["inclination_diff_deg"] = r6(e.monitor.inclination_diff_deg);
+    if (e.monitor.has_heading) d["heading_diff_deg"] = r6(e.monitor.heading_diff_deg);
+    d["onset_time_s"] = r6(e.monitor.onset_time_s);
+    d["monitor_reason"] = to_string(e.monitor.reason);
+    j["deviation"] = d;
+  }
+  // Replace invalid UTF-8 (a truncated reason) instead of throwing.
+  return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
+std::string trace_header() { return "time_s,status,heading_ref_deg,heading_mag_deg,error_deg"; }
+
+const char* trace_status(const OnlineCalibrator<double>& c) {
+  if (!c.has_calibration()) return "uncalibrated";
+  return c.state() == OnlineState::monitoring ? "ok" : "disturbed";
+}
+
+void setup_monitor(CLI::App& app) {
+  auto opt = std::make_shared<MonitorOptions>();
+  CLI::App* sub = app.add_subcommand(
+      "monitor",
+      "Replay a log through the online calibrator, causally (no look-ahead): calibrate as soon as\n"
+      "the attitude coverage allows, check every candidate, watch the magnetic environment on\n"
+      "every sample and recalibrate after a persistent change. Writes one JSON line per event.");
+  sub->add_option("log", opt->log, "input log CSV (docs/log-format.md; '-' = stdin)")->required();
+  sub->add_option("--params", opt->params, "initial calibration (params JSON from magcal calibrate): monitor from the start")
+      ->check(CLI::ExistingFile);
+  sub->add_option("-o,--output", opt->events, "events, one JSON object per line (written atomically; '-' = stdout)")
+      ->required();
+  sub->add_option("--trace", opt->trace,
+                  "heading trace CSV: time_s,status,heading_ref_deg,heading_mag_deg,error_deg (atomic)");
+  sub->add_option("--field-tolerance-nT", opt->field_tolerance_nT,
+                  "largest change of the model field before it is re-evaluated (nT)")
+      ->check(CLI::Range(0.001, 1000.0))
+      ->capture_default_str();
+  sub->add_flag("--no-refine", opt->no_refine, "keep the accepted calibration unless the environment changes");
+  add_log_options(*sub, opt->log_options);
+  add_model_options(*sub, opt->model);
+  sub->callback([opt]() { run_monitor(*opt); });
+}
+
+void run_monitor(const MonitorOptions& o) {
+  OnlineConfig<double> cfg;
+  cfg.refine = !o.no_refine;
+  std::unique_ptr<OnlineCalibrator<double>> oc;
+  if (!o.params.empty()) {
+    const ParamsDoc doc = read_params(o.params);
+    oc = std::make_unique<OnlineCalibrator<double>>(cfg, calibration_of(doc), doc.heading_std_deg.value_or(0.0));
+  } else {
+    oc = std::make_unique<OnlineCalibrator<double>>(cfg);
+  }
+  CachedReferenceField field(load_model(o.model), o.field_tolerance_nT);
+  LogReader reader(o.log, o.log_options, stderr_warnings());
+
+  AtomicOutputFile events(o.events);
+  std::unique_ptr<AtomicOutputFile> trace;
+  if (!o.trace.empty()) {
+    if (o.trace == o.events) throw CliError(exit_usage, "--trace and -o must be different files");
+    trace = std::make_unique<AtomicOutputFile>(o.trace);
+    trace->stream() << trace_header() << "\n";
+  }
+  std::ostream& ev_out = events.stream();
+  long n = 0, n_events = 0, trusted = 0, calibrated_samples = 0;
+  std::size_t last_evaluations = 0;
+  LogRecord rec;
+  Sample<double> s;
+  char line[160];
+  while (reader.next(rec)) {
+    const FieldValue& fv = field.evaluate(rec.decimal_year, rec.lat_deg, rec.lon_deg, rec.alt_m);
+    if (field.evaluations() != last_evaluations) {
+      // A fresh evaluation: the point may have left the model's validity.
+      last_evaluations = field.evaluations();
+      if (check_validity(field.field(), o.model, rec.decimal_year, rec.alt_m,
+                         reader.file() + ":" + std::to_string(rec.line) + ": "))
+        std::cerr << "magcal: warning: " << reader.file() << ":" << rec.line << ": "
+                  << validity_problem(field.field(), rec.decimal_year, rec.alt_m) << "; extrapolating\n";
+    }
+    s.time_s = rec.time_s;
+    s.mag_raw = rec.mag_uT;
+    s.q_nb = rec.q_nb;
+    s.field_ned = fv.ned_nT * 1e-3;
+    s.has_reference_heading = rec.has_heading;
+    for (const OnlineEvent<double>& e : oc->update(s)) {
+      ev_out << event_json_line(e) << "\n";
+      ++n_events;
+    }
+    ++n;
+    if (oc->heading_trusted()) ++trusted;
+    if (oc->has_calibration()) ++calibrated_samples;
+    if (trace) {
+      const double decl = deg_to_rad(fv.declination_deg);
+      const Eigen::Vector3d h = oc->apply(rec.mag_uT);
+      const double ref = wrap_two_pi(euler_from_quaternion(rec.q_nb).heading_rad);
+      const double err = heading_error(h, rec.q_nb, decl);
+      const double mag = wrap_two_pi(ref + err);
+      if (rec.has_heading)
+        std::snprintf(line, sizeof line, "%.6f,%s,%.4f,%.4f,%.4f\n", rec.time_s, trace_status(*oc), rad_to_deg(ref),
+                      rad_to_deg(mag), rad_to_deg(err));
+      else  // no reference heading: the magnetometer heading from tilt only, no error
+        std::snprintf(line, sizeof line, "%.6f,%s,,%.4f,\n", rec.time_s, trace_status(*oc),
+                      rad_to_deg(wrap_two_pi(heading_from_field(h, rec.q_nb, decl))));
+      trace->write(line);
+    }
+  }
+  events.commit();
+  if (trace) trace->commit();
+  std::fprintf(stderr,
+               "magcal monitor: %ld samples, %ld events, final state %s; heading trusted for %.1f %% of the "
+               "samples, calibrated for %.1f %%; %ld candidate solves; model evaluated %zu times for %zu lookups\n",
+               n, n_events, to_string(oc->state()), n ? 100.0 * double(trusted) / double(n) : 0.0,
+               n ? 100.0 * double(calibrated_samples) / double(n) : 0.0, oc->solve_attempts(), field.evaluations(),
+               field.calls());
+}
+
+}  // namespace magcal::cli

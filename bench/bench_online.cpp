@@ -1,0 +1,170 @@
+// Per-sample cost of the online calibrator (Google Benchmark), with its parts for
+// comparison within one run: OnlineCalibrator::update in the monitoring state and
+// in the collecting state (fixed, cached reference field), one IncrementalQR row
+// update per model, one rotation, one CachedReferenceField hit and one uncached
+// model evaluation.
+//
+// Usage: bench_online [--benchmark_filter=REGEX] [--benchmark_min_time=0.2]
+// Samples: a simulated tumble (simulate.hpp, 25 Hz, 120 s, random sensor errors),
+// replayed in a loop; the replay time is shifted so that time never goes back.
+#include "magcal/field_cache.hpp"
+#include "magcal/lsq_solver.hpp"
+#include "magcal/online_calibrator.hpp"
+#include "magcal/simulate.hpp"
+
+#include <benchmark/benchmark.h>
+
+#include <string>
+#include <vector>
+
+using namespace magcal;
+
+namespace {
+
+const Eigen::Vector3d kField(16.0, 1.5, 50.0);  // µT, NED
+
+const SimLog& walk() {
+  static const SimLog log = [] {
+    SimConfig c;
+    c.trajectory = default_trajectory(Scenario::tumble);
+    c.trajectory.duration_s = 120;
+    c.trajectory.rate_hz = 25;
+    return simulate(c, kField, 3);
+  }();
+  return log;
+}
+
+template <class S> const std::vector<Sample<S>>& samples() {
+  static const std::vector<Sample<S>> s = to_samples<S>(walk());
+  return s;
+}
+
+// Monitoring: started from the true calibration, no refinement (the steady state).
+template <class S> void BM_update_monitoring(benchmark::State& state) {
+  const std::vector<Sample<S>>& v = samples<S>();
+  OnlineConfig<S> cfg;
+  cfg.refine = false;
+  cfg.field_ned_uT = kField.cast<S>();
+  OnlineCalibrator<S> oc(cfg, walk().truth_calibration().cast<S>());
+  std::size_t i = 0;
+  S offset = 0;
+  for (auto _ : state) {
+    const Sample<S>& s = v[i];
+    benchmark::DoNotOptimize(oc.update(s.time_s + offset, s.mag_raw, s.q_nb, true));
+    if (++i == v.size()) { i = 0; offset += S(130); }
+  }
+  state.counters["state_monitoring"] = oc.state() == OnlineState::monitoring ? 1 : 0;
+}
+BENCHMARK_TEMPLATE(BM_update_monitoring, double);
+BENCHMARK_TEMPLATE(BM_update_monitoring, float);
+
+// Collecting: a calibrator that never reaches coverage (solves disabled by an
+// unreachable heading span), so every iteration is selection + accumulation.
+template <class S> void BM_update_collecting(benchmark::State& state) {
+  const std::vector<Sample<S>>& v = samples<S>();
+  OnlineConfig<S> cfg;
+  cfg.fit.coverage.min_heading_span_deg = S(1000);  // never solve: measure the per-sample path
+  cfg.field_ned_uT = kField.cast<S>();
+  cfg.max_samples_per_bin = 65535;                  // every sample accepted (worst case)
+  OnlineCalibrator<S> oc(cfg);
+  std::size_t i = 0;
+  S offset = 0;
+  for (auto _ : state) {
+    const Sample<S>& s = v[i];
+    benchmark::DoNotOptimize(oc.update(s.time_s + offset, s.mag_raw, s.q_nb, true));
+    if (++i == v.size()) { i = 0; offset += S(130); }
+  }
+  state.counters["accepted_fraction"] = double(oc.accepted_samples()) / double(oc.samples());
+}
+BENCHMARK_TEMPLATE(BM_update_collecting, double);
+BENCHMARK_TEMPLATE(BM_update_collecting, float);
+
+// Collecting with the default selection (per-bin cap 20): most samples rejected by the bins.
+template <class S> void BM_update_collecting_binned(benchmark::State& state) {
+  const std::vector<Sample<S>>& v = samples<S>();
+  OnlineConfig<S> cfg;
+  cfg.fit.coverage.min_heading_span_deg = S(1000);
+  cfg.field_ned_uT = kField.cast<S>();
+  OnlineCalibrator<S> oc(cfg);
+  std::size_t i = 0;
+  S offset = 0;
+  for (auto _ : state) {
+    const Sample<S>& s = v[i];
+    benchmark::DoNotOptimize(oc.update(s.time_s + offset, s.mag_raw, s.q_nb, true));
+    if (++i == v.size()) { i = 0; offset += S(130); }
+  }
+  state.counters["accepted_fraction"] = double(oc.accepted_samples()) / double(oc.samples());
+}
+BENCHMARK_TEMPLATE(BM_update_collecting_binned, double);
+
+// The whole accumulator (all five models' QR updates + coverage) per sample.
+template <class S> void BM_accumulator_add(benchmark::State& state) {
+  const std::vector<Sample<S>>& v = samples<S>();
+  CalibrationAccumulator<S> acc;
+  std::size_t i = 0;
+  for (auto _ : state) {
+    acc.add(v[i]);
+    benchmark::ClobberMemory();
+    if (++i == v.size()) i = 0;
+  }
+}
+BENCHMARK_TEMPLATE(BM_accumulator_add, double);
+
+// One IncrementalQR row update with the model's shape (P unknowns, K right-hand sides).
+template <int P, int K> void BM_qr_row(benchmark::State& state) {
+  IncrementalQR<double, P, K> qr;
+  Eigen::Matrix<double, P, 1> a = Eigen::Matrix<double, P, 1>::Random();
+  Eigen::Matrix<double, K, 1> y = Eigen::Matrix<double, K, 1>::Random();
+  for (auto _ : state) {
+    qr.add_row(a, y);
+    a(0) += 1e-3;
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK_TEMPLATE(BM_qr_row, 4, 3)->Name("BM_qr_row/affine_4x3");
+BENCHMARK_TEMPLATE(BM_qr_row, 2, 1)->Name("BM_qr_row/diagonal_axis_2x1");
+BENCHMARK_TEMPLATE(BM_qr_row, 1, 3)->Name("BM_qr_row/bias_1x3");
+BENCHMARK_TEMPLATE(BM_qr_row, 4, 1)->Name("BM_qr_row/sphere_4x1");
+BENCHMARK_TEMPLATE(BM_qr_row, 9, 1)->Name("BM_qr_row/ellipsoid_9x1");
+
+// One rotation of the model field into the body frame (Sample::field_body()).
+void BM_rotation(benchmark::State& state) {
+  const std::vector<Sample<double>>& v = samples<double>();
+  std::size_t i = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(v[i].field_body());
+    if (++i == v.size()) i = 0;
+  }
+}
+BENCHMARK(BM_rotation);
+
+ReferenceField model() { return ReferenceField::load("wmm2025", {std::string(MAGCAL_BENCH_DATA_DIR) + "/magnetic"}); }
+
+// A CachedReferenceField hit: a walker moving 1.4 m/s at 50 Hz (2.8 cm per call).
+void BM_cached_field_hit(benchmark::State& state) {
+  CachedReferenceField cache(model(), 10.0);
+  double lat = 51.08;
+  (void)cache.evaluate(2026.5, lat, -114.13, 1100.0);
+  for (auto _ : state) {
+    lat += 2.5e-7;
+    if (lat > 51.0801) lat = 51.08;
+    benchmark::DoNotOptimize(cache.evaluate(2026.5, lat, -114.13, 1100.0));
+  }
+  state.counters["evaluations"] = double(cache.evaluations());
+}
+BENCHMARK(BM_cached_field_hit);
+
+// One uncached model evaluation (WMM2025, degree 12).
+void BM_model_evaluate(benchmark::State& state) {
+  const ReferenceField f = model();
+  double lat = 51.08;
+  for (auto _ : state) {
+    lat += 1e-6;
+    benchmark::DoNotOptimize(f.evaluate(2026.5, lat, -114.13, 1100.0));
+  }
+}
+BENCHMARK(BM_model_evaluate);
+
+}  // namespace
+
+BENCHMARK_MAIN();

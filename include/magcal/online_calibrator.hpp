@@ -1,0 +1,529 @@
+#pragma once
+/// @file online_calibrator.hpp
+/// @brief Real-time calibration: fed one sample at a time, it calibrates as soon
+/// as the attitude coverage allows, checks every candidate (quality.hpp), keeps the
+/// last good calibration until a better one passes, and watches the environment
+/// (environment_monitor.hpp) on every sample, recalibrating when it changed.
+///
+/// **States** (OnlineState, to_string()):
+/// - `collecting`: no calibration yet; samples are selected and accumulated;
+/// - `monitoring`: calibrated, the field agrees with the model (heading trusted);
+/// - `disturbed`: calibrated, but the monitor reports a deviation now (disturbed or
+///   environment_changed before it persisted): heading not trusted;
+/// - `recalibrating`: the monitor requested a recalibration (the change persisted);
+///   a new calibration is collected from the samples after the request while the
+///   old one is kept (heading not trusted). If the field returns to the old
+///   calibration's model first, the state goes back to `monitoring`.
+///
+/// **Sample selection** (so that one orientation cannot dominate the fit): the
+/// attitude space is cut into bins of bin_deg (15°) in heading × pitch × roll
+/// (24 × 12 × 24 = 6912 bins, a fixed table allocated at construction); a sample is
+/// accepted into the fit only while its bin holds fewer than
+/// max_samples_per_bin (20) accepted samples. A hand held still for a minute thus
+/// adds 20 samples, not 3000. A fixed-capacity store (store_capacity, 512) keeps a
+/// uniform reservoir sample of the accepted samples (deterministic generator), on
+/// which each candidate calibration — and, for comparison, the current one — is
+/// checked with QualityAccumulator / evaluate_quality().
+///
+/// **Solve cadence**: a candidate is solved (CalibrationAccumulator::solve(), the
+/// incremental QR of calibration_fit.hpp) at most once per solve_interval_s (2 s of
+/// sample time) and only when at least min_new_samples (10) samples were accepted
+/// since the previous attempt and the attitude spans meet FitOptions::coverage
+/// (checked without allocating). Solving and the quality report allocate (their
+/// reason strings); every other update does not allocate. In `monitoring` the
+/// calibration keeps being refined (refine, default true) from samples taken while
+/// the monitor is ok; once the attitude bins a user visits are full, no further
+/// solve happens, so the steady-state monitoring path never allocates.
+///
+/// **Better**: a candidate replaces the current calibration when it passes every
+/// quality check on the stored samples and (a) there is no current calibration, or
+/// (b) the current one fails the data checks on the same samples (the environment
+/// changed), or (c) both have a predicted heading σ and the candidate's is at most
+/// improvement_ratio (0.9) times the current one, or (d) the current one has no
+/// σ (an initial calibration) and the candidate's mean |heading error| on the
+/// stored samples is lower.
+///
+/// **Events** (OnlineEvent, at most max_events per update, fixed storage, reason as
+/// a fixed char buffer so that emitting one does not allocate): calibrated (first),
+/// refined (better while monitoring), recalibrated (after a recalibration request),
+/// rejected (a candidate failed its checks or was not better; emitted while
+/// collecting or recalibrating, only counted while refining), disturbed,
+/// environment_changed, recalibrating (the monitor's recalibration request),
+/// cleared (the field agrees again).
+///
+/// Frames and units: frames.hpp (NED; body x fwd, y right, z down); µT; seconds.
+/// O(1) memory in the number of samples; never throws (no exceptions in the core).
+
+#include "magcal/calibration.hpp"
+#include "magcal/calibration_fit.hpp"
+#include "magcal/environment_monitor.hpp"
+#include "magcal/frames.hpp"
+#include "magcal/quality.hpp"
+#include "magcal/sample.hpp"
+#include "magcal/status.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace magcal {
+
+/// States of the online calibrator (see the file comment).
+enum class OnlineState {
+  collecting,     ///< no calibration yet
+  monitoring,     ///< calibrated, environment ok: heading trusted
+  disturbed,      ///< calibrated, deviation now: heading not trusted
+  recalibrating,  ///< environment changed for good: collecting a new calibration
+};
+
+/// Stable lower-case name ("collecting", "monitoring", "disturbed", "recalibrating").
+inline const char* to_string(OnlineState s) {
+  switch (s) {
+    case OnlineState::collecting: return "collecting";
+    case OnlineState::monitoring: return "monitoring";
+    case OnlineState::disturbed: return "disturbed";
+    case OnlineState::recalibrating: return "recalibrating";
+  }
+  return "unknown";
+}
+
+/// What happened.
+enum class OnlineEventKind {
+  calibrated,           ///< the first calibration was accepted
+  refined,              ///< a better calibration replaced the current one while monitoring
+  recalibrated,         ///< a new calibration was accepted after a recalibration request
+  rejected,             ///< a candidate failed its checks or was not better
+  disturbed,            ///< the monitor reports a deviation now
+  environment_changed,  ///< the monitor reports a steady change
+  recalibrating,        ///< the change persisted: a new calibration is being collected
+  cleared,              ///< the field agrees with the model again
+};
+
+/// Stable lower-case name of an event kind (the `event` field of `magcal monitor`).
+inline const char* to_string(OnlineEventKind k) {
+  switch (k) {
+    case OnlineEventKind::calibrated: return "calibrated";
+    case OnlineEventKind::refined: return "refined";
+    case OnlineEventKind::recalibrated: return "recalibrated";
+    case OnlineEventKind::rejected: return "rejected";
+    case OnlineEventKind::disturbed: return "disturbed";
+    case OnlineEventKind::environment_changed: return "environment_changed";
+    case OnlineEventKind::recalibrating: return "recalibrating";
+    case OnlineEventKind::cleared: return "cleared";
+  }
+  return "unknown";
+}
+
+/// One event. Fixed size (no heap): the reason is a NUL-terminated buffer.
+template <class Scalar> struct OnlineEvent {
+  static constexpr std::size_t reason_capacity = 480;
+  OnlineEventKind kind{OnlineEventKind::calibrated};
+  Scalar time_s{0};  ///< time of the sample that caused it (s)
+  OnlineState state{OnlineState::collecting};  ///< the state after the event
+  std::array<char, reason_capacity> reason_text{};  ///< plain words (UTF-8), truncated if longer
+  /// calibrated/refined/recalibrated: the accepted calibration; rejected: the candidate.
+  Calibration<Scalar> calibration{Calibration<Scalar>::identity()};
+  bool has_calibration{false};
+  Scalar heading_sigma_deg{0};  ///< predicted heading σ of `calibration` (°; 0 if unknown)
+  Scalar residual_rms_uT{0};    ///< RMS over axes of the fit residual (µT)
+  long samples{0};              ///< samples the fit used
+  /// disturbed/environment_changed/recalibrating/cleared: the monitor's event.
+  MonitorEvent<Scalar> monitor{};
+  bool has_monitor{false};
+
+  /// The reason text.
+  const char* reason() const { return reason_text.data(); }
+};
+
+/// The events of one update (fixed capacity, no heap).
+template <class Scalar> struct OnlineEvents {
+  static constexpr int capacity = 4;
+  std::array<OnlineEvent<Scalar>, capacity> events{};
+  int count{0};
+  bool empty() const { return count == 0; }
+  const OnlineEvent<Scalar>* begin() const { return events.data(); }
+  const OnlineEvent<Scalar>* end() const { return events.data() + count; }
+};
+
+/// Settings; defaults and their reasons: see the file comment.
+template <class Scalar> struct OnlineConfig {
+  /// Fit options. Defaults: automatic model choice, coverage thresholds of
+  /// coverage.hpp (heading 70°, pitch 20°, roll 20°, 20 samples) on the selected samples.
+  FitOptions<Scalar> fit{};
+  QualityLimits<Scalar> limits{};
+  MonitorConfig<Scalar> monitor{};
+  Scalar bin_deg{Scalar(15)};            ///< attitude bin width (°); 180 must be a multiple (15 → 6912 bins)
+  int max_samples_per_bin{20};           ///< accepted samples per attitude bin
+  std::size_t store_capacity{512};       ///< samples kept for checking candidates
+  Scalar solve_interval_s{Scalar(2)};    ///< at most one solve per this much sample time (s)
+  long min_new_samples{10};              ///< accepted samples needed since the last solve
+  Scalar improvement_ratio{Scalar(0.9)};  ///< σ_new ≤ ratio·σ_cur counts as better
+  bool refine{true};                     ///< keep refining while monitoring
+  /// Fixed reference field [N, E, D] (µT) used by update(time, raw, q, heading_valid).
+  Vector3<Scalar> field_ned_uT{Vector3<Scalar>::Zero()};
+};
+
+/// The online calibrator (see the file comment). All allocation happens in the
+/// constructor, in solve attempts (at most one per solve_interval_s) and in
+/// nothing else. Not thread-safe; one per sensor.
+template <class Scalar> class OnlineCalibrator {
+ public:
+  /// Starts collecting (no calibration).
+  /// @param config settings (an invalid monitor config is replaced by its defaults, see EnvironmentMonitor)
+  explicit OnlineCalibrator(const OnlineConfig<Scalar>& config = {}) : cfg_(sanitized(config)), monitor_(cfg_.monitor) {
+    nh_ = static_cast<int>(std::lround(Scalar(360) / cfg_.bin_deg));
+    np_ = static_cast<int>(std::lround(Scalar(180) / cfg_.bin_deg));
+    bins_.assign(static_cast<std::size_t>(nh_) * static_cast<std::size_t>(np_) * static_cast<std::size_t>(nh_), 0);
+    store_.reserve(cfg_.store_capacity);
+  }
+
+  /// Starts from a known calibration: monitoring right away.
+  /// @param initial the calibration (calibrated = soft_iron·(raw − bias))
+  /// @param initial_heading_sigma_deg its predicted heading σ (°) if known, ≤ 0 if not
+  OnlineCalibrator(const OnlineConfig<Scalar>& config, const Calibration<Scalar>& initial,
+                   Scalar initial_heading_sigma_deg = Scalar(0))
+      : OnlineCalibrator(config) {
+    cal_ = initial;
+    has_cal_ = true;
+    cal_sigma_deg_ = initial_heading_sigma_deg > 0 ? initial_heading_sigma_deg : Scalar(0);
+    state_ = OnlineState::monitoring;
+  }
+
+  /// Feeds one sample with its own model field (s.field_ned, µT; the caller
+  /// evaluates it, e.g. with CachedReferenceField). s.has_reference_heading says
+  /// whether the heading of s.q_nb is a reference. Samples with NaN/Inf, a zero
+  /// quaternion or a zero model field are ignored (counted in rejected_samples()).
+  /// @return the events of this sample (valid until the next update)
+  const OnlineEvents<Scalar>& update(const Sample<Scalar>& s) {
+    events_.count = 0;
+    if (!std::isfinite(s.time_s) || !s.mag_raw.allFinite() || !s.field_ned.allFinite() ||
+        !s.q_nb.coeffs().allFinite() || !(s.q_nb.coeffs().squaredNorm() > Scalar(1e-12)) ||
+        !(s.field_ned.squaredNorm() > Scalar(0))) {
+      ++rejected_;
+      return events_;
+    }
+    ++n_;
+    if (has_cal_) run_monitor(s);
+    const bool collect = state_ == OnlineState::collecting || state_ == OnlineState::recalibrating ||
+                         (cfg_.refine && state_ == OnlineState::monitoring);
+    if (collect && select(s)) {
+      acc_.add(s);
+      ++accepted_;
+      ++new_since_solve_;
+      store(s);
+    }
+    if (collect && due(s.time_s)) attempt(s.time_s);
+    return events_;
+  }
+
+  /// Feeds one sample with the fixed reference field config().field_ned_uT.
+  /// @param time_s sample time (s); mag_raw_uT raw reading (body, µT); q_nb attitude
+  ///        body → NED; heading_valid: the heading of q_nb is a reference
+  const OnlineEvents<Scalar>& update(Scalar time_s, const Vector3<Scalar>& mag_raw_uT, const Quaternion<Scalar>& q_nb,
+                                     bool heading_valid = true) {
+    Sample<Scalar> s;
+    s.time_s = time_s;
+    s.mag_raw = mag_raw_uT;
+    s.q_nb = q_nb;
+    s.field_ned = cfg_.field_ned_uT;
+    s.has_reference_heading = heading_valid;
+    return update(s);
+  }
+
+  OnlineState state() const { return state_; }
+  /// A calibration is available (possibly an old one while recalibrating).
+  bool has_calibration() const { return has_cal_; }
+  /// The current calibration (identity if none).
+  const Calibration<Scalar>& calibration() const { return cal_; }
+  /// Predicted heading σ of the current calibration (°; 0 if unknown).
+  Scalar heading_sigma_deg() const { return cal_sigma_deg_; }
+  /// The magnetometer heading can be trusted now: state monitoring.
+  bool heading_trusted() const { return state_ == OnlineState::monitoring; }
+  /// The monitor (its state, current deviations).
+  const EnvironmentMonitor<Scalar>& monitor() const { return monitor_; }
+  const OnlineConfig<Scalar>& config() const { return cfg_; }
+  /// Calibrated reading (body, µT) of a raw one with the current calibration.
+  Vector3<Scalar> apply(const Vector3<Scalar>& mag_raw_uT) const { return cal_.apply(mag_raw_uT); }
+
+  long samples() const { return n_; }                  ///< valid samples seen
+  long rejected_samples() const { return rejected_; }  ///< invalid samples ignored
+  long accepted_samples() const { return accepted_; }  ///< selected into the current fit
+  long solve_attempts() const { return solves_; }      ///< candidates solved so far
+  long rejected_candidates() const { return rejections_; }  ///< candidates not accepted (emitted or not)
+  std::size_t stored_samples() const { return store_.size(); }
+
+ private:
+  static OnlineConfig<Scalar> sanitized(OnlineConfig<Scalar> c) {
+    const OnlineConfig<Scalar> d{};
+    const Scalar nb = Scalar(180) / c.bin_deg;
+    if (!std::isfinite(c.bin_deg) || !(c.bin_deg >= Scalar(1)) || !(c.bin_deg <= Scalar(90)) ||
+        std::abs(nb - std::round(nb)) > Scalar(1e-3))
+      c.bin_deg = d.bin_deg;
+    if (c.max_samples_per_bin < 1) c.max_samples_per_bin = 1;
+    if (c.max_samples_per_bin > 65535) c.max_samples_per_bin = 65535;
+    if (c.store_capacity < 16) c.store_capacity = 16;
+    if (!std::isfinite(c.solve_interval_s) || c.solve_interval_s < 0) c.solve_interval_s = d.solve_interval_s;
+    if (c.min_new_samples < 1) c.min_new_samples = 1;
+    if (!std::isfinite(c.improvement_ratio) || !(c.improvement_ratio > 0)) c.improvement_ratio = d.improvement_ratio;
+    if (!c.field_ned_uT.allFinite()) c.field_ned_uT.setZero();
+    return c;
+  }
+
+  // ---- selection --------------------------------------------------------------
+  bool select(const Sample<Scalar>& s) {
+    const EulerAngles<Scalar> e = euler_from_quaternion(s.q_nb);
+    const Scalar w = deg_to_rad(cfg_.bin_deg);
+    const auto idx = [](Scalar a, Scalar width, int n) {
+      int i = static_cast<int>(std::floor(a / width));
+      return i < 0 ? 0 : i >= n ? n - 1 : i;
+    };
+    const int ih = idx(wrap_two_pi(e.heading_rad), w, nh_);
+    const int ip = idx(e.pitch_rad + Scalar(1.57079632679489661923), w, np_);
+    const int ir = idx(wrap_two_pi(e.roll_rad), w, nh_);
+    std::uint16_t& c = bins_[(static_cast<std::size_t>(ih) * static_cast<std::size_t>(np_) +
+                              static_cast<std::size_t>(ip)) * static_cast<std::size_t>(nh_) +
+                             static_cast<std::size_t>(ir)];
+    if (c >= cfg_.max_samples_per_bin) return false;
+    ++c;
+    return true;
+  }
+
+  void store(const Sample<Scalar>& s) {
+    ++stored_seen_;
+    if (store_.size() < cfg_.store_capacity) {
+      store_.push_back(s);  // capacity reserved: no allocation
+      return;
+    }
+    // Reservoir sampling: each accepted sample is kept with probability capacity/seen.
+    rng_ += 0x9E3779B97F4A7C15ull;
+    std::uint64_t z = rng_;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    z ^= z >> 31;
+    const std::uint64_t j = z % stored_seen_;
+    if (j < cfg_.store_capacity) store_[static_cast<std::size_t>(j)] = s;
+  }
+
+  void restart_collection() {
+    acc_ = CalibrationAccumulator<Scalar>();
+    std::fill(bins_.begin(), bins_.end(), std::uint16_t(0));
+    store_.clear();
+    stored_seen_ = 0;
+    accepted_ = 0;
+    new_since_solve_ = 0;
+    have_last_solve_ = false;
+  }
+
+  // ---- solving ---------------------------------------------------------------
+  bool due(Scalar t) const {
+    if (new_since_solve_ < cfg_.min_new_samples) return false;
+    if (have_last_solve_ && t - last_solve_s_ < cfg_.solve_interval_s) return false;
+    const CoverageAccumulator<Scalar>& c = acc_.coverage();
+    const CoverageThresholds<Scalar>& th = cfg_.fit.coverage;
+    if (!cfg_.fit.enforce_coverage) return acc_.reference_samples() >= th.min_samples;
+    if (cfg_.fit.coverage_by_uncertainty) return acc_.reference_samples() >= th.min_samples;
+    return acc_.reference_samples() >= th.min_samples && c.heading_span_deg() >= th.min_heading_span_deg &&
+           c.pitch_span_deg() >= th.min_pitch_span_deg && c.roll_span_deg() >= th.min_roll_span_deg;
+  }
+
+  static Scalar rms_of(const Vector3<Scalar>& v) { return std::sqrt(v.squaredNorm() / Scalar(3)); }
+
+  void attempt(Scalar t) {
+    ++solves_;
+    last_solve_s_ = t;
+    have_last_solve_ = true;
+    new_since_solve_ = 0;
+    const FitResult<Scalar> fit = acc_.solve(cfg_.fit);
+    OnlineEvent<Scalar>& ev = next_event(OnlineEventKind::rejected, t);
+    ev.calibration = fit.calibration;
+    ev.has_calibration = fit.ok();
+    ev.heading_sigma_deg = fit.predicted_heading_sigma_deg;
+    ev.residual_rms_uT = rms_of(fit.residual_rms_uT);
+    ev.samples = fit.n_samples;
+    if (!fit.ok()) {
+      set_reason(ev, "candidate not usable (%s): %s", to_string(fit.status), fit.reason.c_str());
+      drop_if_refining();
+      return;
+    }
+    QualityAccumulator<Scalar> qa(fit.calibration);
+    for (const Sample<Scalar>& s : store_) qa.add(s);
+    FitSummary<Scalar> summary;
+    summary.residual_rms_uT = ev.residual_rms_uT;
+    if (fit.has_covariance) summary.heading_sigma_deg = fit.predicted_heading_sigma_deg;
+    const QualityReport rep = evaluate_quality(qa, summary, cfg_.limits);
+    if (!rep.passed()) {
+      std::string why;
+      for (const QualityCheck& c : rep.checks)
+        if (!c.passed) why += (why.empty() ? "" : "; ") + c.message;
+      set_reason(ev, "%s candidate failed %zu quality check(s): %s", to_string(fit.kind), rep.failed_count(),
+                 why.c_str());
+      drop_if_refining();
+      return;
+    }
+    const QualityStats cand = qa.stats();
+    const char* why_better = nullptr;
+    char buf[160];
+    if (!has_cal_) {
+      why_better = "first calibration";
+    } else {
+      QualityAccumulator<Scalar> qc(cal_);
+      for (const Sample<Scalar>& s : store_) qc.add(s);
+      const QualityReport cur_rep = evaluate_quality(qc, FitSummary<Scalar>{}, cfg_.limits);
+      const QualityStats cur = qc.stats();
+      if (!cur_rep.passed()) {
+        std::snprintf(buf, sizeof buf, "the current calibration fails %zu check(s) on the recent samples",
+                      cur_rep.failed_count());
+        why_better = buf;
+      } else if (cal_sigma_deg_ > 0 && fit.has_covariance &&
+                 fit.predicted_heading_sigma_deg <= cfg_.improvement_ratio * cal_sigma_deg_) {
+        std::snprintf(buf, sizeof buf, "predicted heading sigma %.2f deg <= %.2f x %.2f deg of the current one",
+                      double(fit.predicted_heading_sigma_deg), double(cfg_.improvement_ratio), double(cal_sigma_deg_));
+        why_better = buf;
+      } else if (!(cal_sigma_deg_ > 0) && cand.heading_mean_abs_deg < cur.heading_mean_abs_deg) {
+        std::snprintf(buf, sizeof buf, "mean heading error %.2f deg < %.2f deg of the current one",
+                      cand.heading_mean_abs_deg, cur.heading_mean_abs_deg);
+        why_better = buf;
+      } else {
+        set_reason(ev,
+                   "%s candidate passed its checks but is not better than the current calibration "
+                   "(predicted heading sigma %.2f deg vs %.2f deg; mean heading error %.2f deg vs %.2f deg)",
+                   to_string(fit.kind), double(fit.predicted_heading_sigma_deg), double(cal_sigma_deg_),
+                   cand.heading_mean_abs_deg, cur.heading_mean_abs_deg);
+        drop_if_refining();
+        return;
+      }
+    }
+    const OnlineState before = state_;
+    ev.kind = !has_cal_ ? OnlineEventKind::calibrated
+              : before == OnlineState::recalibrating ? OnlineEventKind::recalibrated
+                                                     : OnlineEventKind::refined;
+    cal_ = fit.calibration;
+    cal_sigma_deg_ = fit.has_covariance ? fit.predicted_heading_sigma_deg : Scalar(0);
+    has_cal_ = true;
+    set_reason(ev,
+               "%s calibration accepted (%s): %ld samples, predicted heading sigma %.2f deg, residual RMS %.2f uT, "
+               "mean heading error %.2f deg, p95 %.2f deg; all %zu quality checks passed",
+               to_string(fit.kind), why_better, fit.n_samples, double(fit.predicted_heading_sigma_deg),
+               double(ev.residual_rms_uT), cand.heading_mean_abs_deg, cand.heading_p95_deg, rep.checks.size());
+    if (before != OnlineState::monitoring && before != OnlineState::disturbed) {
+      // collecting or recalibrating: a fresh calibration, a fresh monitor.
+      monitor_.reset();
+      state_ = OnlineState::monitoring;
+    }
+    ev.state = state_;
+  }
+
+  /// A rejected refinement (state monitoring/disturbed) is only counted, not
+  /// emitted: the current calibration stays and nothing changed for the user.
+  void drop_if_refining() {
+    ++rejections_;
+    if (state_ == OnlineState::monitoring || state_ == OnlineState::disturbed) --events_.count;
+  }
+
+  // ---- monitoring ------------------------------------------------------------
+  void run_monitor(const Sample<Scalar>& s) {
+    MonitorSample<Scalar> m;
+    m.time_s = s.time_s;
+    m.field_body_uT = cal_.apply(s.mag_raw);
+    m.q_nb = s.q_nb;
+    m.field_ned_uT = s.field_ned;
+    m.heading_valid = s.has_reference_heading;
+    const MonitorEvents<Scalar> me = monitor_.update(m);
+    for (const MonitorEvent<Scalar>& e : me) on_monitor_event(e, s.time_s);
+  }
+
+  void on_monitor_event(const MonitorEvent<Scalar>& e, Scalar t) {
+    OnlineEventKind kind;
+    if (e.kind == MonitorEventKind::recalibration_requested) {
+      kind = OnlineEventKind::recalibrating;
+      state_ = OnlineState::recalibrating;
+      restart_collection();
+    } else if (e.to == MonitorState::ok) {
+      kind = OnlineEventKind::cleared;
+      if (state_ == OnlineState::recalibrating) restart_collection();  // the old calibration holds again
+      state_ = OnlineState::monitoring;
+    } else {
+      kind = e.to == MonitorState::disturbed ? OnlineEventKind::disturbed : OnlineEventKind::environment_changed;
+      if (state_ != OnlineState::recalibrating) state_ = OnlineState::disturbed;
+    }
+    OnlineEvent<Scalar>& ev = next_event(kind, t);
+    ev.monitor = e;
+    ev.has_monitor = true;
+    ev.state = state_;
+    describe_into(ev, e);
+  }
+
+  /// The monitor's event in words, into the fixed buffer (no allocation).
+  static void describe_into(OnlineEvent<Scalar>& ev, const MonitorEvent<Scalar>& e) {
+    const char* words = "";
+    switch (e.reason) {
+      case MonitorReason::intensity_deviation: words = "the field intensity deviates from the model"; break;
+      case MonitorReason::inclination_deviation: words = "the field inclination deviates from the model"; break;
+      case MonitorReason::heading_deviation: words = "the magnetometer heading deviates from the reference"; break;
+      case MonitorReason::world_offset:
+        words = "the field sits steadily at a new level fixed in the world (new place or nearby structure)";
+        break;
+      case MonitorReason::device_offset:
+        words = "the field sits steadily at a new level fixed on the device (new case or magnetised part)";
+        break;
+      case MonitorReason::persistent_deviation: words = "the field has deviated from the model for several seconds"; break;
+      case MonitorReason::deviation_cleared: words = "the field agrees with the model again"; break;
+      case MonitorReason::persisted: words = "the changed environment persisted: recalibrating"; break;
+    }
+    char dev[160];
+    if (e.has_heading)
+      std::snprintf(dev, sizeof dev, "deviation %.1f uT (intensity %+.1f uT, inclination %+.1f deg, heading %+.1f deg)",
+                    double(e.deviation_uT), double(e.intensity_diff_uT), double(e.inclination_diff_deg),
+                    double(e.heading_diff_deg));
+    else
+      std::snprintf(dev, sizeof dev, "deviation %.1f uT (intensity %+.1f uT, inclination %+.1f deg)",
+                    double(e.deviation_uT), double(e.intensity_diff_uT), double(e.inclination_diff_deg));
+    set_reason(ev, "%s (%s, since t=%.2f s); %s", words, to_string(e.reason), double(e.onset_time_s), dev);
+  }
+
+  OnlineEvent<Scalar>& next_event(OnlineEventKind kind, Scalar t) {
+    // Capacity 4 ≥ 2 monitor events + 1 solve per update; the last slot is reused if ever full.
+    const int i = events_.count < OnlineEvents<Scalar>::capacity ? events_.count++ : OnlineEvents<Scalar>::capacity - 1;
+    OnlineEvent<Scalar>& ev = events_.events[static_cast<std::size_t>(i)];
+    ev.kind = kind;
+    ev.time_s = t;
+    ev.state = state_;
+    ev.reason_text[0] = '\0';
+    ev.calibration = cal_;
+    ev.has_calibration = false;
+    ev.heading_sigma_deg = 0;
+    ev.residual_rms_uT = 0;
+    ev.samples = 0;
+    ev.has_monitor = false;
+    return ev;
+  }
+
+  template <class... Args> static void set_reason(OnlineEvent<Scalar>& ev, const char* fmt, Args... args) {
+    std::snprintf(ev.reason_text.data(), ev.reason_text.size(), fmt, args...);
+  }
+
+  OnlineConfig<Scalar> cfg_;
+  EnvironmentMonitor<Scalar> monitor_;
+  CalibrationAccumulator<Scalar> acc_{};
+  std::vector<std::uint16_t> bins_;
+  int nh_{24}, np_{12};
+  std::vector<Sample<Scalar>> store_;
+  std::uint64_t stored_seen_{0}, rng_{0x243F6A8885A308D3ull};
+  Calibration<Scalar> cal_{Calibration<Scalar>::identity()};
+  bool has_cal_{false};
+  Scalar cal_sigma_deg_{0};
+  OnlineState state_{OnlineState::collecting};
+  OnlineEvents<Scalar> events_{};
+  long n_{0}, rejected_{0}, accepted_{0}, new_since_solve_{0}, solves_{0}, rejections_{0};
+  Scalar last_solve_s_{0};
+  bool have_last_solve_{false};
+};
+
+}  // namespace magcal

@@ -1,0 +1,181 @@
+// `magcal monitor`: events at the right time on a simulated log with a persistent
+// change, none on a clean one, the heading trace, an initial params file, errors.
+#include "cmd_monitor.hpp"
+#include "test_support.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#ifdef MAGCAL_CLI
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::ostringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+int run_cli(const std::string& args, const fs::path& err) {
+  const std::string cmd = std::string("\"") + MAGCAL_CLI + "\" " + args + " 2>\"" + err.string() + "\"";
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path d = magcal::test::tmp_dir() / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::vector<nlohmann::json> read_events(const fs::path& p) {
+  std::ifstream f(p);
+  std::vector<nlohmann::json> out;
+  std::string line;
+  while (std::getline(f, line)) out.push_back(nlohmann::json::parse(line));
+  return out;
+}
+
+double first_time(const std::vector<nlohmann::json>& ev, const std::string& kind) {
+  for (const auto& e : ev)
+    if (e.at("event") == kind) return e.at("time_s").get<double>();
+  return -1;
+}
+
+int count(const std::vector<nlohmann::json>& ev, const std::string& kind) {
+  int n = 0;
+  for (const auto& e : ev) n += e.at("event") == kind ? 1 : 0;
+  return n;
+}
+
+const char* kSim = "simulate --scenario tumble --duration-s 90 --rate-hz 25 --seed 5";
+
+}  // namespace
+
+TEST_CASE("magcal monitor: persistent change -> environment_changed, then recalibrated", "[cli][monitor]") {
+  const fs::path d = fresh_dir("cli_monitor_change");
+  const fs::path log = d / "log.csv", ev = d / "events.jsonl", tr = d / "trace.csv", err = d / "err.txt";
+  REQUIRE(run_cli(std::string(kSim) + " --disturbance 40,inf,8,-6,5,body -o \"" + log.string() + "\"", err) == 0);
+  REQUIRE(run_cli("monitor \"" + log.string() + "\" -o \"" + ev.string() + "\" --trace \"" + tr.string() + "\"", err) ==
+          0);
+  const std::string stderr_text = slurp(err);
+  CHECK(stderr_text.find("model evaluated") != std::string::npos);
+  const auto events = read_events(ev);
+  for (const auto& e : events) {
+    CHECK(e.contains("time_s"));
+    CHECK(e.contains("reason"));
+    CHECK(e.at("reason").get<std::string>().size() > 10);
+  }
+  REQUIRE(count(events, "calibrated") == 1);
+  for (const auto& e : events)
+    if (e.at("event") == "calibrated" || e.at("event") == "recalibrated") {
+      REQUIRE(e.contains("params"));
+      CHECK(e.at("params").at("bias_uT").size() == 3);
+      CHECK(e.at("params").at("soft_iron").size() == 3);
+    }
+  const double changed = first_time(events, "environment_changed");
+  CHECK(changed >= 40.0);
+  CHECK(changed <= 42.0);
+  const double recal = first_time(events, "recalibrating");
+  CHECK(recal >= 43.0);
+  const double again = first_time(events, "recalibrated");
+  CHECK(again > recal);
+  // The trace: one row per sample, statuses in order uncalibrated → ok → disturbed → ok.
+  std::ifstream t(tr);
+  std::string line;
+  std::getline(t, line);
+  CHECK(line == "time_s,status,heading_ref_deg,heading_mag_deg,error_deg");
+  long rows = 0, unc = 0, ok_before = 0, dist = 0, ok_after = 0;
+  while (std::getline(t, line)) {
+    ++rows;
+    std::stringstream ss(line);
+    std::string ts, st;
+    std::getline(ss, ts, ',');
+    std::getline(ss, st, ',');
+    const double time = std::stod(ts);
+    if (st == "uncalibrated") ++unc;
+    if (st == "ok" && time < 40) ++ok_before;
+    if (st == "disturbed" && time > 42 && time < again) ++dist;
+    if (st == "ok" && time > again + 1) ++ok_after;
+    CHECK((st == "ok" || st == "disturbed" || st == "uncalibrated"));
+  }
+  CHECK(rows == 90 * 25);
+  CHECK(unc > 0);
+  CHECK(ok_before > 0);
+  CHECK(dist > 0);
+  CHECK(ok_after > 0);
+}
+
+TEST_CASE("magcal monitor: clean log has no disturbance events; --params starts monitoring", "[cli][monitor]") {
+  const fs::path d = fresh_dir("cli_monitor_clean");
+  const fs::path log = d / "log.csv", ev = d / "events.jsonl", err = d / "err.txt", truth = d / "truth.json";
+  REQUIRE(run_cli(std::string(kSim) + " -o \"" + log.string() + "\" --truth \"" + truth.string() + "\"", err) == 0);
+  REQUIRE(run_cli("monitor \"" + log.string() + "\" -o \"" + ev.string() + "\"", err) == 0);
+  auto events = read_events(ev);
+  CHECK(count(events, "calibrated") == 1);
+  CHECK(count(events, "disturbed") == 0);
+  CHECK(count(events, "environment_changed") == 0);
+  CHECK(count(events, "recalibrating") == 0);
+  // Start from the first calibration (written as a params file): no event at all
+  // with --no-refine, and the trace is "ok" from the first sample.
+  const auto params = events.front().at("params");
+  nlohmann::json doc;
+  doc["format_version"] = 1;
+  doc["fit"] = params.at("fit");
+  doc["unit"] = "uT";
+  doc["bias_uT"] = params.at("bias_uT");
+  doc["soft_iron"] = params.at("soft_iron");
+  const fs::path pj = d / "initial.json", tr = d / "trace.csv";
+  std::ofstream(pj) << doc.dump(2) << "\n";
+  REQUIRE(run_cli("monitor \"" + log.string() + "\" --params \"" + pj.string() + "\" --no-refine -o \"" + ev.string() +
+                      "\" --trace \"" + tr.string() + "\"",
+                  err) == 0);
+  events = read_events(ev);
+  CHECK(events.empty());
+  std::ifstream t(tr);
+  std::string line;
+  std::getline(t, line);
+  std::getline(t, line);
+  CHECK(line.find(",ok,") != std::string::npos);
+}
+
+TEST_CASE("magcal monitor: a bad log fails with file:line and leaves no output", "[cli][monitor]") {
+  const fs::path d = fresh_dir("cli_monitor_bad");
+  const fs::path log = d / "log.csv", ev = d / "events.jsonl", err = d / "err.txt";
+  std::ofstream(log) << "time_s,mag_x,mag_y,mag_z,heading_deg,pitch_deg,roll_deg,lat_deg,lon_deg,alt_m,decimal_year\n"
+                     << "0,10,1,40,0,0,0,51,-114,1000,2026.5\n"
+                     << "0.1,10,x,40,0,0,0,51,-114,1000,2026.5\n";
+  CHECK(run_cli("monitor \"" + log.string() + "\" -o \"" + ev.string() + "\"", err) == 3);
+  CHECK(slurp(err).find("log.csv:3:") != std::string::npos);
+  CHECK_FALSE(fs::exists(ev));
+}
+
+TEST_CASE("magcal monitor: event JSON line of a monitor event", "[cli][monitor]") {
+  magcal::OnlineEvent<double> e;
+  e.kind = magcal::OnlineEventKind::disturbed;
+  e.state = magcal::OnlineState::disturbed;
+  e.time_s = 12.5;
+  std::snprintf(e.reason_text.data(), e.reason_text.size(), "%s", "the field intensity deviates from the model");
+  e.has_monitor = true;
+  e.monitor.deviation_uT = 6.5;
+  const auto j = nlohmann::json::parse(magcal::cli::event_json_line(e));
+  CHECK(j.at("event") == "disturbed");
+  CHECK(j.at("state") == "disturbed");
+  CHECK(j.at("time_s").get<double>() == 12.5);
+  CHECK(j.at("deviation").at("deviation_uT").get<double>() == 6.5);
+  CHECK_FALSE(j.contains("params"));
+}
+
+#endif  // MAGCAL_CLI

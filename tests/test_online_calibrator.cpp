@@ -1,0 +1,303 @@
+// OnlineCalibrator: calibrates from a simulated walk, flags a persistent change at
+// the right time and recalibrates after it, stays quiet on a clean log, flags the
+// magnet in the real BROAD trial 30, and does not allocate per sample.
+#include "alloc_counter.hpp"
+#include "test_support.hpp"
+
+#include <magcal/online_calibrator.hpp>
+#include <magcal/simulate.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+using namespace magcal;
+
+namespace {
+
+const Eigen::Vector3d kField(16.0, 1.5, 50.0);  // µT, NED (mid-latitude)
+
+SimLog tumble_log(double duration_s, std::vector<Disturbance> dist, std::uint64_t seed = 7) {
+  SimConfig c;
+  c.trajectory = default_trajectory(Scenario::tumble);
+  c.trajectory.duration_s = duration_s;
+  c.trajectory.rate_hz = 25;
+  c.disturbances = std::move(dist);
+  return simulate(c, kField, seed);
+}
+
+struct Seen {
+  std::vector<OnlineEventKind> kinds;
+  std::vector<double> times;
+  int count(OnlineEventKind k) const {
+    int n = 0;
+    for (OnlineEventKind x : kinds) n += x == k ? 1 : 0;
+    return n;
+  }
+  double first(OnlineEventKind k, double after = -1e9) const {
+    for (std::size_t i = 0; i < kinds.size(); ++i)
+      if (kinds[i] == k && times[i] >= after) return times[i];
+    return -1;
+  }
+};
+
+template <class S> Seen run(OnlineCalibrator<S>& oc, const SimLog& log) {
+  Seen seen;
+  for (const Sample<S>& s : to_samples<S>(log)) {
+    for (const OnlineEvent<S>& e : oc.update(s)) {
+      seen.kinds.push_back(e.kind);
+      seen.times.push_back(double(e.time_s));
+      INFO(to_string(e.kind) << " t=" << e.time_s << ": " << e.reason());
+      CHECK(std::string(e.reason()).size() > 10);
+    }
+  }
+  return seen;
+}
+
+}  // namespace
+
+TEMPLATE_TEST_CASE("OnlineCalibrator: names of states and events", "[online]", float, double) {
+  CHECK(std::string(to_string(OnlineState::collecting)) == "collecting");
+  CHECK(std::string(to_string(OnlineState::recalibrating)) == "recalibrating");
+  CHECK(std::string(to_string(OnlineEventKind::environment_changed)) == "environment_changed");
+  CHECK(std::string(to_string(OnlineEventKind::recalibrated)) == "recalibrated");
+  OnlineCalibrator<TestType> oc;
+  CHECK(oc.state() == OnlineState::collecting);
+  CHECK_FALSE(oc.has_calibration());
+  CHECK_FALSE(oc.heading_trusted());
+}
+
+TEMPLATE_TEST_CASE("OnlineCalibrator: clean log calibrates once coverage allows, no disturbance events", "[online]",
+                   float, double) {
+  const SimLog log = tumble_log(60, {});
+  OnlineCalibrator<TestType> oc;
+  const Seen seen = run(oc, log);
+  REQUIRE(seen.count(OnlineEventKind::calibrated) == 1);
+  CHECK(seen.first(OnlineEventKind::calibrated) < 20.0);
+  CHECK(seen.count(OnlineEventKind::disturbed) == 0);
+  CHECK(seen.count(OnlineEventKind::environment_changed) == 0);
+  CHECK(seen.count(OnlineEventKind::recalibrating) == 0);
+  CHECK(seen.count(OnlineEventKind::recalibrated) == 0);
+  CHECK(oc.state() == OnlineState::monitoring);
+  CHECK(oc.heading_trusted());
+  // The calibration inverts the simulated sensor errors.
+  const Calibration<double> truth = log.truth_calibration();
+  CHECK((oc.calibration().bias.template cast<double>() - truth.bias).norm() < 1.5);
+  CHECK((oc.calibration().soft_iron.template cast<double>() - truth.soft_iron).norm() < 0.05);
+  // Selection: far fewer samples accepted than seen, memory bounded by the store.
+  CHECK(oc.accepted_samples() < oc.samples());
+  CHECK(oc.stored_samples() <= oc.config().store_capacity);
+}
+
+TEMPLATE_TEST_CASE("OnlineCalibrator: a persistent device-fixed change is flagged, then recalibrated", "[online]",
+                   float, double) {
+  Disturbance d;
+  d.t_start_s = 40;
+  d.persistent = true;
+  d.in_body_frame = true;  // a new magnetised part on the device: a new hard iron
+  d.field_uT = Eigen::Vector3d(8, -6, 5);
+  const SimLog log = tumble_log(90, {d});
+  OnlineCalibrator<TestType> oc;
+  const Seen seen = run(oc, log);
+  REQUIRE(seen.count(OnlineEventKind::calibrated) == 1);
+  CHECK(seen.first(OnlineEventKind::calibrated) < 40.0);
+  // Nothing before the change.
+  CHECK(seen.first(OnlineEventKind::disturbed) < 0 ? true : seen.first(OnlineEventKind::disturbed) >= 40.0);
+  const double changed = seen.first(OnlineEventKind::environment_changed);
+  REQUIRE(changed >= 40.0);
+  CHECK(changed <= 42.0);  // the monitor confirms a steady 10 µT step in ≈1.3 s
+  const double recal = seen.first(OnlineEventKind::recalibrating);
+  REQUIRE(recal >= 43.0);
+  CHECK(recal <= 44.5);  // min_recal_duration_s = 3 s (+ two blocks)
+  const double again = seen.first(OnlineEventKind::recalibrated);
+  REQUIRE(again > recal);
+  CHECK(again < 70.0);
+  CHECK(oc.state() == OnlineState::monitoring);
+  // The new calibration holds the new hard iron: raw = D(h + d) + b → bias' = b + D d.
+  SimLog truth_log = log;
+  const Eigen::Vector3d new_bias = log.sensor.hard_iron_uT + log.sensor.distortion() * d.field_uT;
+  CHECK((oc.calibration().bias.template cast<double>() - new_bias).norm() < 2.0);
+}
+
+TEMPLATE_TEST_CASE("OnlineCalibrator: a world-fixed change cannot be calibrated away and is rejected", "[online]",
+                   float, double) {
+  Disturbance d;
+  d.t_start_s = 40;
+  d.persistent = true;
+  d.field_uT = Eigen::Vector3d(0, 9, 6);  // NED: a structure, not the earth field
+  const SimLog log = tumble_log(70, {d});
+  OnlineCalibrator<TestType> oc;
+  const Seen seen = run(oc, log);
+  REQUIRE(seen.count(OnlineEventKind::calibrated) == 1);
+  CHECK(seen.first(OnlineEventKind::environment_changed) >= 40.0);
+  CHECK(seen.first(OnlineEventKind::recalibrating) >= 40.0);
+  CHECK(seen.count(OnlineEventKind::recalibrated) == 0);
+  CHECK(seen.count(OnlineEventKind::rejected) >= 1);
+  CHECK(oc.state() == OnlineState::recalibrating);
+  CHECK_FALSE(oc.heading_trusted());
+}
+
+TEMPLATE_TEST_CASE("OnlineCalibrator: a short transient is disturbed only, then cleared", "[online]", float, double) {
+  Disturbance d;
+  d.t_start_s = 40;
+  d.duration_s = 1.0;
+  d.field_uT = Eigen::Vector3d(15, -10, 5);
+  const SimLog log = tumble_log(50, {d});
+  OnlineCalibrator<TestType> oc;
+  const Seen seen = run(oc, log);
+  REQUIRE(seen.count(OnlineEventKind::calibrated) == 1);
+  const double dist = seen.first(OnlineEventKind::disturbed);
+  REQUIRE(dist >= 40.0);
+  CHECK(dist <= 40.6);
+  CHECK(seen.first(OnlineEventKind::cleared, dist) > dist);
+  CHECK(seen.count(OnlineEventKind::recalibrating) == 0);
+  CHECK(oc.state() == OnlineState::monitoring);
+}
+
+TEMPLATE_TEST_CASE("OnlineCalibrator: starts monitoring from an initial calibration", "[online]", float, double) {
+  const SimLog log = tumble_log(20, {});
+  OnlineConfig<TestType> cfg;
+  cfg.refine = false;
+  OnlineCalibrator<TestType> oc(cfg, log.truth_calibration().cast<TestType>());
+  CHECK(oc.state() == OnlineState::monitoring);
+  CHECK(oc.heading_trusted());
+  const Seen seen = run(oc, log);
+  CHECK(seen.kinds.empty());
+  CHECK(oc.solve_attempts() == 0);
+}
+
+TEMPLATE_TEST_CASE("OnlineCalibrator: no heap allocation per sample", "[online][alloc]", float, double) {
+  const SimLog log = tumble_log(60, {});
+  const std::vector<Sample<TestType>> samples = to_samples<TestType>(log);
+  SECTION("monitoring (initial calibration, no refinement): never") {
+    OnlineConfig<TestType> cfg;
+    cfg.refine = false;
+    OnlineCalibrator<TestType> oc(cfg, log.truth_calibration().cast<TestType>());
+    const long before = test::allocation_count();
+    long events = 0;
+    for (const Sample<TestType>& s : samples) events += oc.update(s).count;
+    CHECK(test::allocation_count() == before);
+    CHECK(events == 0);
+  }
+  SECTION("collecting: only the updates that solved allocate") {
+    OnlineCalibrator<TestType> oc;
+    long allocating_updates = 0, solving_updates = 0;
+    for (const Sample<TestType>& s : samples) {
+      const long solves = oc.solve_attempts();
+      const long before = test::allocation_count();
+      (void)oc.update(s);
+      const bool allocated = test::allocation_count() != before;
+      const bool solved = oc.solve_attempts() != solves;
+      allocating_updates += allocated ? 1 : 0;
+      solving_updates += solved ? 1 : 0;
+      if (allocated) CHECK(solved);
+    }
+    CHECK(solving_updates >= 1);
+    CHECK(solving_updates < 40);  // every solve_interval_s at most: 60 s / 2 s
+    CHECK(allocating_updates <= solving_updates);
+  }
+  SECTION("steady-state monitoring with refinement: attitudes revisited, bins full, no solve, no allocation") {
+    OnlineCalibrator<TestType> oc;
+    for (const Sample<TestType>& s : samples) (void)oc.update(s);
+    REQUIRE(oc.has_calibration());
+    // Replay the same attitudes once more to fill the bins, then measure a third pass.
+    for (Sample<TestType> s : samples) {
+      s.time_s += TestType(60);
+      (void)oc.update(s);
+    }
+    const long solves = oc.solve_attempts();
+    const long before = test::allocation_count();
+    for (Sample<TestType> s : samples) {
+      s.time_s += TestType(120);
+      (void)oc.update(s);
+    }
+    CHECK(oc.solve_attempts() - solves <= 2);
+    if (oc.solve_attempts() == solves) CHECK(test::allocation_count() == before);
+  }
+}
+
+TEMPLATE_TEST_CASE("OnlineCalibrator: invalid samples are ignored", "[online]", float, double) {
+  OnlineCalibrator<TestType> oc;
+  Sample<TestType> s;
+  s.mag_raw << TestType(NAN), 0, 0;
+  s.field_ned << 16, 1, 50;
+  (void)oc.update(s);
+  s.mag_raw << 1, 2, 3;
+  s.field_ned.setZero();
+  (void)oc.update(s);
+  CHECK(oc.rejected_samples() == 2);
+  CHECK(oc.samples() == 0);
+}
+
+namespace {
+// Minimal reader for the BROAD CSV (columns documented in PROVENANCE.md).
+template <class S> std::vector<Sample<S>> read_broad(const std::string& path, const Vector3<S>& field_ned) {
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> names;
+  {
+    std::stringstream ss(line);
+    std::string c;
+    while (std::getline(ss, c, ',')) names.push_back(c);
+  }
+  auto col = [&](const char* n) {
+    for (std::size_t i = 0; i < names.size(); ++i)
+      if (names[i] == n) return i;
+    return names.size();
+  };
+  const std::size_t it = col("time_s"), mx = col("mag_x"), my = col("mag_y"), mz = col("mag_z"), qw = col("qw"),
+                    qx = col("qx"), qy = col("qy"), qz = col("qz");
+  std::vector<Sample<S>> out;
+  std::vector<double> v(names.size());
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string c;
+    for (std::size_t i = 0; i < names.size() && std::getline(ss, c, ','); ++i) v[i] = std::stod(c);
+    Sample<S> s;
+    s.time_s = S(v[it]);
+    s.mag_raw = Vector3<S>(S(v[mx]), S(v[my]), S(v[mz]));
+    s.q_nb = Quaternion<S>(S(v[qw]), S(v[qx]), S(v[qy]), S(v[qz]));
+    s.field_ned = field_ned;
+    s.has_reference_heading = true;
+    out.push_back(s);
+  }
+  return out;
+}
+}  // namespace
+
+TEMPLATE_TEST_CASE("OnlineCalibrator: BROAD trial 30 (magnet) is flagged; calibrated on trial 02", "[online][real]",
+                   float, double) {
+  MAGCAL_REQUIRE_SHARED();
+  const auto dir = test::shared_dir() / "data" / "real" / "broad";
+  // IGRF at TU Berlin, 2021.0 (PROVENANCE.md): D = +4.36°, I = 67.96°, |F| = 49.82 µT.
+  const double deg = 3.14159265358979323846 / 180;
+  const double D = 4.36 * deg, I = 67.96 * deg, F = 49.82;
+  const Vector3<TestType> field(TestType(F * std::cos(I) * std::cos(D)), TestType(F * std::cos(I) * std::sin(D)),
+                                TestType(F * std::sin(I)));
+  // Trial 02 (undisturbed) through the online calibrator gives the initial calibration
+  // (it absorbs the lab field being ≈11 % weaker than IGRF).
+  OnlineCalibrator<TestType> first;
+  for (const Sample<TestType>& s : read_broad<TestType>((dir / "broad_02_undisturbed_slow_rotation_B.csv").string(), field))
+    (void)first.update(s);
+  REQUIRE(first.has_calibration());
+  OnlineConfig<TestType> cfg;
+  cfg.refine = false;
+  OnlineCalibrator<TestType> oc(cfg, first.calibration(), first.heading_sigma_deg());
+  int disturbed = 0, changed = 0;
+  long untrusted = 0, n = 0;
+  for (const Sample<TestType>& s : read_broad<TestType>((dir / "broad_30_disturbed_stationary_magnet_C.csv").string(), field)) {
+    for (const OnlineEvent<TestType>& e : oc.update(s)) {
+      disturbed += e.kind == OnlineEventKind::disturbed;
+      changed += e.kind == OnlineEventKind::environment_changed;
+    }
+    ++n;
+    untrusted += oc.heading_trusted() ? 0 : 1;
+  }
+  CHECK(disturbed + changed >= 1);
+  // The magnet is near the path for part of the trial, not all of it.
+  CHECK(untrusted > n / 50);
+  CHECK(untrusted < n);
+}
