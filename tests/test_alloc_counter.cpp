@@ -7,7 +7,6 @@
 
 #include <atomic>
 #include <cstdlib>
-#include <memory>
 #include <new>
 
 namespace {
@@ -37,11 +36,17 @@ void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); 
 
 long magcal::test::allocation_count() { return g_allocations.load(); }
 
+namespace {
+int* volatile g_sink = nullptr;  // keeps the compiler from removing new/delete pairs (-fallocation-dce)
+}  // namespace
+
 TEST_CASE("allocation counter counts every global new") {
   const long before = magcal::test::allocation_count();
-  auto a = std::make_unique<int>(1);
-  auto b = std::unique_ptr<int[]>(new int[4]);
-  int* c = new (std::nothrow) int(2);
-  delete c;
+  g_sink = new int(1);
+  delete g_sink;
+  g_sink = new int[4];
+  delete[] g_sink;
+  g_sink = new (std::nothrow) int(2);
+  delete g_sink;
   CHECK(magcal::test::allocation_count() - before == 3);
 }

@@ -104,7 +104,8 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: a persistent device-fixed change is flagge
   REQUIRE(seen.count(OnlineEventKind::calibrated) == 1);
   CHECK(seen.first(OnlineEventKind::calibrated) < 40.0);
   // Nothing before the change.
-  CHECK(seen.first(OnlineEventKind::disturbed) < 0 ? true : seen.first(OnlineEventKind::disturbed) >= 40.0);
+  const double disturbed = seen.first(OnlineEventKind::disturbed);
+  CHECK((disturbed < 0 || disturbed >= 40.0));
   const double changed = seen.first(OnlineEventKind::environment_changed);
   REQUIRE(changed >= 40.0);
   CHECK(changed <= 42.0);  // the monitor confirms a steady 10 µT step in ≈1.3 s
@@ -116,7 +117,6 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: a persistent device-fixed change is flagge
   CHECK(again < 70.0);
   CHECK(oc.state() == OnlineState::monitoring);
   // The new calibration holds the new hard iron: raw = D(h + d) + b → bias' = b + D d.
-  SimLog truth_log = log;
   const Eigen::Vector3d new_bias = log.sensor.hard_iron_uT + log.sensor.distortion() * d.field_uT;
   CHECK((oc.calibration().bias.template cast<double>() - new_bias).norm() < 2.0);
 }
@@ -199,22 +199,29 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: no heap allocation per sample", "[online][
     CHECK(allocating_updates <= solving_updates);
   }
   SECTION("steady-state monitoring with refinement: attitudes revisited, bins full, no solve, no allocation") {
-    OnlineCalibrator<TestType> oc;
+    OnlineConfig<TestType> cfg;
+    cfg.max_samples_per_bin = 2;
+    OnlineCalibrator<TestType> oc(cfg);
     for (const Sample<TestType>& s : samples) (void)oc.update(s);
     REQUIRE(oc.has_calibration());
-    // Replay the same attitudes once more to fill the bins, then measure a third pass.
+    // The same attitudes again fill every visited bin to its cap of 2 ...
     for (Sample<TestType> s : samples) {
       s.time_s += TestType(60);
       (void)oc.update(s);
     }
-    const long solves = oc.solve_attempts();
+    REQUIRE(oc.state() == OnlineState::monitoring);
+    // ... so a third pass accepts nothing, solves nothing and allocates nothing.
+    const long solves = oc.solve_attempts(), accepted = oc.accepted_samples();
     const long before = test::allocation_count();
     for (Sample<TestType> s : samples) {
       s.time_s += TestType(120);
       (void)oc.update(s);
     }
-    CHECK(oc.solve_attempts() - solves <= 2);
-    if (oc.solve_attempts() == solves) CHECK(test::allocation_count() == before);
+    const long allocations = test::allocation_count() - before;
+    CHECK(oc.accepted_samples() == accepted);
+    CHECK(oc.solve_attempts() == solves);
+    CHECK(allocations == 0);
+    CHECK(oc.state() == OnlineState::monitoring);
   }
 }
 

@@ -28,7 +28,8 @@
 /// **Solve cadence**: a candidate is solved (CalibrationAccumulator::solve(), the
 /// incremental QR of calibration_fit.hpp) at most once per solve_interval_s (2 s of
 /// sample time) and only when at least min_new_samples (10) samples were accepted
-/// since the previous attempt and the attitude spans meet FitOptions::coverage
+/// since the previous attempt, at least min_accepted_samples (200) were accepted in
+/// this collection, and the attitude spans meet FitOptions::coverage
 /// (checked without allocating). Solving and the quality report allocate (their
 /// reason strings); every other update does not allocate. In `monitoring` the
 /// calibration keeps being refined (refine, default true) from samples taken while
@@ -164,6 +165,9 @@ template <class Scalar> struct OnlineConfig {
   std::size_t store_capacity{512};       ///< samples kept for checking candidates
   Scalar solve_interval_s{Scalar(2)};    ///< at most one solve per this much sample time (s)
   long min_new_samples{10};              ///< accepted samples needed since the last solve
+  /// Accepted samples needed before the first solve of a collection (a fit from a
+  /// few seconds passes its own checks but misses orientations not yet seen).
+  long min_accepted_samples{200};
   Scalar improvement_ratio{Scalar(0.9)};  ///< σ_new ≤ ratio·σ_cur counts as better
   bool refine{true};                     ///< keep refining while monitoring
   /// Fixed reference field [N, E, D] (µT) used by update(time, raw, q, heading_valid).
@@ -323,7 +327,7 @@ template <class Scalar> class OnlineCalibrator {
 
   // ---- solving ---------------------------------------------------------------
   bool due(Scalar t) const {
-    if (new_since_solve_ < cfg_.min_new_samples) return false;
+    if (new_since_solve_ < cfg_.min_new_samples || accepted_ < cfg_.min_accepted_samples) return false;
     if (have_last_solve_ && t - last_solve_s_ < cfg_.solve_interval_s) return false;
     const CoverageAccumulator<Scalar>& c = acc_.coverage();
     const CoverageThresholds<Scalar>& th = cfg_.fit.coverage;
