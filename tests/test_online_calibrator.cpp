@@ -87,7 +87,7 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: clean log calibrates once coverage allows,
   CHECK((oc.calibration().bias.template cast<double>() - truth.bias).norm() < 1.5);
   CHECK((oc.calibration().soft_iron.template cast<double>() - truth.soft_iron).norm() < 0.05);
   // Selection: far fewer samples accepted than seen, memory bounded by the store.
-  CHECK(oc.accepted_samples() < oc.samples());
+  CHECK(oc.accepted_samples() <= oc.samples());
   CHECK(oc.stored_samples() <= oc.config().store_capacity);
 }
 
@@ -236,6 +236,14 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: invalid samples are ignored", "[online]", 
   (void)oc.update(s);
   CHECK(oc.rejected_samples() == 2);
   CHECK(oc.samples() == 0);
+  // One orientation held still: only max_samples_per_bin of it enter the fit.
+  s.field_ned << 16, 1, 50;
+  for (int i = 0; i < 500; ++i) {
+    s.time_s = TestType(i) / TestType(50);
+    (void)oc.update(s);
+  }
+  CHECK(oc.samples() == 500);
+  CHECK(oc.accepted_samples() == oc.config().max_samples_per_bin);
 }
 
 namespace {
@@ -287,8 +295,10 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: BROAD trial 30 (magnet) is flagged; calibr
   // Trial 02 (undisturbed) through the online calibrator gives the initial calibration
   // (it absorbs the lab field being ≈11 % weaker than IGRF).
   OnlineCalibrator<TestType> first;
+  std::string last_reason;
   for (const Sample<TestType>& s : read_broad<TestType>((dir / "broad_02_undisturbed_slow_rotation_B.csv").string(), field))
-    (void)first.update(s);
+    for (const OnlineEvent<TestType>& e : first.update(s)) last_reason = e.reason();
+  INFO("last event on trial 02: " << last_reason);
   REQUIRE(first.has_calibration());
   OnlineConfig<TestType> cfg;
   cfg.refine = false;

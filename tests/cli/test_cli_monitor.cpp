@@ -135,7 +135,7 @@ TEST_CASE("magcal monitor: clean log has no disturbance events; --params starts 
   doc["format_version"] = 1;
   doc["fit"] = params.at("fit");
   doc["unit"] = "uT";
-  doc["bias_uT"] = params.at("bias_uT");
+  doc["bias"] = params.at("bias_uT");
   doc["soft_iron"] = params.at("soft_iron");
   const fs::path pj = d / "initial.json", tr = d / "trace.csv";
   std::ofstream(pj) << doc.dump(2) << "\n";
