@@ -294,7 +294,13 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: BROAD trial 30 (magnet) is flagged; calibr
                                 TestType(F * std::sin(I)));
   // Trial 02 (undisturbed) through the online calibrator gives the initial calibration
   // (it absorbs the lab field being ≈11 % weaker than IGRF).
-  OnlineCalibrator<TestType> first;
+  // The lab reference heading is only good to ≈3° RMS (PROVENANCE.md: 3.1° RMS,
+  // 2.0° median after a per-axis fit), so the default p95 ≤ 5° / mean ≤ 3° limits
+  // reject every candidate; these limits fit that reference.
+  OnlineConfig<TestType> cfg02;
+  cfg02.limits.max_heading_p95_deg = TestType(10);
+  cfg02.limits.max_heading_mean_deg = TestType(5);
+  OnlineCalibrator<TestType> first(cfg02);
   std::string last_reason;
   for (const Sample<TestType>& s : read_broad<TestType>((dir / "broad_02_undisturbed_slow_rotation_B.csv").string(), field))
     for (const OnlineEvent<TestType>& e : first.update(s)) last_reason = e.reason();
