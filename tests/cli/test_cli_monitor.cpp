@@ -137,6 +137,7 @@ TEST_CASE("magcal monitor: clean log has no disturbance events; --params starts 
   doc["unit"] = "uT";
   doc["bias"] = params.at("bias_uT");
   doc["soft_iron"] = params.at("soft_iron");
+  doc["passed"] = true;
   const fs::path pj = d / "initial.json", tr = d / "trace.csv";
   std::ofstream(pj) << doc.dump(2) << "\n";
   REQUIRE(run_cli("monitor \"" + log.string() + "\" --params \"" + pj.string() + "\" --no-refine -o \"" + ev.string() +
