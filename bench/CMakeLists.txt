@@ -19,3 +19,11 @@ if(MAGCAL_BUILD_TESTS)
   # Smoke run only (checks that it runs; no accuracy or timing thresholds).
   add_test(NAME bench_accuracy_quick COMMAND bench_accuracy --quick)
 endif()
+
+# Google Benchmark targets (built only when the library is installed).
+find_package(benchmark QUIET)
+if(benchmark_FOUND)
+  add_executable(bench_online bench_online.cpp)
+  target_link_libraries(bench_online PRIVATE magcal::magcal magcal_warnings benchmark::benchmark)
+  target_compile_definitions(bench_online PRIVATE MAGCAL_BENCH_DATA_DIR="${MAGCAL_SOURCE_DATA_DIR}")
+endif()

@@ -69,7 +69,7 @@ int main(int argc, char** argv) {
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double c = cpu_s() - c0;
     std::printf("| CsvReader (split + number() on every field) | %.0f | %ld | %.2f | %.2f | %.0f | %.1f |\n",
-                size_mb, csv.rows(), s, c, size_mb / c, peak_rss_kib() / 1024.0);
+                size_mb, csv.rows(), s, c, size_mb / c, static_cast<double>(peak_rss_kib()) / 1024.0);
     if (sum == 0.123) std::puts("");
   }
   {
@@ -82,7 +82,7 @@ int main(int argc, char** argv) {
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double c = cpu_s() - c0;
     std::printf("| LogReader (validated records, Euler to quaternion) | %.0f | %ld | %.2f | %.2f | %.0f | %.1f |\n",
-                size_mb, log.summary().records, s, c, size_mb / c, peak_rss_kib() / 1024.0);
+                size_mb, log.summary().records, s, c, size_mb / c, static_cast<double>(peak_rss_kib()) / 1024.0);
     if (sum == 0.123) std::puts("");
   }
   std::remove(path.c_str());

@@ -4,6 +4,7 @@
 #include "cmd_convert_model.hpp"
 #include "cmd_field.hpp"
 #include "cmd_heading.hpp"
+#include "cmd_monitor.hpp"
 #include "cmd_simulate.hpp"
 #include "cmd_import.hpp"
 #include "errors.hpp"
@@ -28,6 +29,7 @@ int main(int argc, char** argv) {
   setup_calibrate(app);
   setup_heading(app);
   setup_import(app);
+  setup_monitor(app);
 
   try {
     app.parse(argc, argv);

@@ -16,3 +16,4 @@
 #include "magcal/quality.hpp"
 #include "magcal/environment_monitor.hpp"
 #include "magcal/stream_merge.hpp"
+#include "magcal/online_calibrator.hpp"
