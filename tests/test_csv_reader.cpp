@@ -162,7 +162,7 @@ TEST_CASE("csv: numbers", "[csv]") {
         "csv_numbers.csv:11:3: expected 1 fields as in the header, got 2");
 }
 
-TEST_CASE("csv: columns count characters, not bytes; control bytes are escaped", "[csv]") {
+TEST_CASE("csv: columns count characters, not bytes, control bytes are escaped", "[csv]") {
   const auto p = write_tmp("csv_utf8.csv", "name,v\n\xC2\xB5T \xE2\x80\x94,x\x01y\n");
   CsvReader csv(p);
   REQUIRE(csv.next_row());

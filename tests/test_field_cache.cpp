@@ -144,7 +144,7 @@ TEST_CASE("Evaluations scale with distance travelled, not with samples", "[field
   CHECK(e10 < 5.0 / (1.4e-3) * 10.0 / 100.0);  // far fewer than the 35714 samples
 }
 
-TEST_CASE("A cache hit does not allocate; validity is re-checked on every call", "[field_cache]") {
+TEST_CASE("A cache hit does not allocate, validity is re-checked on every call", "[field_cache]") {
   const ReferenceField f = load("wmm2025");
   CachedReferenceField cache(f, 10.0);
   (void)cache.evaluate(2029.99999, 10.0, 20.0, 0.0);

@@ -132,7 +132,7 @@ TEST_CASE("log: headings in [0, 360) and (-180, 180] are the same attitude", "[l
   CHECK(c.records[2].q_nb.angularDistance(c.records[3].q_nb) < 1e-12);
 }
 
-TEST_CASE("log: time must not decrease; duplicates warn and are counted", "[log]") {
+TEST_CASE("log: time must not decrease, duplicates warn and are counted", "[log]") {
   const std::string h = full_header;
   CHECK(log_error("log_backwards.csv", h + "1.0,1,2,3,0,0,0,0,0,0,2026\n"
                                            "# gap\n"
@@ -295,7 +295,7 @@ TEST_CASE("log: quaternion and Euler logs give the same attitude", "[log]") {
   }
 }
 
-TEST_CASE("log: quaternion wins over Euler angles; its norm is checked", "[log]") {
+TEST_CASE("log: quaternion wins over Euler angles, its norm is checked", "[log]") {
   const std::string h =
       "time_s,mag_x,mag_y,mag_z,heading_deg,pitch_deg,roll_deg,qw,qx,qy,qz,lat_deg,lon_deg,"
       "decimal_year\n";

@@ -283,7 +283,7 @@ template <class S> std::vector<Sample<S>> read_broad(const std::string& path, co
 }
 }  // namespace
 
-TEMPLATE_TEST_CASE("OnlineCalibrator: BROAD trial 30 (magnet) is flagged; calibrated on trial 02", "[online][real]",
+TEMPLATE_TEST_CASE("OnlineCalibrator: BROAD trial 30 (magnet) is flagged, calibrated on trial 02", "[online][real]",
                    float, double) {
   MAGCAL_REQUIRE_SHARED();
   const auto dir = test::shared_dir() / "data" / "real" / "broad";
@@ -292,33 +292,40 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: BROAD trial 30 (magnet) is flagged; calibr
   const double D = 4.36 * deg, I = 67.96 * deg, F = 49.82;
   const Vector3<TestType> field(TestType(F * std::cos(I) * std::cos(D)), TestType(F * std::cos(I) * std::sin(D)),
                                 TestType(F * std::sin(I)));
-  // Trial 02 (undisturbed) through the online calibrator gives the initial calibration
-  // (it absorbs the lab field being ≈11 % weaker than IGRF).
-  // The lab reference heading is only good to ≈3° RMS (PROVENANCE.md: 3.1° RMS,
-  // 2.0° median after a per-axis fit), so the default p95 ≤ 5° / mean ≤ 3° limits
-  // reject every candidate; these limits fit that reference.
-  OnlineConfig<TestType> cfg02;
-  cfg02.limits.max_heading_p95_deg = TestType(10);
-  cfg02.limits.max_heading_mean_deg = TestType(5);
-  OnlineCalibrator<TestType> first(cfg02);
-  std::string last_reason;
-  for (const Sample<TestType>& s : read_broad<TestType>((dir / "broad_02_undisturbed_slow_rotation_B.csv").string(), field))
-    for (const OnlineEvent<TestType>& e : first.update(s)) last_reason = e.reason();
-  INFO("last event on trial 02: " << last_reason);
-  REQUIRE(first.has_calibration());
+  // The initial calibration comes from the undisturbed trial 02, fitted offline
+  // (the per-axis model absorbs the lab field being ≈11 % weaker than IGRF); the
+  // online calibrator then monitors trial 30 (magnet) and, for comparison, the
+  // undisturbed trial 05 from it.
+  FitOptions<TestType> fo;
+  fo.kind = FitKind::diagonal;
+  const FitResult<TestType> fit = fit_calibration(
+      read_broad<TestType>((dir / "broad_02_undisturbed_slow_rotation_B.csv").string(), field), fo);
+  INFO("trial 02 fit: " << fit.reason);
+  REQUIRE(fit.ok());
   OnlineConfig<TestType> cfg;
   cfg.refine = false;
-  OnlineCalibrator<TestType> oc(cfg, first.calibration(), first.heading_sigma_deg());
-  int disturbed = 0, changed = 0;
-  long untrusted = 0, n = 0;
-  for (const Sample<TestType>& s : read_broad<TestType>((dir / "broad_30_disturbed_stationary_magnet_C.csv").string(), field)) {
-    for (const OnlineEvent<TestType>& e : oc.update(s)) {
-      disturbed += e.kind == OnlineEventKind::disturbed;
-      changed += e.kind == OnlineEventKind::environment_changed;
+  struct Counts { int disturbed = 0, changed = 0; long untrusted = 0, n = 0; };
+  const auto run = [&](const char* file) {
+    OnlineCalibrator<TestType> oc(cfg, fit.calibration, fit.predicted_heading_sigma_deg);
+    Counts c;
+    for (const Sample<TestType>& s : read_broad<TestType>((dir / file).string(), field)) {
+      for (const OnlineEvent<TestType>& e : oc.update(s)) {
+        c.disturbed += e.kind == OnlineEventKind::disturbed;
+        c.changed += e.kind == OnlineEventKind::environment_changed;
+      }
+      ++c.n;
+      c.untrusted += oc.heading_trusted() ? 0 : 1;
     }
-    ++n;
-    untrusted += oc.heading_trusted() ? 0 : 1;
-  }
+    return c;
+  };
+  const Counts clean = run("broad_05_undisturbed_slow_rotation_with_breaks_B.csv");
+  const Counts magnet = run("broad_30_disturbed_stationary_magnet_C.csv");
+  INFO("untrusted samples: trial 05 " << clean.untrusted << "/" << clean.n << ", trial 30 "
+                                      << magnet.untrusted << "/" << magnet.n);
+  const long n = magnet.n, untrusted = magnet.untrusted;
+  const int disturbed = magnet.disturbed, changed = magnet.changed;
+  // The magnet makes a much larger share of trial 30 untrusted than the clean trial.
+  CHECK(double(magnet.untrusted) / double(magnet.n) > 2.0 * double(clean.untrusted) / double(clean.n));
   CHECK(disturbed + changed >= 1);
   // The magnet is near the path for part of the trial, not all of it.
   CHECK(untrusted > n / 50);

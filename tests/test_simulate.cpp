@@ -178,7 +178,7 @@ TEST_CASE("sensor noise has the configured sigma", "[simulate]") {
   CHECK(sigma == Approx(0.3).epsilon(0.03));
 }
 
-TEST_CASE("reference errors: heading bias, drift and noise; tilt noise", "[simulate]") {
+TEST_CASE("reference errors: heading bias, drift and noise, tilt noise", "[simulate]") {
   SimConfig c = config_for(Scenario::dangling);
   c.reference = ReferenceErrors{1.0, 3.0, 0.01, 0.5};
   const SimLog log = simulate(c, kCalgary, 8);

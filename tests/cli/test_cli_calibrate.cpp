@@ -95,7 +95,7 @@ TEST_CASE("magcal calibrate: every --fit kind runs and writes finite params", "[
   }
 }
 
-TEST_CASE("magcal calibrate: insufficient coverage is rejected, file untouched; --force writes passed:false",
+TEST_CASE("magcal calibrate: insufficient coverage is rejected, file untouched, --force writes passed:false",
           "[cli][calibrate]") {
   const fs::path d = fresh_dir("cli_calibrate_coverage");
   simulate(d, "walk", "--scenario dangling --seed 5 --duration-s 30 --heading-turn-deg 30 --heading-wobble-deg 2");

@@ -39,7 +39,7 @@ const std::string where = "--lat 51.08 --lon -114.13 --alt 1100 --date 2026-06-0
 
 }  // namespace
 
-TEST_CASE("magcal heading: trace columns; calibrated error much smaller than raw on a validation walk",
+TEST_CASE("magcal heading: trace columns, calibrated error much smaller than raw on a validation walk",
           "[cli][heading]") {
   const fs::path d = fresh_dir("cli_heading_validation");
   // Same sensor (seed) for the calibration walk and the validation walk.

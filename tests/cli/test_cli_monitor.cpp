@@ -118,7 +118,7 @@ TEST_CASE("magcal monitor: persistent change -> environment_changed, then recali
   CHECK(ok_after > 0);
 }
 
-TEST_CASE("magcal monitor: clean log has no disturbance events; --params starts monitoring", "[cli][monitor]") {
+TEST_CASE("magcal monitor: clean log has no disturbance events, --params starts monitoring", "[cli][monitor]") {
   const fs::path d = fresh_dir("cli_monitor_clean");
   const fs::path log = d / "log.csv", ev = d / "events.jsonl", err = d / "err.txt", truth = d / "truth.json";
   REQUIRE(run_cli(std::string(kSim) + " -o \"" + log.string() + "\" --truth \"" + truth.string() + "\"", err) == 0);
