@@ -1,0 +1,65 @@
+#pragma once
+// Shared helpers for the tests that run the built `magcal` program: one way to
+// run it and capture its exit code, stdout and stderr, and scratch files.
+#include "test_support.hpp"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <regex>
+#include <string>
+
+namespace magcal::test {
+
+/// What one run of the CLI gave: its exit code (-1 if it did not exit
+/// normally, e.g. killed by a signal) and everything it printed.
+struct CliRun {
+  int code;
+  std::string out, err;
+};
+
+/// The whole content of a file ("" if it cannot be read).
+inline std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+/// An empty scratch directory tmp_dir()/name (removed and re-created).
+inline std::filesystem::path fresh_dir(const std::string& name) {
+  const std::filesystem::path d = tmp_dir() / name;
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
+}
+
+/// Runs `magcal ARGS` through the shell (ARGS is pasted as is: quote paths
+/// with spaces yourself) and returns its exit code and output. Safe when ctest
+/// runs test cases as parallel processes: the capture files are per process
+/// and per call.
+inline CliRun run_cli(const std::string& args) {
+  static int calls = 0;
+  const std::filesystem::path dir = tmp_dir() / "cli-capture";
+  std::filesystem::create_directories(dir);
+  const std::string tag = std::to_string(::getpid()) + "-" + std::to_string(++calls);
+  const std::filesystem::path out = dir / ("stdout-" + tag), err = dir / ("stderr-" + tag);
+  const std::string cmd =
+      std::string("'") + MAGCAL_CLI + "' " + args + " >'" + out.string() + "' 2>'" + err.string() + "'";
+  const int status = std::system(cmd.c_str());
+  CliRun r{WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(out), slurp(err)};
+  std::filesystem::remove(out);
+  std::filesystem::remove(err);
+  return r;
+}
+
+/// True if TEXT contains "nan" (any case, optionally "-nan") as a word, not
+/// inside a word such as "determinant".
+inline bool has_nan(const std::string& text) {
+  static const std::regex word("(^|[^A-Za-z])-?nan([^A-Za-z]|$)", std::regex::icase);
+  return std::regex_search(text, word);
+}
+
+}  // namespace magcal::test
