@@ -8,9 +8,12 @@ file(GLOB MAGCAL_TEST_SOURCES CONFIGURE_DEPENDS
   "${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.cpp")
 # Catch2's own main is third-party code: build it without the project's -Werror
 # (GCC 12 warns inside <regex> under the sanitizer flags), but with the
-# sanitizers, so the whole executable is instrumented.
+# sanitizers, so the whole executable is instrumented. It is the test runner,
+# not code under test, so it is compiled without optimisation: at -O2 it is
+# the costliest file of the build (minutes; much more under the sanitizers).
 add_library(magcal_catch_main OBJECT main.cpp)
 target_link_libraries(magcal_catch_main PRIVATE Catch2::Catch2)
+target_compile_options(magcal_catch_main PRIVATE -O0)
 if(MAGCAL_SANITIZE)
   target_compile_options(magcal_catch_main PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer)
 endif()

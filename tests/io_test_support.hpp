@@ -17,12 +17,6 @@ inline std::string write_tmp(const std::string& name, const std::string& content
   return path;
 }
 
-/// The whole file as bytes ("" if absent).
-inline std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
-
 /// Runs f and returns the located message of the cli::InputError it throws, with
 /// the tmp_dir() prefix removed; "no error" if it throws nothing.
 template <class F> std::string input_error(F&& f) {

@@ -5,6 +5,8 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 
 namespace magcal::test {
@@ -24,6 +26,12 @@ inline std::filesystem::path shared_dir() {
 
 /// A scratch directory inside the build tree.
 inline std::filesystem::path tmp_dir() { return MAGCAL_TEST_TMP_DIR; }
+
+/// The whole file as bytes ("" if it cannot be read).
+inline std::string slurp(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
 
 }  // namespace magcal::test
 

@@ -8,8 +8,6 @@
 
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <regex>
 #include <string>
 
@@ -22,12 +20,6 @@ struct CliRun {
   std::string out, err;
 };
 
-/// The whole content of a file ("" if it cannot be read).
-inline std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
 /// An empty scratch directory tmp_dir()/name (removed and re-created).
 inline std::filesystem::path fresh_dir(const std::string& name) {
   const std::filesystem::path d = tmp_dir() / name;
@@ -36,20 +28,39 @@ inline std::filesystem::path fresh_dir(const std::string& name) {
   return d;
 }
 
-/// Runs `magcal ARGS` through the shell (ARGS is pasted as is: quote paths
-/// with spaces yourself) and returns its exit code and output. Safe when ctest
-/// runs test cases as parallel processes: the capture files are per process
-/// and per call.
+/// The scratch directory tmp_dir()/name, created if needed (kept if present).
+inline std::filesystem::path scratch_dir(const std::string& name) {
+  const std::filesystem::path d = tmp_dir() / name;
+  std::filesystem::create_directories(d);
+  return d;
+}
+
+/// Runs `magcal ARGS` through the shell with stdout to the file OUT and stderr
+/// to the file ERR (ARGS is pasted as is: quote paths with spaces yourself).
+/// Returns the exit code, or -1 if it did not exit normally (e.g. a signal).
+inline int run_cli(const std::string& args, const std::filesystem::path& out, const std::filesystem::path& err) {
+  const std::string cmd =
+      std::string("'") + MAGCAL_CLI + "' " + args + " >'" + out.string() + "' 2>'" + err.string() + "'";
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+/// Runs `magcal ARGS` with stderr to the file ERR and stdout discarded.
+inline int run_cli(const std::string& args, const std::filesystem::path& err) {
+  return run_cli(args, "/dev/null", err);
+}
+
+/// Runs `magcal ARGS` and returns its exit code and everything it printed.
+/// Safe when ctest runs test cases as parallel processes: the capture files
+/// are per process and per call.
 inline CliRun run_cli(const std::string& args) {
   static int calls = 0;
   const std::filesystem::path dir = tmp_dir() / "cli-capture";
   std::filesystem::create_directories(dir);
   const std::string tag = std::to_string(::getpid()) + "-" + std::to_string(++calls);
   const std::filesystem::path out = dir / ("stdout-" + tag), err = dir / ("stderr-" + tag);
-  const std::string cmd =
-      std::string("'") + MAGCAL_CLI + "' " + args + " >'" + out.string() + "' 2>'" + err.string() + "'";
-  const int status = std::system(cmd.c_str());
-  CliRun r{WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(out), slurp(err)};
+  const int code = run_cli(args, out, err);
+  CliRun r{code, slurp(out), slurp(err)};
   std::filesystem::remove(out);
   std::filesystem::remove(err);
   return r;

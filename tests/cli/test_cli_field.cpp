@@ -1,13 +1,11 @@
 // magcal field / convert-model, run as a program: output, messages, exit codes,
 // and no half-written output files.
-#include "test_support.hpp"
+#include "cli_support.hpp"
 
 #include <magcal/reference_field.hpp>
 
 #include <nlohmann/json.hpp>
 
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -17,36 +15,12 @@
 
 namespace fs = std::filesystem;
 
+using magcal::test::CliRun;
+using magcal::test::run_cli;
+using magcal::test::scratch_dir;
+using magcal::test::slurp;
+
 namespace {
-
-struct Run {
-  int code;
-  std::string out, err;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
-fs::path work_dir() {
-  const fs::path d = magcal::test::tmp_dir() / "cli-field";
-  fs::create_directories(d);
-  return d;
-}
-
-Run run(const std::string& args) {
-  // per process and call: ctest runs test cases in parallel processes
-  static int calls = 0;
-  const std::string tag = std::to_string(::getpid()) + "-" + std::to_string(++calls);
-  const fs::path out = work_dir() / ("stdout-" + tag + ".txt"), err = work_dir() / ("stderr-" + tag + ".txt");
-  const std::string cmd = std::string("'") + MAGCAL_CLI + "' " + args + " >'" + out.string() + "' 2>'" + err.string() + "'";
-  const int status = std::system(cmd.c_str());
-  Run r{WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(out), slurp(err)};
-  fs::remove(out);
-  fs::remove(err);
-  return r;
-}
 
 std::string model_dir() { return (magcal::test::source_dir() / "data" / "magnetic").string(); }
 
@@ -61,7 +35,7 @@ int count_prefixed(const fs::path& dir, const std::string& prefix) {
 }  // namespace
 
 TEST_CASE("magcal field prints the NOAA test value", "[cli][field]") {
-  const Run r = run("field --lat 80 --lon 0 --alt 0 --date 2025-01-01");
+  const CliRun r = run_cli("field --lat 80 --lon 0 --alt 0 --date 2025-01-01");
   INFO(r.out << r.err);
   REQUIRE(r.code == 0);
   CHECK(r.err.empty());
@@ -70,7 +44,7 @@ TEST_CASE("magcal field prints the NOAA test value", "[cli][field]") {
   CHECK(r.out.find("54791.50") != std::string::npos);  // Z 54791.5
   CHECK(r.out.find("83.2105") != std::string::npos);   // I 83.21
 
-  const Run j = run("field --lat 0 --lon 120 --alt 100000 --date 2027.5 --format json");
+  const CliRun j = run_cli("field --lat 0 --lon 120 --alt 100000 --date 2027.5 --format json");
   REQUIRE(j.code == 0);
   const auto js = nlohmann::json::parse(j.out);
   CHECK(js["model"] == "wmm2025");
@@ -81,7 +55,7 @@ TEST_CASE("magcal field prints the NOAA test value", "[cli][field]") {
   CHECK(js["total_rate_nT_per_year"].get<double>() == Approx(-9.7).margin(0.05));
   CHECK(js["time_in_range"] == true);
 
-  const Run c = run("field --lat -80 --lon 240 --alt 0 --date 2025.0 --format csv --model igrf14");
+  const CliRun c = run_cli("field --lat -80 --lon 240 --alt 0 --date 2025.0 --format csv --model igrf14");
   REQUIRE(c.code == 0);
   CHECK(c.out.rfind("decimal_year,lat_deg,lon_deg,alt_m,north_nT,east_nT,down_nT,horizontal_nT,total_nT,"
                     "declination_deg,inclination_deg,north_rate_nT_per_year",
@@ -89,50 +63,50 @@ TEST_CASE("magcal field prints the NOAA test value", "[cli][field]") {
 }
 
 TEST_CASE("magcal field: errors and exit codes", "[cli][field]") {
-  Run r = run("field --lat 95 --lon 0 --date 2026-01-01");
+  CliRun r = run_cli("field --lat 95 --lon 0 --date 2026-01-01");
   CHECK(r.code == 2);
   CHECK(r.err == "magcal: error: latitude 95 deg is outside [-90, 90]\n");
-  r = run("field --lat 45 --lon 0 --date 2026-02-30");
+  r = run_cli("field --lat 45 --lon 0 --date 2026-02-30");
   CHECK(r.code == 2);
   CHECK(r.err == "magcal: error: bad date '2026-02-30': expected YYYY-MM-DD[THH:MM[:SS]] or a decimal year\n");
-  r = run("field --lat 45 --lon 0 --date soon");
+  r = run_cli("field --lat 45 --lon 0 --date soon");
   CHECK(r.code == 2);
-  r = run("field --lat 45 --lon 0 --date 2031-01-01");
+  r = run_cli("field --lat 45 --lon 0 --date 2031-01-01");
   CHECK(r.code == 4);
   CHECK(r.err == "magcal: error: date 2031.000 is outside the validity of model wmm2025 (2025.0 to 2030.0) "
                  "(use --allow-extrapolation to evaluate anyway)\n");
   CHECK(r.out.empty());
-  r = run("field --lat 45 --lon 0 --date 2031-01-01 --allow-extrapolation");
+  r = run_cli("field --lat 45 --lon 0 --date 2031-01-01 --allow-extrapolation");
   CHECK(r.code == 0);
   CHECK(r.err.find("magcal: warning: date 2031.000 is outside the validity") == 0);
   CHECK(r.out.find("field") != std::string::npos);
-  r = run("field --lat 45 --lon 0 --alt 900000 --date 2026.0");
+  r = run_cli("field --lat 45 --lon 0 --alt 900000 --date 2026.0");
   CHECK(r.code == 4);
   CHECK(r.err.find("height 900000.0 m is outside the validity of model wmm2025 (-1000 to 850000 m") !=
         std::string::npos);
-  const std::string nowhere = (work_dir() / "no-models-here").string();
-  r = run("field --lat 45 --lon 0 --date 2026.0 --model wmm1990 --model-dir '" + nowhere + "'");
+  const std::string nowhere = (scratch_dir("cli-field") / "no-models-here").string();
+  r = run_cli("field --lat 45 --lon 0 --date 2026.0 --model wmm1990 --model-dir '" + nowhere + "'");
   CHECK(r.code == 4);
   CHECK(r.err == "magcal: error: magnetic model 'wmm1990' not found (looked for wmm1990.wmm; searched: " + nowhere +
                      ", " + model_dir() + ")\n");
   // a corrupt model given by path
-  const fs::path bad = work_dir() / "broken.wmm";
+  const fs::path bad = scratch_dir("cli-field") / "broken.wmm";
   std::ofstream(bad) << "WMMF-2\nName broken\n";
-  r = run("field --lat 45 --lon 0 --date 2026.0 --model '" + bad.string() + "'");
+  r = run_cli("field --lat 45 --lon 0 --date 2026.0 --model '" + bad.string() + "'");
   CHECK(r.code == 4);
   CHECK(r.err.rfind("magcal: error: magnetic model 'broken': cannot load " + bad.string() + ": ", 0) == 0);
-  r = run("field --lat 45 --date 2026.0");
+  r = run_cli("field --lat 45 --date 2026.0");
   CHECK(r.code == 2);
 }
 
 TEST_CASE("magcal field --input: batch output and bad lines", "[cli][field]") {
-  const fs::path dir = work_dir() / "batch";
+  const fs::path dir = scratch_dir("cli-field") / "batch";
   fs::remove_all(dir);
   fs::create_directories(dir);
   const fs::path in = dir / "points.csv", out = dir / "out.csv";
   std::ofstream(in) << "decimal_year,lat_deg,lon_deg,alt_m\n2026.0,45.5,7.25,300\n# comment\n\n2029.5,-89.99,0,0\n"
                        "2025-07-02T12:00,10,-170,1000.5\n";
-  Run r = run("field --input '" + in.string() + "' -o '" + out.string() + "'");
+  CliRun r = run_cli("field --input '" + in.string() + "' -o '" + out.string() + "'");
   INFO(r.err);
   REQUIRE(r.code == 0);
   CHECK(r.out.empty());
@@ -154,52 +128,52 @@ TEST_CASE("magcal field --input: batch output and bad lines", "[cli][field]") {
   CHECK(count_prefixed(dir, "out.csv.tmp") == 0);
 
   // to stdout without -o
-  r = run("field --input '" + in.string() + "'");
+  r = run_cli("field --input '" + in.string() + "'");
   CHECK(r.code == 0);
   CHECK(r.out == slurp(out));
 
   const std::string before = slurp(out);
   SECTION("a bad number: exact file:line:column; the old output is untouched, no temp file") {
     std::ofstream(in) << "decimal_year,lat_deg,lon_deg,alt_m\n2026.0,45.5,7.25,300\n2026.0,45.0,abc,0\n";
-    r = run("field --input '" + in.string() + "' -o '" + out.string() + "'");
+    r = run_cli("field --input '" + in.string() + "' -o '" + out.string() + "'");
     CHECK(r.code == 3);
     CHECK(r.err == "magcal: error: " + in.string() + ":3:13: expected lon_deg (a number), got 'abc'\n");
   }
   SECTION("too few columns") {
     std::ofstream(in) << "2026.0,45.5,7.25\n";
-    r = run("field --input '" + in.string() + "' -o '" + out.string() + "'");
+    r = run_cli("field --input '" + in.string() + "' -o '" + out.string() + "'");
     CHECK(r.code == 3);
     CHECK(r.err == "magcal: error: " + in.string() +
                        ":1:17: expected 4 columns decimal_year,lat_deg,lon_deg,alt_m; missing alt_m\n");
   }
   SECTION("too many columns") {
     std::ofstream(in) << "2026.0,45.5,7.25,0,9\n";
-    r = run("field --input '" + in.string() + "' -o '" + out.string() + "'");
+    r = run_cli("field --input '" + in.string() + "' -o '" + out.string() + "'");
     CHECK(r.code == 3);
     CHECK(r.err == "magcal: error: " + in.string() +
                        ":1:20: expected 4 columns decimal_year,lat_deg,lon_deg,alt_m; found more\n");
   }
   SECTION("latitude out of range") {
     std::ofstream(in) << "2026.0,-90.5,7.25,0\n";
-    r = run("field --input '" + in.string() + "' -o '" + out.string() + "'");
+    r = run_cli("field --input '" + in.string() + "' -o '" + out.string() + "'");
     CHECK(r.code == 3);
     CHECK(r.err == "magcal: error: " + in.string() + ":1:8: latitude -90.5 deg is outside [-90, 90]\n");
   }
   SECTION("bad date") {
     std::ofstream(in) << "2026.0,45,7.25,0\n2026-02-30,45,7.25,0\n";
-    r = run("field --input '" + in.string() + "' -o '" + out.string() + "'");
+    r = run_cli("field --input '" + in.string() + "' -o '" + out.string() + "'");
     CHECK(r.code == 3);
     CHECK(r.err == "magcal: error: " + in.string() +
                        ":2:1: expected decimal_year (a decimal year or YYYY-MM-DD), got '2026-02-30'\n");
   }
   SECTION("outside the model's time range") {
     std::ofstream(in) << "2026.0,45,7.25,0\n2024.5,45,7.25,0\n";
-    r = run("field --input '" + in.string() + "' -o '" + out.string() + "'");
+    r = run_cli("field --input '" + in.string() + "' -o '" + out.string() + "'");
     CHECK(r.code == 4);
     CHECK(r.err == "magcal: error: " + in.string() +
                        ":2: date 2024.500 is outside the validity of model wmm2025 (2025.0 to 2030.0) "
                        "(use --allow-extrapolation to evaluate anyway)\n");
-    const Run ok = run("field --input '" + in.string() + "' -o '" + (dir / "x.csv").string() + "' --allow-extrapolation");
+    const CliRun ok = run_cli("field --input '" + in.string() + "' -o '" + (dir / "x.csv").string() + "' --allow-extrapolation");
     CHECK(ok.code == 0);
     CHECK(ok.err.find("magcal: warning: 1 point(s) outside the model's validity") == 0);
     fs::remove(dir / "x.csv");
@@ -210,11 +184,11 @@ TEST_CASE("magcal field --input: batch output and bad lines", "[cli][field]") {
 }
 
 TEST_CASE("A failed batch run creates no output file", "[cli][field]") {
-  const fs::path dir = work_dir() / "batch-new";
+  const fs::path dir = scratch_dir("cli-field") / "batch-new";
   fs::remove_all(dir);
   fs::create_directories(dir);
   std::ofstream(dir / "p.csv") << "2026.0,45,7.25,0\n2026.0,45,7.25,x\n";
-  const Run r = run("field --input '" + (dir / "p.csv").string() + "' -o '" + (dir / "o.csv").string() + "'");
+  const CliRun r = run_cli("field --input '" + (dir / "p.csv").string() + "' -o '" + (dir / "o.csv").string() + "'");
   CHECK(r.code == 3);
   CHECK(fs::directory_iterator(dir) != fs::directory_iterator());
   int files = 0;
@@ -223,21 +197,21 @@ TEST_CASE("A failed batch run creates no output file", "[cli][field]") {
 }
 
 TEST_CASE("magcal convert-model reproduces the committed models", "[cli][convert_model]") {
-  const fs::path dir = work_dir() / "convert";
+  const fs::path dir = scratch_dir("cli-field") / "convert";
   fs::remove_all(dir);
   fs::create_directories(dir);
   const fs::path raw = magcal::test::source_dir() / "data" / "magnetic" / "raw";
-  Run r = run("convert-model '" + (raw / "IGRF14.shc").string() + "' -o '" + (dir / "igrf14.wmm").string() + "'");
+  CliRun r = run_cli("convert-model '" + (raw / "IGRF14.shc").string() + "' -o '" + (dir / "igrf14.wmm").string() + "'");
   INFO(r.err);
   REQUIRE(r.code == 0);
   CHECK(slurp(dir / "igrf14.wmm") == slurp(fs::path(model_dir()) / "igrf14.wmm"));
   CHECK(slurp(dir / "igrf14.wmm.cof") == slurp(fs::path(model_dir()) / "igrf14.wmm.cof"));
   // the converted copy is usable by path
-  r = run("field --lat 0 --lon 0 --date 1950 --model '" + (dir / "igrf14.wmm").string() + "'");
+  r = run_cli("field --lat 0 --lon 0 --date 1950 --model '" + (dir / "igrf14.wmm").string() + "'");
   CHECK(r.code == 0);
   // bad input: exit 3 with a location, nothing written
   std::ofstream(dir / "bad.COF") << "2025.0 WMM-2025 11/13/2024\n  1  0  -29351.8 0.0 12.0\n";
-  r = run("convert-model '" + (dir / "bad.COF").string() + "' -o '" + (dir / "bad.wmm").string() + "'");
+  r = run_cli("convert-model '" + (dir / "bad.COF").string() + "' -o '" + (dir / "bad.wmm").string() + "'");
   CHECK(r.code == 3);
   CHECK(r.err == "magcal: error: " + (dir / "bad.COF").string() +
                      ":2:1: expected 6 fields 'n m g h gdot hdot', got 5\n");

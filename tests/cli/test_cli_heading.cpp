@@ -1,6 +1,6 @@
 // Runs the built `magcal heading` on simulated logs.
 #include "cmd_heading.hpp"
-#include "test_support.hpp"
+#include "cli_support.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -12,28 +12,11 @@ namespace fs = std::filesystem;
 
 #ifdef MAGCAL_CLI
 
+using magcal::test::fresh_dir;
+using magcal::test::run_cli;
+using magcal::test::slurp;
+
 namespace {
-
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::ostringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
-int run_cli(const std::string& args, const fs::path& out, const fs::path& err) {
-  const std::string cmd = std::string("\"") + MAGCAL_CLI + "\" " + args + " >\"" + out.string() + "\" 2>\"" +
-                          err.string() + "\"";
-  const int status = std::system(cmd.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-fs::path fresh_dir(const std::string& name) {
-  const fs::path d = magcal::test::tmp_dir() / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
 
 const std::string where = "--lat 51.08 --lon -114.13 --alt 1100 --date 2026-06-01 ";
 

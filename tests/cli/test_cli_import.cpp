@@ -1,12 +1,11 @@
 // magcal import, run as a program: PX4 and BROAD presets on the real files, the
 // generic mapping on a synthetic ENU phone log, summary text, exact errors and
 // exit codes, and no output written on failure.
+#include "cli_support.hpp"
 #include "import_test_support.hpp"
 
 #include <magcal/frames.hpp>
 
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <cstdlib>
@@ -16,32 +15,13 @@
 #include <vector>
 
 namespace fs = std::filesystem;
+
+using magcal::test::CliRun;
+using magcal::test::run_cli;
+using magcal::test::scratch_dir;
 using magcal::test::slurp;
 
 namespace {
-
-struct Run {
-  int code;
-  std::string out, err;
-};
-
-fs::path work_dir() {
-  const fs::path d = magcal::test::tmp_dir() / "cli-import";
-  fs::create_directories(d);
-  return d;
-}
-
-Run run(const std::string& args) {
-  static int calls = 0;
-  const std::string tag = std::to_string(::getpid()) + "-" + std::to_string(++calls);
-  const fs::path out = work_dir() / ("stdout-" + tag + ".txt"), err = work_dir() / ("stderr-" + tag + ".txt");
-  const std::string cmd = std::string("'") + MAGCAL_CLI + "' " + args + " >'" + out.string() + "' 2>'" + err.string() + "'";
-  const int status = std::system(cmd.c_str());
-  Run r{WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(out.string()), slurp(err.string())};
-  fs::remove(out);
-  fs::remove(err);
-  return r;
-}
 
 std::vector<std::vector<std::string>> read_csv(const std::string& path) {
   std::vector<std::vector<std::string>> rows;
@@ -67,8 +47,8 @@ bool contains(const std::string& s, const std::string& what) { return s.find(wha
 TEST_CASE("magcal import --preset px4 on the real sample log", "[cli][import][px4][real]") {
   MAGCAL_REQUIRE_SHARED();
   const std::string prefix = (magcal::test::shared_dir() / "data/real/px4/sample_log_small/sample_log_small").string();
-  const std::string out = (work_dir() / "px4.csv").string();
-  const Run r = run("import --preset px4 --ulog-prefix '" + prefix + "' -o '" + out + "'");
+  const std::string out = (scratch_dir("cli-import") / "px4.csv").string();
+  const CliRun r = run_cli("import --preset px4 --ulog-prefix '" + prefix + "' -o '" + out + "'");
   INFO(r.err);
   REQUIRE(r.code == 0);
   CHECK(contains(r.err, "magcal import: 318 samples written to " + out + "\n"));
@@ -89,7 +69,7 @@ TEST_CASE("magcal import --preset px4 on the real sample log", "[cli][import][px
   CHECK(std::stod(rows[1][7]) == Approx(63.4170622).epsilon(1e-9));
 
   // the external mag through sensor_mag_1
-  const Run s = run("import --preset px4 --ulog-prefix '" + prefix + "' --mag-topic sensor_mag_1 -q -o '" + out + "'");
+  const CliRun s = run_cli("import --preset px4 --ulog-prefix '" + prefix + "' --mag-topic sensor_mag_1 -q -o '" + out + "'");
   CHECK(s.code == 0);
   CHECK(s.err.empty());
   CHECK(read_csv(out).size() == 7);
@@ -98,8 +78,8 @@ TEST_CASE("magcal import --preset px4 on the real sample log", "[cli][import][px
 TEST_CASE("magcal import --preset broad on a real BROAD file", "[cli][import][broad][real]") {
   MAGCAL_REQUIRE_SHARED();
   const std::string file = (magcal::test::shared_dir() / "data/real/broad/broad_02_undisturbed_slow_rotation_B.csv").string();
-  const std::string out = (work_dir() / "broad02.csv").string();
-  const Run r = run("import --preset broad '" + file + "' -o '" + out + "'");
+  const std::string out = (scratch_dir("cli-import") / "broad02.csv").string();
+  const CliRun r = run_cli("import --preset broad '" + file + "' -o '" + out + "'");
   INFO(r.err);
   REQUIRE(r.code == 0);
   CHECK(contains(r.err, "magcal import: 51534 samples written to"));
@@ -116,8 +96,8 @@ TEST_CASE("magcal import --preset broad on a real BROAD file", "[cli][import][br
 
 TEST_CASE("magcal import maps a synthetic ENU phone log", "[cli][import][generic]") {
   const auto log = magcal::test::write_phone_log("cli");
-  const std::string out = (work_dir() / "phone.csv").string();
-  const Run r = run("import --mag '" + log.mag_file + "' --attitude '" + log.attitude_file +
+  const std::string out = (scratch_dir("cli-import") / "phone.csv").string();
+  const CliRun r = run_cli("import --mag '" + log.mag_file + "' --attitude '" + log.attitude_file +
                     "' --mag-columns t=timestamp_ms,x=mx,y=my,z=mz"
                     " --attitude-columns t=timestamp_ms,qw=rv_w,qx=rv_x,qy=rv_y,qz=rv_z --time-unit ms"
                     " --attitude-frame enu --attitude-of sensor --axis-map x=y,y=x,z=-z"
@@ -155,7 +135,7 @@ TEST_CASE("magcal import maps a synthetic ENU phone log", "[cli][import][generic
 
 TEST_CASE("magcal import: exact errors, exit codes, no output on failure", "[cli][import][errors]") {
   const auto log = magcal::test::write_phone_log("clierr");
-  const std::string out = (work_dir() / "kept.csv").string();
+  const std::string out = (scratch_dir("cli-import") / "kept.csv").string();
   magcal::test::write_tmp("cli-import/kept.csv", "old\n");
   const std::string base = "import --mag '" + log.mag_file + "' --attitude '" + log.attitude_file +
                            "' --attitude-columns t=timestamp_ms,qw=rv_w,qx=rv_x,qy=rv_y,qz=rv_z --time-unit ms"
@@ -191,7 +171,7 @@ TEST_CASE("magcal import: exact errors, exit codes, no output on failure", "[cli
        "--preset (missing: --attitude, --mag-columns, --attitude-columns)\n"},
   };
   for (const auto& c : cases) {
-    const Run r = run(c.args);
+    const CliRun r = run_cli(c.args);
     INFO(c.args);
     CHECK(r.code == c.code);
     CHECK(r.err == c.err);

@@ -1,11 +1,10 @@
 // `magcal monitor`: events at the right time on a simulated log with a persistent
 // change, none on a clean one, the heading trace, an initial params file, errors.
 #include "cmd_monitor.hpp"
-#include "test_support.hpp"
+#include "cli_support.hpp"
 
 #include <nlohmann/json.hpp>
 
-#include <sys/wait.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -18,27 +17,11 @@
 
 namespace fs = std::filesystem;
 
+using magcal::test::fresh_dir;
+using magcal::test::run_cli;
+using magcal::test::slurp;
+
 namespace {
-
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::ostringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
-int run_cli(const std::string& args, const fs::path& err) {
-  const std::string cmd = std::string("\"") + MAGCAL_CLI + "\" " + args + " 2>\"" + err.string() + "\"";
-  const int status = std::system(cmd.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-fs::path fresh_dir(const std::string& name) {
-  const fs::path d = magcal::test::tmp_dir() / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
 
 std::vector<nlohmann::json> read_events(const fs::path& p) {
   std::ifstream f(p);

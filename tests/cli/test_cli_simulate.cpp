@@ -1,6 +1,6 @@
 // Runs the built `magcal simulate` and checks its files.
 #include "cmd_simulate.hpp"
-#include "test_support.hpp"
+#include "cli_support.hpp"
 
 #include <magcal/date.hpp>
 #include <magcal/frames.hpp>
@@ -16,28 +16,11 @@
 
 namespace fs = std::filesystem;
 
+using magcal::test::fresh_dir;
+using magcal::test::run_cli;
+using magcal::test::slurp;
+
 namespace {
-
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::ostringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
-/// Runs the CLI with `args`; returns its exit code; stderr goes to `err`.
-int run_cli(const std::string& args, const fs::path& err) {
-  const std::string cmd = std::string("\"") + MAGCAL_CLI + "\" " + args + " 2>\"" + err.string() + "\"";
-  const int status = std::system(cmd.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-fs::path fresh_dir(const std::string& name) {
-  const fs::path d = magcal::test::tmp_dir() / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
 
 std::vector<std::vector<double>> read_rows(const fs::path& p, std::string& header) {
   std::ifstream f(p);
