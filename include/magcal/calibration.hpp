@@ -45,7 +45,7 @@ inline bool parse_fit_kind(const char* name, FitKind& out) {
 
 /// Calibration parameters: calibrated = soft_iron · (raw − bias).
 template <class Scalar> struct Calibration {
-  FitKind fit{FitKind::diagonal};
+  FitKind fit{FitKind::diagonal};  ///< the error model that produced it
   Matrix3<Scalar> soft_iron{Matrix3<Scalar>::Identity()};  ///< dimensionless
   Vector3<Scalar> bias{Vector3<Scalar>::Zero()};           ///< hard iron b, reading unit
 
@@ -59,6 +59,7 @@ template <class Scalar> struct Calibration {
   /// The identity calibration (raw passes through).
   static Calibration identity() { return Calibration{FitKind::bias, Matrix3<Scalar>::Identity(), Vector3<Scalar>::Zero()}; }
 
+  /// The same calibration in another scalar type (e.g. float for a device).
   template <class Other> Calibration<Other> cast() const {
     return Calibration<Other>{fit, soft_iron.template cast<Other>(), bias.template cast<Other>()};
   }

@@ -67,12 +67,12 @@ template <class Scalar> struct FitOptions {
   /// true: "enough data" = predicted heading σ ≤ max_predicted_heading_sigma_deg
   /// (and min_samples) instead of the angle thresholds.
   bool coverage_by_uncertainty{false};
-  Scalar max_predicted_heading_sigma_deg{Scalar(0.5)};
+  Scalar max_predicted_heading_sigma_deg{Scalar(0.5)};  ///< limit (deg, 1σ) when coverage_by_uncertainty
   /// Huber IRLS on the batch path (fit_calibration); ignored by the accumulator.
   bool robust{false};
-  HuberOptions<Scalar> huber{};
-  EvaluationAttitudes<Scalar> evaluation{};
-  Scalar rank_tolerance{default_rank_tolerance<Scalar>()};
+  HuberOptions<Scalar> huber{};  ///< Huber threshold, hard cut-off and iteration limits when robust
+  EvaluationAttitudes<Scalar> evaluation{};  ///< attitudes at which heading σ and the auto choice are evaluated
+  Scalar rank_tolerance{default_rank_tolerance<Scalar>()};  ///< relative rank tolerance of the solver (lsq_solver.hpp)
   /// Errors-in-variables correction of the affine and diagonal fits: the raw
   /// reading h' is a regressor with noise σ_n, which biases plain least squares
   /// towards smaller gains by σ_n²/spread² (large under small swing). The normal
@@ -87,8 +87,8 @@ template <class Scalar> struct FitOptions {
 
 /// One candidate considered by the automatic choice.
 template <class Scalar> struct FitCandidate {
-  FitKind kind{FitKind::affine};
-  Status status{Status::invalid_input};
+  FitKind kind{FitKind::affine};         ///< the model considered
+  Status status{Status::invalid_input};  ///< its fit status (only ok candidates can be chosen)
   Scalar variance_deg2{0};     ///< mean predicted heading variance (deg²)
   Scalar model_bias2_deg2{0};  ///< estimated model-error bias² (deg²)
   Scalar score_deg2{0};        ///< expected squared heading error = variance + bias²
@@ -96,9 +96,9 @@ template <class Scalar> struct FitCandidate {
 
 /// Result of a calibration fit.
 template <class Scalar> struct FitResult {
-  Status status{Status::invalid_input};
+  Status status{Status::invalid_input};  ///< ok, or why the fit failed or was refused
   std::string reason;       ///< why not ok (empty when ok)
-  FitKind kind{FitKind::diagonal};
+  FitKind kind{FitKind::diagonal};  ///< the model fitted (chosen by auto, or the requested one)
   std::string auto_reason;  ///< why auto chose `kind` (empty when the kind was given)
   /// The fitted calibration. Always finite; identity when no fit was possible.
   /// Filled also when only coverage failed, but then status is not ok.
@@ -107,19 +107,19 @@ template <class Scalar> struct FitResult {
   /// Covariance of θ = (soft_iron row-major, bias µT); zero for sphere/ellipsoid.
   CalibrationCovariance<Scalar> covariance{CalibrationCovariance<Scalar>::Zero()};
   Eigen::Matrix<Scalar, 12, 1> stddev{Eigen::Matrix<Scalar, 12, 1>::Zero()};  ///< sqrt(diag(covariance))
-  bool has_covariance{false};
+  bool has_covariance{false};  ///< covariance and stddev are valid (reference-aided fits)
   int rank{0};          ///< numerical rank (sum over sub-problems)
   int unknowns{0};      ///< number of unknowns of the model
   Scalar condition{0};  ///< worst condition number of the (equilibrated) sub-problems
   long n_samples{0};    ///< samples used (reference-aided: with reference heading)
   /// Predicted RMS heading error (deg, 1σ) at the evaluation attitudes; 0 if !has_covariance.
   Scalar predicted_heading_sigma_deg{0};
-  CoverageReport<Scalar> coverage{};
-  RobustInfo robust{};
+  CoverageReport<Scalar> coverage{};  ///< attitude coverage of the samples and its verdict
+  RobustInfo robust{};  ///< what Huber re-weighting did (FitOptions::robust)
   std::vector<FitCandidate<Scalar>> candidates;  ///< auto only
   /// Raw-noise σ (µT) used for the errors-in-variables correction (0: none).
   Scalar mag_noise_uT{0};
-  bool ok() const { return status == Status::ok; }
+  bool ok() const { return status == Status::ok; }  ///< status is Status::ok
 };
 
 namespace detail {
@@ -239,15 +239,15 @@ template <class Scalar> class CalibrationAccumulator {
 
   long samples() const { return n_; }                 ///< accepted samples
   long reference_samples() const { return n_ref_; }   ///< with reference heading
-  long rejected() const { return rejected_; }
-  const CoverageAccumulator<Scalar>& coverage() const { return coverage_; }
+  long rejected() const { return rejected_; }  ///< samples ignored (non-finite values or zero quaternion/field)
+  const CoverageAccumulator<Scalar>& coverage() const { return coverage_; }  ///< attitude coverage of the accepted samples
   /// Weighted mean model field (NED, µT).
   Vector3<Scalar> mean_field_ned() const { return wsum_ > 0 ? Vector3<Scalar>(fsum_ / wsum_) : Vector3<Scalar>::Zero(); }
   /// Weighted mean model total intensity |F| (µT).
   Scalar mean_field_norm() const { return wsum_ > 0 ? fnorm_sum_ / wsum_ : Scalar(0); }
   /// Normalisation offset o (µT) and scale s0 (µT) fixed by the first sample.
   const Vector3<Scalar>& offset() const { return o_; }
-  Scalar scale() const { return s0_; }
+  Scalar scale() const { return s0_; }  ///< normalisation scale s0 (µT)
   /// Use the normalisation of another accumulator (needed for identical batch re-fits).
   /// Precondition: called before the first add().
   void set_normalization(const Vector3<Scalar>& o, Scalar s0) { o_ = o; s0_ = s0; fixed_norm_ = true; }

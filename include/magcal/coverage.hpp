@@ -25,22 +25,29 @@ namespace magcal {
 
 /// Coverage criteria (defaults from the paper; all configurable).
 template <class Scalar> struct CoverageThresholds {
-  Scalar min_heading_span_deg{70};
-  Scalar min_pitch_span_deg{20};
-  Scalar min_roll_span_deg{20};
-  long min_samples{20};
+  Scalar min_heading_span_deg{70};  ///< required span of reference headings (deg; paper: 70–90° turn)
+  Scalar min_pitch_span_deg{20};    ///< required max − min pitch (deg)
+  Scalar min_roll_span_deg{20};     ///< required span of roll (deg)
+  long min_samples{20};             ///< required number of samples
 };
 
 /// Which criteria pass and by how much.
 template <class Scalar> struct CoverageReport {
-  Status status{Status::insufficient_coverage};
+  Status status{Status::insufficient_coverage};  ///< ok when every criterion passes
   std::string reason;  ///< e.g. "heading span 41° < 70° required"; empty when ok
-  long n_samples{0};
-  Scalar heading_span_deg{0};
-  Scalar pitch_span_deg{0};
-  Scalar roll_span_deg{0};
+  long n_samples{0};           ///< samples seen
+  Scalar heading_span_deg{0};  ///< span of the occupied 1° heading bins on the circle (deg)
+  Scalar pitch_span_deg{0};    ///< pitch_max_deg − pitch_min_deg (deg)
+  Scalar roll_span_deg{0};     ///< span of the occupied 1° roll bins on the circle (deg)
+  ///@{
+  /// Smallest and largest pitch seen (deg).
   Scalar pitch_min_deg{0}, pitch_max_deg{0};
+  ///@}
+  ///@{
+  /// Per criterion (samples, heading, pitch, roll): it meets its threshold (CoverageThresholds).
   bool samples_ok{false}, heading_ok{false}, pitch_ok{false}, roll_ok{false};
+  ///@}
+  /// True when status is Status::ok.
   bool ok() const { return status == Status::ok; }
 };
 
@@ -72,7 +79,7 @@ inline std::string fmt_deg(double v) {
 /// O(1) memory (720 bytes), no allocation.
 template <class Scalar> class CoverageAccumulator {
  public:
-  static constexpr std::size_t kBins = 360;
+  static constexpr std::size_t kBins = 360;  ///< bins per circle (1° each) for heading and roll
 
   /// Adds one attitude (body→NED). Heading counts only when has_reference_heading;
   /// heading and roll are skipped beyond |pitch| > 85°, where they are not separable.
@@ -89,9 +96,12 @@ template <class Scalar> class CoverageAccumulator {
     roll_[bin(rad_to_deg(e.roll_rad))] = 1;
   }
 
-  long samples() const { return n_; }
+  long samples() const { return n_; }  ///< attitudes added (finite ones)
+  /// Span of the occupied heading bins on the circle (deg): 360° minus the largest empty gap.
   Scalar heading_span_deg() const { return detail::circular_span_deg<Scalar>(heading_); }
+  /// Span of the occupied roll bins on the circle (deg), as for heading.
   Scalar roll_span_deg() const { return detail::circular_span_deg<Scalar>(roll_); }
+  /// Largest − smallest pitch seen (deg); 0 before the first sample.
   Scalar pitch_span_deg() const { return n_ ? pmax_ - pmin_ : Scalar(0); }
 
   /// Checks the spans against the thresholds; the reason names every failing
@@ -142,9 +152,9 @@ template <class Scalar> class CoverageAccumulator {
 /// by ±tilt_deg in pitch and ±tilt_deg in roll (5 tilts per heading; 40 by default).
 /// This is the use domain of a hand-held or vehicle compass, not the calibration walk.
 template <class Scalar> struct EvaluationAttitudes {
-  int headings{8};
-  Scalar tilt_deg{10};
-  int count() const { return headings * 5; }
+  int headings{8};      ///< number of equally spaced headings (from 0°)
+  Scalar tilt_deg{10};  ///< pitch and roll tilt of the tilted attitudes (deg)
+  int count() const { return headings * 5; }  ///< number of attitudes: headings × 5
   /// Attitude j (0 ≤ j < count()), body→NED.
   Quaternion<Scalar> attitude(int j) const {
     static const int tp[5][2] = {{0, 0}, {1, 0}, {-1, 0}, {0, 1}, {0, -1}};

@@ -155,11 +155,11 @@ inline const char* to_string(MonitorEventKind k) {
 
 /// One event, with the deviations measured over the detection window at its time.
 template <class Scalar> struct MonitorEvent {
-  MonitorEventKind kind{MonitorEventKind::state_changed};
+  MonitorEventKind kind{MonitorEventKind::state_changed};  ///< a state change or a recalibration request
   Scalar time_s{0};              ///< time of the sample that completed the deciding block (s)
-  MonitorState from{MonitorState::ok};
-  MonitorState to{MonitorState::ok};
-  MonitorReason reason{MonitorReason::deviation_cleared};
+  MonitorState from{MonitorState::ok};  ///< state before the event
+  MonitorState to{MonitorState::ok};    ///< state after the event
+  MonitorReason reason{MonitorReason::deviation_cleared};  ///< which deviation (or its end) caused it
   Scalar onset_time_s{0};        ///< start of the current deviation run (s); = time_s for → ok
   Scalar deviation_uT{0};        ///< |mean e| over the detection window (µT)
   Scalar intensity_diff_uT{0};   ///< mean(|h_cal| − |m|) (µT)
@@ -171,11 +171,11 @@ template <class Scalar> struct MonitorEvent {
 /// Up to two events from one update (a state change and a recalibration request
 /// can fall on the same block). Fixed size: no heap allocation.
 template <class Scalar> struct MonitorEvents {
-  std::array<MonitorEvent<Scalar>, 2> events{};
-  int count{0};
-  bool empty() const { return count == 0; }
-  const MonitorEvent<Scalar>* begin() const { return events.data(); }
-  const MonitorEvent<Scalar>* end() const { return events.data() + count; }
+  std::array<MonitorEvent<Scalar>, 2> events{};  ///< storage; only the first `count` are valid
+  int count{0};  ///< number of valid events (0–2)
+  bool empty() const { return count == 0; }  ///< no event in this update
+  const MonitorEvent<Scalar>* begin() const { return events.data(); }  ///< first valid event (range-for)
+  const MonitorEvent<Scalar>* end() const { return events.data() + count; }  ///< one past the last valid event
 };
 
 /// Monitor settings; defaults and their reasons: see the file comment.

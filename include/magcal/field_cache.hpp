@@ -100,8 +100,8 @@ class CachedReferenceField {
   void invalidate() { valid_ = false; }
   /// The wrapped model.
   const ReferenceField& field() const { return field_; }
-  double tolerance_nT() const { return tolerance_nT_; }
-  const FieldChangeBounds& bounds() const { return bounds_; }
+  double tolerance_nT() const { return tolerance_nT_; }  ///< largest allowed |cached − fresh| of ned_nT (nT)
+  const FieldChangeBounds& bounds() const { return bounds_; }  ///< the gradient bounds in use
 
  private:
   const FieldValue& refresh(double decimal_year, double lat_deg, double lon_deg, double height_m) {

@@ -32,8 +32,11 @@
 
 namespace magcal {
 
+/// A 3-vector (column). Its frame (body or NED) and unit are in the name of each variable.
 template <class Scalar> using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
+/// A 3×3 matrix: rotations (R_l^b, R_b^l) and the soft-iron matrix.
 template <class Scalar> using Matrix3 = Eigen::Matrix<Scalar, 3, 3>;
+/// A Hamilton quaternion (w, x, y, z); attitudes are body → NED (`q_nb`), see the file comment.
 template <class Scalar> using Quaternion = Eigen::Quaternion<Scalar>;
 
 /// π in the requested scalar type.

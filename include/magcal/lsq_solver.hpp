@@ -11,7 +11,7 @@
 /// and z = Qᵀy (P×K) plus the residual sum of squares that QR rotates out, and
 /// then finish identically (detail::finish_least_squares): the columns of R are
 /// equilibrated to unit norm, R·D⁻¹ is decomposed by a P×P JacobiSVD, and
-///   - rank      = #singular values > rank_tolerance · largest,
+///   - rank      = \#singular values > rank_tolerance · largest,
 ///   - condition = σ_max / σ_min of the equilibrated R (∞ if σ_min = 0),
 ///   - X         = D⁻¹ V Σ⁺ Uᵀ z (minimum-norm if rank deficient),
 ///   - (RᵀR)⁻¹   = D⁻¹ V Σ⁺² Vᵀ D⁻¹ (pseudo-inverse if rank deficient),
@@ -43,15 +43,16 @@ namespace magcal {
 /// tolerance × the largest one counts as zero. 1e-9 for double (data noise is far
 /// above rounding), 1e-4 for float (rounding of ~1e3 accumulated rows is ~1e-5).
 template <class Scalar> constexpr Scalar default_rank_tolerance() { return Scalar(1e-9); }
+/// The float specialisation of default_rank_tolerance(): 1e-4.
 template <> constexpr float default_rank_tolerance<float>() { return 1e-4f; }
 
 /// Result of a least-squares solve with P unknowns and K right-hand sides.
 template <class Scalar, int P, int K> struct LsqSolution {
-  using MatrixPK = Eigen::Matrix<Scalar, P, K>;
-  using MatrixPP = Eigen::Matrix<Scalar, P, P>;
-  using VectorK = Eigen::Matrix<Scalar, K, 1>;
+  using MatrixPK = Eigen::Matrix<Scalar, P, K>;  ///< P unknowns × K right-hand sides (the solution X)
+  using MatrixPP = Eigen::Matrix<Scalar, P, P>;  ///< P × P (covariance of one right-hand side)
+  using VectorK = Eigen::Matrix<Scalar, K, 1>;   ///< one value per right-hand side
 
-  Status status{Status::invalid_input};
+  Status status{Status::invalid_input};  ///< ok, or why not (too_few_samples, rank_deficient, invalid_input)
   std::string reason;                          ///< human-readable; empty when ok
   MatrixPK x{MatrixPK::Zero()};                ///< solution, column k for right-hand side k
   VectorK residual_rms{VectorK::Zero()};       ///< sqrt(RSS_k / W), unit of y
@@ -69,6 +70,7 @@ template <class Scalar, int P, int K> struct LsqSolution {
   Eigen::Matrix<Scalar, P, 1> stddev(int k) const {
     return covariance(k).diagonal().cwiseMax(Scalar(0)).cwiseSqrt();
   }
+  /// True when status is Status::ok (full rank, enough rows).
   bool ok() const { return status == Status::ok; }
 };
 
@@ -239,8 +241,8 @@ LsqSolution<Scalar, P, K> solve_least_squares(
 /// (up to rounding).
 template <class Scalar, int P, int K> class IncrementalQR {
  public:
-  using RowP = Eigen::Matrix<Scalar, P, 1>;
-  using RowK = Eigen::Matrix<Scalar, K, 1>;
+  using RowP = Eigen::Matrix<Scalar, P, 1>;  ///< one design row a_i (P regressors)
+  using RowK = Eigen::Matrix<Scalar, K, 1>;  ///< one observation row y_i (K right-hand sides)
 
   /// Adds one observation row: y ≈ xᵀ a (per RHS), with weight w ≥ 0.
   /// Rows with non-finite values or w ≤ 0 are ignored and counted in rejected().
@@ -280,12 +282,13 @@ template <class Scalar, int P, int K> class IncrementalQR {
     return detail::finish_least_squares<Scalar, P, K>(R_, z_, rss_, n_, wsum_, rank_tolerance);
   }
 
+  /// Forgets every row: back to the state of a new object.
   void reset() { *this = IncrementalQR(); }
   long rows() const { return n_; }           ///< accepted rows
   long rejected() const { return rejected_; }  ///< ignored rows (non-finite, w ≤ 0)
-  Scalar weight_sum() const { return wsum_; }
-  const Eigen::Matrix<Scalar, P, P>& r() const { return R_; }
-  const Eigen::Matrix<Scalar, P, K>& qty() const { return z_; }
+  Scalar weight_sum() const { return wsum_; }  ///< W = Σ w_i of the accepted rows
+  const Eigen::Matrix<Scalar, P, P>& r() const { return R_; }  ///< the upper-triangular R of √W·A = Q·R
+  const Eigen::Matrix<Scalar, P, K>& qty() const { return z_; }  ///< z = Qᵀ·√W·y, column k for right-hand side k
   const RowK& rss() const { return rss_; }   ///< RSS rotated out so far (full-rank part)
 
  private:
@@ -322,7 +325,7 @@ template <class Scalar> Scalar robust_sigma_mad(const std::vector<Scalar>& v) {
 /// Huber IRLS settings.
 template <class Scalar> struct HuberOptions {
   Scalar k{Scalar(1.345)};      ///< threshold in robust σ (1.345: 95 % efficiency)
-  int max_iterations{50};
+  int max_iterations{50};  ///< at most this many re-weighted solves
   Scalar tolerance{Scalar(1e-6)};  ///< stop when max weight change < tolerance
   /// Hard cut-off (robust σ): residuals beyond it get weight 0 ("skipped Huber").
   /// Plain Huber keeps a bounded but non-zero pull k·σ per outlier, which for many
@@ -332,10 +335,10 @@ template <class Scalar> struct HuberOptions {
 
 /// What the robust re-weighting did.
 struct RobustInfo {
-  bool used{false};
-  int iterations{0};
+  bool used{false};   ///< robust re-weighting was run
+  int iterations{0};  ///< re-weighted solves done
   long downweighted{0};  ///< samples with final weight < 1
-  bool converged{false};
+  bool converged{false};  ///< the largest weight change fell below HuberOptions::tolerance
 };
 
 /// Huber weights from per-sample standardised residuals e_i ≥ 0 (in units of σ):

@@ -124,20 +124,20 @@ inline const char* to_string(OnlineEventKind k) {
 
 /// One event. Fixed size (no heap): the reason is a NUL-terminated buffer.
 template <class Scalar> struct OnlineEvent {
-  static constexpr std::size_t reason_capacity = 480;
-  OnlineEventKind kind{OnlineEventKind::calibrated};
+  static constexpr std::size_t reason_capacity = 480;  ///< bytes of reason_text, NUL included
+  OnlineEventKind kind{OnlineEventKind::calibrated};  ///< what happened
   Scalar time_s{0};  ///< time of the sample that caused it (s)
   OnlineState state{OnlineState::collecting};  ///< the state after the event
   std::array<char, reason_capacity> reason_text{};  ///< plain words (UTF-8), truncated if longer
   /// calibrated/refined/recalibrated: the accepted calibration; rejected: the candidate.
   Calibration<Scalar> calibration{Calibration<Scalar>::identity()};
-  bool has_calibration{false};
+  bool has_calibration{false};  ///< `calibration` is set (calibrated, refined, recalibrated, rejected)
   Scalar heading_sigma_deg{0};  ///< predicted heading σ of `calibration` (°; 0 if unknown)
   Scalar residual_rms_uT{0};    ///< RMS over axes of the fit residual (µT)
   long samples{0};              ///< samples the fit used
   /// disturbed/environment_changed/recalibrating/cleared: the monitor's event.
   MonitorEvent<Scalar> monitor{};
-  bool has_monitor{false};
+  bool has_monitor{false};  ///< `monitor` is set (monitor events)
 
   /// The reason text.
   const char* reason() const { return reason_text.data(); }
@@ -145,12 +145,12 @@ template <class Scalar> struct OnlineEvent {
 
 /// The events of one update (fixed capacity, no heap).
 template <class Scalar> struct OnlineEvents {
-  static constexpr int capacity = 4;
-  std::array<OnlineEvent<Scalar>, capacity> events{};
-  int count{0};
-  bool empty() const { return count == 0; }
-  const OnlineEvent<Scalar>* begin() const { return events.data(); }
-  const OnlineEvent<Scalar>* end() const { return events.data() + count; }
+  static constexpr int capacity = 4;  ///< most events one update can emit
+  std::array<OnlineEvent<Scalar>, capacity> events{};  ///< storage; only the first `count` are valid
+  int count{0};  ///< number of valid events
+  bool empty() const { return count == 0; }  ///< no event in this update
+  const OnlineEvent<Scalar>* begin() const { return events.data(); }  ///< first valid event (range-for)
+  const OnlineEvent<Scalar>* end() const { return events.data() + count; }  ///< one past the last valid event
 };
 
 /// Settings; defaults and their reasons: see the file comment.
@@ -158,8 +158,8 @@ template <class Scalar> struct OnlineConfig {
   /// Fit options. Defaults: automatic model choice, coverage thresholds of
   /// coverage.hpp (heading 70°, pitch 20°, roll 20°, 20 samples) on the selected samples.
   FitOptions<Scalar> fit{};
-  QualityLimits<Scalar> limits{};
-  MonitorConfig<Scalar> monitor{};
+  QualityLimits<Scalar> limits{};  ///< quality-check limits every candidate must pass (quality.hpp)
+  MonitorConfig<Scalar> monitor{};  ///< environment monitor settings (environment_monitor.hpp)
   Scalar bin_deg{Scalar(15)};            ///< attitude bin width (°); 180 must be a multiple (15 → 6912 bins)
   int max_samples_per_bin{20};           ///< accepted samples per attitude bin
   std::size_t store_capacity{512};       ///< samples kept for checking candidates
@@ -189,6 +189,7 @@ template <class Scalar> class OnlineCalibrator {
   }
 
   /// Starts from a known calibration: monitoring right away.
+  /// @param config settings, as for the other constructor
   /// @param initial the calibration (calibrated = soft_iron·(raw − bias))
   /// @param initial_heading_sigma_deg its predicted heading σ (°) if known, ≤ 0 if not
   OnlineCalibrator(const OnlineConfig<Scalar>& config, const Calibration<Scalar>& initial,
@@ -228,8 +229,10 @@ template <class Scalar> class OnlineCalibrator {
   }
 
   /// Feeds one sample with the fixed reference field config().field_ned_uT.
-  /// @param time_s sample time (s); mag_raw_uT raw reading (body, µT); q_nb attitude
-  ///        body → NED; heading_valid: the heading of q_nb is a reference
+  /// @param time_s sample time (s)
+  /// @param mag_raw_uT raw reading, body frame (µT)
+  /// @param q_nb reference attitude, body → NED (frames.hpp)
+  /// @param heading_valid the heading of q_nb is a reference (else only its tilt is used)
   const OnlineEvents<Scalar>& update(Scalar time_s, const Vector3<Scalar>& mag_raw_uT, const Quaternion<Scalar>& q_nb,
                                      bool heading_valid = true) {
     Sample<Scalar> s;
@@ -241,7 +244,7 @@ template <class Scalar> class OnlineCalibrator {
     return update(s);
   }
 
-  OnlineState state() const { return state_; }
+  OnlineState state() const { return state_; }  ///< collecting, monitoring, disturbed or recalibrating
   /// A calibration is available (possibly an old one while recalibrating).
   bool has_calibration() const { return has_cal_; }
   /// The current calibration (identity if none).
@@ -252,7 +255,7 @@ template <class Scalar> class OnlineCalibrator {
   bool heading_trusted() const { return state_ == OnlineState::monitoring; }
   /// The monitor (its state, current deviations).
   const EnvironmentMonitor<Scalar>& monitor() const { return monitor_; }
-  const OnlineConfig<Scalar>& config() const { return cfg_; }
+  const OnlineConfig<Scalar>& config() const { return cfg_; }  ///< the settings in use (after sanitising)
   /// Calibrated reading (body, µT) of a raw one with the current calibration.
   Vector3<Scalar> apply(const Vector3<Scalar>& mag_raw_uT) const { return cal_.apply(mag_raw_uT); }
 
@@ -261,7 +264,7 @@ template <class Scalar> class OnlineCalibrator {
   long accepted_samples() const { return accepted_; }  ///< selected into the current fit
   long solve_attempts() const { return solves_; }      ///< candidates solved so far
   long rejected_candidates() const { return rejections_; }  ///< candidates not accepted (emitted or not)
-  std::size_t stored_samples() const { return store_.size(); }
+  std::size_t stored_samples() const { return store_.size(); }  ///< samples held for checking candidates (≤ store_capacity)
 
  private:
   static OnlineConfig<Scalar> sanitized(OnlineConfig<Scalar> c) {

@@ -118,9 +118,9 @@ struct QualityCheck {
   std::string name;          ///< stable identifier, e.g. "heading_p95" (JSON key)
   double value{0};           ///< measured value, in `unit` (never NaN)
   double limit{0};           ///< the limit it is compared with, in `unit`
-  CheckBound bound{CheckBound::maximum};
+  CheckBound bound{CheckBound::maximum};  ///< maximum: passes when value ≤ limit; minimum: when value ≥ limit
   std::string unit;          ///< "deg", "uT", "" (dimensionless), "samples", ...
-  bool passed{false};
+  bool passed{false};        ///< value is within limit (a NaN value never passes)
   QualityReason reason{QualityReason::ok};  ///< ok when passed
   /// For reason == external: the caller's stable code (e.g. "heading_span_too_small").
   std::string external_code;
@@ -136,7 +136,7 @@ struct QualityCheck {
 
 /// The outcome of the quality check: every check, passed or not, in a fixed order.
 struct QualityReport {
-  std::vector<QualityCheck> checks;
+  std::vector<QualityCheck> checks;  ///< every check, in evaluation order
 
   /// True when every check passed (an empty report passes).
   bool passed() const {
@@ -165,6 +165,7 @@ struct QualityReport {
 /// @param value, limit the measured value and its limit, in `unit`; a NaN value
 ///        is replaced by 0 and the check fails (a report never holds NaN)
 /// @param bound whether value must be at most or at least limit
+/// @param unit unit of value and limit, printed after them: "deg", "uT", "samples", "" (dimensionless)
 /// @param code stable reason code used when the check fails, e.g. "heading_span_too_small"
 /// @param message plain words with the remedy, e.g. "heading span 41° < 70°; turn further"
 /// The pass/fail is computed from value, limit and bound.
@@ -216,8 +217,8 @@ template <class Scalar> struct FitSummary {
 class HeadingErrorHistogram {
  public:
   static constexpr int fine_bins = 1000;       ///< 0.02° bins below 20°
-  static constexpr double fine_width_deg = 0.02;
-  static constexpr double fine_limit_deg = 20.0;
+  static constexpr double fine_width_deg = 0.02;  ///< width of a fine bin (deg)
+  static constexpr double fine_limit_deg = 20.0;  ///< upper edge of the fine bins (deg)
   static constexpr int coarse_bins = 160;      ///< 1° bins on [20°, 180°]
 
   /// Adds one |error| (degrees, ≥ 0; values above 180° count in the last bin).

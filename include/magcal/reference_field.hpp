@@ -46,10 +46,10 @@ struct FieldValue {
   double total_nT{0};          ///< F = |B|
   double declination_deg{0};   ///< D = atan2(E, N), positive east of true north
   double inclination_deg{0};   ///< I = atan2(D, H), positive down
-  double horizontal_rate_nT_per_year{0};
-  double total_rate_nT_per_year{0};
-  double declination_rate_deg_per_year{0};
-  double inclination_rate_deg_per_year{0};
+  double horizontal_rate_nT_per_year{0};    ///< dH/dt (nT/yr)
+  double total_rate_nT_per_year{0};         ///< dF/dt (nT/yr)
+  double declination_rate_deg_per_year{0};  ///< dD/dt (deg/yr)
+  double inclination_rate_deg_per_year{0};  ///< dI/dt (deg/yr)
   bool time_in_range{false};    ///< min_year() ≤ t ≤ max_year()
   bool height_in_range{false};  ///< min_height_m() ≤ h ≤ max_height_m()
 };
@@ -136,10 +136,10 @@ class ReferenceField {
   const std::string& file() const { return file_; }
   /// Validity in decimal years (the model's MinTime, MaxTime).
   double min_year() const { return min_year_; }
-  double max_year() const { return max_year_; }
+  double max_year() const { return max_year_; }  ///< end of validity (decimal year, MaxTime)
   /// Validity in m above the WGS84 ellipsoid (MinHeight, MaxHeight).
   double min_height_m() const { return min_height_m_; }
-  double max_height_m() const { return max_height_m_; }
+  double max_height_m() const { return max_height_m_; }  ///< highest valid height (m, MaxHeight)
   /// Maximum spherical-harmonic degree of the model.
   int degree() const { return model_->Degree(); }
 

@@ -10,6 +10,9 @@
 
 namespace magcal {
 
+/// One magnetometer sample with its reference attitude and model field, the unit
+/// of input to the calibration fit (calibration_fit.hpp) and the online calibrator.
+/// Frames: frames.hpp (body x fwd, y right, z down; NED). Field values in µT.
 template <class Scalar> struct Sample {
   Scalar time_s{0};                                ///< sample time (s), monotonic within a log
   Vector3<Scalar> mag_raw{Vector3<Scalar>::Zero()};  ///< raw reading h', body frame (µT)

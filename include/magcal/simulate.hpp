@@ -295,7 +295,7 @@ inline bool parse_scenario(const char* name, Scenario& out) {
 /// All walking scenarios add a heading wobble ± heading_wobble_deg at the step
 /// frequency (the body's sway).
 struct TrajectoryConfig {
-  Scenario scenario{Scenario::dangling};
+  Scenario scenario{Scenario::dangling};  ///< which motion (see the list above)
   double duration_s{60};         ///< length of the log (s), > 0
   double rate_hz{50};            ///< sample rate (Hz), > 0
   double heading_turn_deg{90};   ///< size of the heading turn(s) (degrees)
@@ -444,13 +444,13 @@ struct Disturbance {
 
 /// Everything simulate() needs besides the earth field and the seed.
 struct SimConfig {
-  TrajectoryConfig trajectory{};
+  TrajectoryConfig trajectory{};  ///< the motion: scenario, duration, rate, turn, swing
   /// The sensor errors; when empty they are drawn by random_sensor_errors(ranges)
   /// from the seed's sensor stream.
   std::optional<SensorErrors> sensor{};
-  SensorErrorRanges ranges{};
-  ReferenceErrors reference{};
-  std::vector<Disturbance> disturbances{};
+  SensorErrorRanges ranges{};  ///< ranges the sensor errors are drawn from when `sensor` is empty
+  ReferenceErrors reference{};  ///< errors of the reference attitude: heading noise, bias and drift, tilt noise
+  std::vector<Disturbance> disturbances{};  ///< extra fields (µT) added to the true field, transient or persistent
 };
 
 /// One simulated sample.
@@ -469,7 +469,7 @@ struct SimLog {
   SensorErrors sensor{};                   ///< the sensor errors used (drawn or given)
   Eigen::Vector3d field_ned_uT{Eigen::Vector3d::Zero()};  ///< the earth field [N, E, D] (µT)
   std::uint64_t seed{0};                   ///< the seed
-  std::vector<SimSample> samples{};
+  std::vector<SimSample> samples{};        ///< the samples, in time order
   Status status{Status::ok};  ///< invalid_input (and no samples) for an unusable configuration
   const char* reason{""};     ///< why, when status is not ok
 
@@ -483,6 +483,7 @@ enum SimStream : std::uint64_t { sim_stream_sensor = 0, sim_stream_noise = 1, si
 /// Simulates a log: for each k in [0, trajectory.sample_count()), t = k / rate_hz,
 /// q_true = true_attitude(t), field_body = q_true⁻¹ · field_ned, raw =
 /// D·(field_body + disturbances) + b + N(0, σ²), q_ref = reference_attitude(q_true, t).
+/// @param config trajectory, sensor errors (or their ranges), reference errors and disturbances
 /// @param field_ned_uT the earth field [hN, hE, hD] (µT), constant over the walk
 /// @param seed every random draw derives from it (see the file comment)
 /// @return the log; status invalid_input with no samples (and the reason) if

@@ -30,6 +30,8 @@ namespace magcal {
 /// t·angle(a⁻¹b) away from a about the fixed axis of a⁻¹b.
 /// The arc angle is computed as Ω = 2·atan2(|a − b|, |a + b|), accurate for tiny
 /// and large arcs alike (acos of the dot product loses half the digits near 0).
+/// @param a the rotation at t = 0 (unit quaternion)
+/// @param b the rotation at t = 1 (unit quaternion; either sign)
 /// @param t fraction in [0, 1] (values outside extrapolate along the same arc).
 /// @return a unit quaternion; a when a and b are the same rotation.
 /// Preconditions: a and b are unit quaternions (normalise first).
@@ -155,8 +157,8 @@ inline IntervalStats interval_stats(const std::vector<double>& times_s, double g
 /// (0 = x, 1 = y, 2 = z). Written "x=-y,y=x,z=-z": out_x = −in_y, out_y = in_x,
 /// out_z = −in_z. As a matrix M (rows = output axes), out = M · in.
 struct AxisMap {
-  int source[3]{0, 1, 2};
-  int sign[3]{1, 1, 1};
+  int source[3]{0, 1, 2};  ///< input axis (0 = x, 1 = y, 2 = z) of each output axis
+  int sign[3]{1, 1, 1};    ///< sign (+1 or −1) of each output axis
 
   /// The matrix M with out = M · in (entries 0, ±1).
   template <class Scalar> Matrix3<Scalar> matrix() const {
@@ -269,8 +271,11 @@ bool body_attitude_from_sensor(const Quaternion<Scalar>& q_ws, const AxisMap& ma
 
 /// A UTC calendar date and time of day.
 struct CivilTime {
+  ///@{
+  /// Gregorian calendar date (UTC): year, month 1–12, day of the month 1–31.
   int year{1970}, month{1}, day{1};
-  double seconds_of_day{0};
+  ///@}
+  double seconds_of_day{0};  ///< seconds since 00:00 UTC of that day, in [0, 86400)
 };
 
 /// UTC date of a Unix time (seconds since 1970-01-01T00:00Z, leap seconds not
