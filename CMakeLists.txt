@@ -54,6 +54,12 @@ if(MAGCAL_BUILD_TESTS)
   add_subdirectory(examples)
 endif()
 
+# API reference: target magcal_docs and (with the tests) the ctest test
+# api_docs_complete, only when doxygen is found (docs/CMakeLists.txt).
+if(MAGCAL_IS_TOP_LEVEL)
+  add_subdirectory(docs)
+endif()
+
 if(MAGCAL_FUZZ)
   add_subdirectory(fuzz)
 endif()
