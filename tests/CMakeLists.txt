@@ -43,3 +43,21 @@ if(TARGET magcal_cli)
   endforeach()
   set_tests_properties(package_consumer_install PROPERTIES RESOURCE_LOCK cmake_install)
 endif()
+
+# The params files `magcal calibrate` writes (passed, --force rejected, every
+# --fit kind) validated against docs/params.schema.json by a real JSON Schema
+# validator (python3-jsonschema), plus negative cases the schema must reject.
+# Exit 77 (skipped) when python3-jsonschema is not installed.
+if(TARGET magcal_cli)
+  find_package(Python3 COMPONENTS Interpreter)
+  if(Python3_Interpreter_FOUND)
+    add_test(NAME params_schema_valid
+             COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/validate_params_schema.py
+                     --cli $<TARGET_FILE:magcal_cli>
+                     --schema ${PROJECT_SOURCE_DIR}/docs/params.schema.json
+                     --work ${CMAKE_CURRENT_BINARY_DIR}/tmp/params_schema)
+    set_tests_properties(params_schema_valid PROPERTIES SKIP_RETURN_CODE 77)
+  else()
+    message(STATUS "magcal: no Python 3 interpreter: test params_schema_valid not added")
+  endif()
+endif()
