@@ -238,7 +238,8 @@ TEST_CASE("csv: the decimal fast path equals std::from_chars", "[csv]") {
     CHECK_FALSE(fast_decimal(bad, bad + std::strlen(bad), v));
   }
   CHECK(v == 7);
-  CHECK(fast_decimal("-0.5", "-0.5" + 4, v));
+  const char* half = "-0.5";
+  CHECK(fast_decimal(half, half + 4, v));
   CHECK(v == -0.5);
 }
 
