@@ -4,6 +4,8 @@
 #include "errors.hpp"
 #include "log_samples.hpp"
 #include "params_json.hpp"
+#include "plot_reports.hpp"
+#include "progress.hpp"
 
 #include <magcal/calibration_fit.hpp>
 #include <magcal/heading.hpp>
@@ -217,11 +219,17 @@ void setup_calibrate(CLI::App& app) {
       ->check(CLI::Range(0.0, 1e9))->capture_default_str();
   sub->add_flag("--force", opt->force, "write the params file even when rejected (with \"passed\": false)");
   sub->add_option("--report", opt->report, "also write a JSON report (written even when rejected)");
+  sub->add_option("--plot", opt->plot,
+                  "also write an SVG figure: attitude coverage, residuals, calibrated field vs model (written "
+                  "even when rejected)");
+  sub->add_flag("-q,--quiet", opt->quiet, "no progress bar and no report on stdout (errors and warnings only)");
   sub->callback([opt]() { run_calibrate(*opt); });
 }
 
 void run_calibrate(const CalibrateOptions& o) {
   const ReferenceField model = load_model(o.model);
+  ReadProgress progress(o.quiet, "calibrate",
+                        file_size_bytes(o.input) * (2 + (o.robust ? 1 : 0) + (o.plot.empty() ? 0 : 1)));
 
   // Pass 1: the streaming fit and the unit check.
   CalibrationAccumulator<double> acc;
@@ -355,15 +363,23 @@ void run_calibrate(const CalibrateOptions& o) {
     j["params"] = nlohmann::ordered_json::parse(params_text);
     report_text = j.dump(2) + "\n";
   }
-  std::unique_ptr<AtomicOutputFile> params_file, report_file;
+  const std::string plot_svg =
+      o.plot.empty() ? std::string()
+                     : render_calibration_plot(o.input, o.log, model, o.model, cal, r.coverage, o.coverage,
+                                               "fit " + doc.fit + (passed ? ": passed" : ": REJECTED"));
+  std::unique_ptr<AtomicOutputFile> params_file, report_file, plot_file;
   if (write) params_file = std::make_unique<AtomicOutputFile>(o.output);
   if (!o.report.empty()) report_file = std::make_unique<AtomicOutputFile>(o.report);
+  if (!o.plot.empty()) plot_file = std::make_unique<AtomicOutputFile>(o.plot);
   if (params_file) params_file->write(params_text);
   if (report_file) report_file->write(report_text);
+  if (plot_file) plot_file->write(plot_svg);
   if (params_file) params_file->commit();
   if (report_file) report_file->commit();
+  if (plot_file) plot_file->commit();
+  progress.bar().finish();
 
-  print_report(std::cout, o, doc, r, summary, checks, write);
+  if (!o.quiet) print_report(std::cout, o, doc, r, summary, checks, write);
   std::cout.flush();
   if (!passed) {
     std::string why;

@@ -41,6 +41,8 @@ struct CalibrateOptions {
   QualityLimits<double> limits{};
   bool force{false};                  ///< write params even when rejected (passed: false)
   std::string report;                 ///< optional JSON report (written even when rejected)
+  std::string plot;                   ///< optional SVG figure (written even when rejected)
+  bool quiet{false};                  ///< no progress bar, no report on stdout
 };
 
 /// Median of positive values in O(1) memory: log-spaced bins of 0.25 % relative

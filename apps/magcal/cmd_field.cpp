@@ -2,6 +2,7 @@
 
 #include "atomic_output.hpp"
 #include "errors.hpp"
+#include "progress.hpp"
 
 #include <magcal/date.hpp>
 
@@ -100,7 +101,9 @@ void run_batch(const FieldOptions& opt) {
   std::string out = field_csv_header() + "\n";
   long outside = 0;
   std::string first_problem;
+  ProgressBar progress(progress_wanted(opt.quiet), "field", points.size(), ProgressUnit::items, "points");
   for (const FieldPoint& p : points) {
+    progress.add(1);
     const std::string where = opt.input + ":" + std::to_string(p.line) + ": ";
     if (check_validity(field, opt.model, p.decimal_year, p.alt_m, where)) {
       if (outside++ == 0) first_problem = where + validity_problem(field, p.decimal_year, p.alt_m);
@@ -109,6 +112,7 @@ void run_batch(const FieldOptions& opt) {
     out += field_csv_row(p, v);
     out += '\n';
   }
+  progress.finish();
   if (outside > 0)
     std::cerr << "magcal: warning: " << outside << " point(s) outside the model's validity, extrapolated (first: "
               << first_problem << ")\n";
@@ -208,6 +212,7 @@ void setup_field(CLI::App& app) {
   sub->add_option("--input", opt->input, "batch: CSV with decimal_year,lat_deg,lon_deg,alt_m per line")
       ->check(CLI::ExistingFile);
   sub->add_option("-o,--output", opt->output, "batch: output CSV (written atomically; default stdout)");
+  sub->add_flag("-q,--quiet", opt->quiet, "batch: no progress bar on stderr");
   add_model_options(*sub, opt->model);
   sub->callback([opt, sub]() {
     FieldOptions o = *opt;

@@ -17,6 +17,7 @@ struct FieldOptions {
   std::string input;                        ///< batch CSV: decimal_year,lat_deg,lon_deg,alt_m
   std::string output;                       ///< batch output (default: stdout)
   std::string format{"text"};               ///< single point: text, json or csv
+  bool quiet{false};                        ///< batch: no progress bar
   bool have_lat{false}, have_lon{false};
 };
 

@@ -4,6 +4,8 @@
 #include "errors.hpp"
 #include "log_samples.hpp"
 #include "params_json.hpp"
+#include "plot_reports.hpp"
+#include "progress.hpp"
 
 #include <magcal/calibration.hpp>
 #include <magcal/frames.hpp>
@@ -73,6 +75,8 @@ void setup_heading(CLI::App& app) {
                   "leave rows with |pitch| above this (deg) out of the statistics (kept in the trace, "
                   "in_stats = 0)")
       ->check(CLI::Range(0.0, 90.0));
+  sub->add_option("--plot", opt->plot, "also write an SVG figure: headings over time and the error panel");
+  sub->add_flag("-q,--quiet", opt->quiet, "no progress bar and no statistics table (errors and warnings only)");
   add_model_options(*sub, opt->model);
   add_log_options(*sub, opt->log);
   sub->callback([opt]() { run_heading(*opt); });
@@ -82,6 +86,10 @@ void run_heading(const HeadingOptions& o) {
   const ParamsDoc doc = read_params(o.params);
   const Calibration<double> cal = calibration_of(doc);
   const ReferenceField model = load_model(o.model);
+  ReadProgress progress(o.quiet, "heading", file_size_bytes(o.input) * (o.plot.empty() ? 1 : 2));
+  const std::string plot_svg = o.plot.empty() ? std::string()
+                                              : render_heading_plot(o.input, o.log, model, o.model, cal,
+                                                                    "magcal heading: fit " + doc.fit);
 
   HeadingErrorStats cal_stats, raw_stats;
   long rows = 0, no_heading = 0, excluded_pitch = 0;
@@ -126,6 +134,8 @@ void run_heading(const HeadingOptions& o) {
                     mag_deg, err_deg, raw_err_deg, pitch_deg, roll_deg, counted ? 1 : 0);
       out << line;
     }
+    std::unique_ptr<AtomicOutputFile> plot;
+    if (!o.plot.empty()) (plot = std::make_unique<AtomicOutputFile>(o.plot))->write(plot_svg);
     if (o.summary.empty()) {
       trace.commit();
     } else {
@@ -145,7 +155,10 @@ void run_heading(const HeadingOptions& o) {
       trace.commit();
       summary.commit();
     }
+    if (plot) plot->commit();
   }
+  progress.bar().finish();
+  if (o.quiet) return;
   std::ostream& out = o.output == "-" ? std::cerr : std::cout;
   out << "magcal heading: " << o.input << ": " << rows << " rows, " << cal_stats.count() << " in the statistics";
   if (no_heading) out << ", " << no_heading << " without reference heading";

@@ -29,6 +29,8 @@ struct HeadingOptions {
   std::string output;   ///< trace CSV
   std::string summary;  ///< optional summary JSON
   std::optional<double> max_abs_pitch_deg;  ///< rows with |pitch| above are left out of the statistics
+  std::string plot;     ///< optional SVG figure (plot_reports.hpp render_heading_plot)
+  bool quiet{false};    ///< no progress bar, no statistics table
   ModelOptions model;
   LogOptions log;
 };

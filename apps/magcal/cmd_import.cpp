@@ -2,6 +2,7 @@
 
 #include "errors.hpp"
 #include "log_options.hpp"
+#include "progress.hpp"
 
 #include <iostream>
 #include <memory>
@@ -120,7 +121,13 @@ void run_import(const ImportOptions& o) {
   if (o.output.empty()) throw CliError(exit_usage, "import needs -o/--output FILE (or - for stdout)");
   const ImportSpec spec = build_import_spec(o);
   ImportSummary summary;
-  const std::vector<ImportedRow> rows = merge_streams(spec, summary);
+  std::vector<ImportedRow> rows;
+  {
+    ReadProgress progress(o.quiet, "import",
+                          file_size_bytes(spec.mag.file) + file_size_bytes(spec.attitude.file) +
+                              (spec.position ? file_size_bytes(spec.position->file) : 0));
+    rows = merge_streams(spec, summary);
+  }
   write_imported(o.output, rows);
   if (!o.quiet) std::cerr << format_import_summary(summary, o.output);
 }
@@ -171,7 +178,7 @@ void setup_import(CLI::App& app) {
                   "drop mag samples inside an attitude interval longer than this (s)")
       ->capture_default_str();
   sub->add_option("-o,--output", opt->output, "output log CSV (written atomically; - for stdout)");
-  sub->add_flag("-q,--quiet", opt->quiet, "no summary on stderr");
+  sub->add_flag("-q,--quiet", opt->quiet, "no progress bar and no summary on stderr");
   sub->callback([opt]() { run_import(*opt); });
 }
 

@@ -4,6 +4,7 @@
 #include "errors.hpp"
 #include "log_reader.hpp"
 #include "params_json.hpp"
+#include "progress.hpp"
 
 #include <magcal/field_cache.hpp>
 #include <magcal/heading.hpp>
@@ -94,6 +95,7 @@ void setup_monitor(CLI::App& app) {
       ->check(CLI::Range(0.001, 1000.0))
       ->capture_default_str();
   sub->add_flag("--no-refine", opt->no_refine, "keep the accepted calibration unless the environment changes");
+  sub->add_flag("-q,--quiet", opt->quiet, "no progress bar and no summary line on stderr");
   add_log_options(*sub, opt->log_options);
   add_model_options(*sub, opt->model);
   sub->callback([opt]() { run_monitor(*opt); });
@@ -110,6 +112,7 @@ void run_monitor(const MonitorOptions& o) {
     oc = std::make_unique<OnlineCalibrator<double>>(cfg);
   }
   CachedReferenceField field(load_model(o.model), o.field_tolerance_nT);
+  ReadProgress progress(o.quiet, "monitor", file_size_bytes(o.log));
   LogReader reader(o.log, o.log_options, stderr_warnings());
 
   AtomicOutputFile events(o.events);
@@ -164,6 +167,8 @@ void run_monitor(const MonitorOptions& o) {
   }
   events.commit();
   if (trace) trace->commit();
+  progress.bar().finish();
+  if (o.quiet) return;
   std::fprintf(stderr,
                "magcal monitor: %ld samples, %ld events, final state %s; heading trusted for %.1f %% of the "
                "samples, calibrated for %.1f %%; %ld candidate solves; model evaluated %zu times for %zu lookups\n",

@@ -24,6 +24,7 @@ struct MonitorOptions {
   ModelOptions model;       ///< --model, --model-dir, --allow-extrapolation
   double field_tolerance_nT{10.0};  ///< CachedReferenceField tolerance (nT)
   bool no_refine{false};    ///< --no-refine: keep the calibration unless the environment changes
+  bool quiet{false};        ///< --quiet: no progress bar, no summary line on stderr
 };
 
 /// One event as a JSON object (one line, no trailing newline): time_s, event,

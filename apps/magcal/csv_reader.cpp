@@ -1,5 +1,7 @@
 #include "csv_reader.hpp"
 
+#include "progress.hpp"
+
 #include <cerrno>
 #include <fcntl.h>
 #include <unistd.h>
@@ -159,6 +161,7 @@ bool CsvReader::fill() {
   } while (n < 0 && errno == EINTR);
   if (n < 0) throw InputError(name_, next_line_no_, 0, std::string("read error: ") + std::strerror(errno));
   if (n == 0) eof_ = true;
+  count_bytes_read(static_cast<std::size_t>(n));
   end_ += static_cast<std::size_t>(n);
   return n > 0;
 }

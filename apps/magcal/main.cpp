@@ -8,6 +8,7 @@
 #include "cmd_simulate.hpp"
 #include "cmd_import.hpp"
 #include "errors.hpp"
+#include "help_examples.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -30,6 +31,7 @@ int main(int argc, char** argv) {
   setup_heading(app);
   setup_import(app);
   setup_monitor(app);
+  add_help_examples(app);  // after every setup_x: the "Examples:" footers
 
   try {
     app.parse(argc, argv);
