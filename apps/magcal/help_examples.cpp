@@ -45,7 +45,7 @@ void add_help_examples(CLI::App& app) {
   for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) {
     const std::vector<std::string>& ex = help_examples(sub->get_name());
     if (ex.empty()) continue;
-    std::string footer = "\nExamples:\n";
+    std::string footer = "Examples:\n";
     for (const std::string& line : ex) footer += "  " + line + "\n";
     sub->footer(footer);
   }

@@ -211,8 +211,14 @@ void MinMaxDecimator::start_buckets() {
   for (const PlotPoint& p : raw) add_to_buckets(p);
 }
 
+namespace {
+constexpr double nan_x = std::numeric_limits<double>::quiet_NaN();
+constexpr PlotPoint no_point{nan_x, nan_x};
+}  // namespace
+
 void MinMaxDecimator::coarsen() {
-  std::vector<Bucket> merged((buckets_.size() + 1) / 2);
+  // Empty buckets have first.x NaN.
+  std::vector<Bucket> merged((buckets_.size() + 1) / 2, Bucket{no_point, no_point, no_point, no_point});
   for (std::size_t i = 0; i < buckets_.size(); ++i) {
     Bucket& m = merged[i / 2];
     const Bucket& b = buckets_[i];
@@ -240,10 +246,7 @@ void MinMaxDecimator::add_to_buckets(const PlotPoint& p) {
     k = index();
   }
   if (!buckets_.empty() && k + 1 < buckets_.size()) k = buckets_.size() - 1;  // x went back: current bucket
-  if (k >= buckets_.size()) {
-    const double nan = std::numeric_limits<double>::quiet_NaN();
-    buckets_.resize(k + 1, Bucket{{nan, nan}, {nan, nan}, {nan, nan}, {nan, nan}});
-  }
+  if (k >= buckets_.size()) buckets_.resize(k + 1, Bucket{no_point, no_point, no_point, no_point});
   Bucket& b = buckets_[k];
   if (std::isnan(b.first.x)) {
     b = Bucket{p, p, p, p};
