@@ -130,7 +130,7 @@ TEST_CASE("magcal heading --plot: a long log gives a small SVG", "[cli][plot]") 
   CHECK(magcal::test::xml_problem(slurp(d / "t.svg")) == "");
 }
 
-TEST_CASE("--plot is all-or-nothing with the other outputs", "[cli][plot]") {
+TEST_CASE("magcal heading and calibrate --plot: all-or-nothing with the other outputs", "[cli][plot]") {
   const fs::path d = fresh_dir("cli_plot_atomic");
   REQUIRE(run_cli("calibrate " + sample_log() + " -o " + (d / "params.json").string()).code == 0);
   const std::string bad = (d / "no-such-dir" / "x.svg").string();
