@@ -3,7 +3,7 @@
 # With --fuzz also clang and its libFuzzer/sanitizer runtimes (scripts/fuzz.sh).
 set -euo pipefail
 pkgs=(cmake ninja-build g++ libeigen3-dev libgeographiclib-dev libcli11-dev catch2
-      nlohmann-json3-dev libbenchmark-dev doxygen python3 python3-jsonschema)
+      nlohmann-json3-dev libbenchmark-dev doxygen python3 python3-jsonschema librsvg2-bin)
 if [ "${1:-}" = "--fuzz" ]; then pkgs+=(clang libclang-rt-14-dev); fi
 missing=()
 for p in "${pkgs[@]}"; do
