@@ -1,6 +1,7 @@
 #include "cmd_calibrate.hpp"
 
 #include "atomic_output.hpp"
+#include "batch.hpp"
 #include "errors.hpp"
 #include "log_samples.hpp"
 #include "params_json.hpp"
@@ -164,8 +165,17 @@ void setup_calibrate(CLI::App& app) {
       "calibrate",
       "Fit a magnetometer calibration from a log with a reference attitude (Wahdan et al.),\n"
       "check coverage and quality, and write the params JSON (docs/params.schema.json).");
-  sub->add_option("log", opt->input, "log CSV (docs/log-format.md)")->required()->check(CLI::ExistingFile);
-  sub->add_option("-o,--output", opt->output, "params JSON to write")->required();
+  sub->add_option("log", opt->inputs,
+                  "log CSV (docs/log-format.md); several logs or a directory of .csv logs: a batch, see -o")
+      ->required()
+      ->check(CLI::ExistingPath);
+  sub->add_option("-o,--output", opt->output,
+                  "params JSON to write; with several logs or a directory: an output directory, one "
+                  "NAME.params.json per log NAME.csv")
+      ->required();
+  sub->add_option("-j,--jobs", opt->jobs, "batch: logs calibrated in parallel")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
   sub->add_option("--fit", opt->fit,
                   "model: auto (lowest expected heading error among affine, diagonal, bias), diagonal "
                   "(the paper), affine, bias, sphere, ellipsoid")
@@ -216,11 +226,40 @@ void setup_calibrate(CLI::App& app) {
   sub->add_option("--max-residual-rms", l.max_residual_rms_uT, "quality: largest fit residual RMS (uT)")
       ->check(CLI::Range(0.0, 1e9))->capture_default_str();
   sub->add_flag("--force", opt->force, "write the params file even when rejected (with \"passed\": false)");
-  sub->add_option("--report", opt->report, "also write a JSON report (written even when rejected)");
-  sub->callback([opt]() { run_calibrate(*opt); });
+  sub->add_option("--report", opt->report,
+                  "also write a JSON report (written even when rejected); batch: a directory, one "
+                  "NAME.report.json per log");
+  sub->callback([opt]() { run_calibrate_inputs(*opt); });
 }
 
-void run_calibrate(const CalibrateOptions& o) {
+void run_calibrate_inputs(const CalibrateOptions& options) {
+  if (!is_batch(options.inputs)) {
+    CalibrateOptions o = options;
+    o.input = options.inputs.at(0);
+    run_calibrate(o);
+    return;
+  }
+  const std::vector<BatchItem> items = expand_batch_inputs(options.inputs);
+  prepare_output_dir(options.output, "-o/--output");
+  if (!options.report.empty()) prepare_output_dir(options.report, "--report");
+  const BatchOutcome b = run_batch(
+      items.size(), options.jobs,
+      [&](std::size_t i, std::ostream& out) {
+        CalibrateOptions o = options;
+        o.input = items[i].input;
+        o.output = batch_output_path(options.output, items[i].stem, ".params.json");
+        if (!options.report.empty()) o.report = batch_output_path(options.report, items[i].stem, ".report.json");
+        run_calibrate(o, out);
+      },
+      [&](std::size_t i) { return items[i].input; }, std::cout, std::cerr);
+  if (b.failed > 0)
+    throw CliError(b.worst_exit_code, "calibrate: " + std::to_string(b.failed) + " of " +
+                                          std::to_string(items.size()) + " logs failed (see above)");
+}
+
+void run_calibrate(const CalibrateOptions& o) { run_calibrate(o, std::cout); }
+
+void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   const ReferenceField model = load_model(o.model);
 
   // Pass 1: the streaming fit and the unit check.
@@ -363,8 +402,8 @@ void run_calibrate(const CalibrateOptions& o) {
   if (params_file) params_file->commit();
   if (report_file) report_file->commit();
 
-  print_report(std::cout, o, doc, r, summary, checks, write);
-  std::cout.flush();
+  print_report(report, o, doc, r, summary, checks, write);
+  report.flush();
   if (!passed) {
     std::string why;
     for (const QualityCheck& c : checks.checks)

@@ -22,7 +22,9 @@
 
 #include <array>
 #include <cstdint>
+#include <ostream>
 #include <string>
+#include <vector>
 
 namespace magcal::cli {
 
@@ -30,8 +32,12 @@ namespace magcal::cli {
 constexpr long robust_max_samples = 200000;
 
 struct CalibrateOptions {
-  std::string input;                  ///< log CSV
+  std::string input;                  ///< log CSV (the one run_calibrate() works on)
   std::string output;                 ///< params JSON to write
+  /// The command line's logs (files or directories). More than one, or a
+  /// directory: a batch (batch.hpp), -o and --report are output directories.
+  std::vector<std::string> inputs;
+  int jobs{1};                        ///< batch: logs calibrated in parallel
   std::string fit{"auto"};            ///< auto or a FitKind name
   ModelOptions model;
   LogOptions log;
@@ -77,5 +83,14 @@ void setup_calibrate(CLI::App& app);
 ///   quality failed; the params file is written only with --force),
 ///   CliError(exit_io) (output not writable).
 void run_calibrate(const CalibrateOptions& options);
+/// Runs it on options.input, printing the report to `report` (run_calibrate: std::cout).
+void run_calibrate(const CalibrateOptions& options, std::ostream& report);
+
+/// Runs calibrate on every log of options.inputs (batch.hpp naming rule: with a
+/// batch, input DIR/NAME.csv writes OUTPUT/NAME.params.json and, with --report,
+/// REPORT/NAME.report.json) on options.jobs threads; one input: run_calibrate().
+/// @throws CliError(exit_usage) for an ambiguous batch (see expand_batch_inputs),
+///   CliError(worst exit code) naming the failed inputs, after every input ran.
+void run_calibrate_inputs(const CalibrateOptions& options);
 
 }  // namespace magcal::cli

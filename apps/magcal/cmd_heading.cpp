@@ -1,6 +1,7 @@
 #include "cmd_heading.hpp"
 
 #include "atomic_output.hpp"
+#include "batch.hpp"
 #include "errors.hpp"
 #include "log_samples.hpp"
 #include "params_json.hpp"
@@ -65,20 +66,59 @@ void setup_heading(CLI::App& app) {
       "heading",
       "Apply a calibration to a log: per-row magnetometer heading (raw and calibrated, tilt-compensated)\n"
       "against the log's reference heading, and error statistics.");
-  sub->add_option("log", opt->input, "log CSV (docs/log-format.md)")->required()->check(CLI::ExistingFile);
+  sub->add_option("log", opt->inputs,
+                  "log CSV (docs/log-format.md); several logs or a directory of .csv logs: a batch, see -o")
+      ->required()
+      ->check(CLI::ExistingPath);
   sub->add_option("--params", opt->params, "params JSON written by magcal calibrate")->required();
-  sub->add_option("-o,--output", opt->output, "trace CSV to write ('-': stdout)")->required();
-  sub->add_option("--summary", opt->summary, "also write the statistics as JSON");
+  sub->add_option("-o,--output", opt->output,
+                  "trace CSV to write ('-': stdout); with several logs or a directory: an output directory, "
+                  "one NAME.heading.csv per log NAME.csv")
+      ->required();
+  sub->add_option("--summary", opt->summary,
+                  "also write the statistics as JSON; batch: a directory, one NAME.summary.json per log");
+  sub->add_option("-j,--jobs", opt->jobs, "batch: logs processed in parallel")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
   sub->add_option("--max-abs-pitch", opt->max_abs_pitch_deg,
                   "leave rows with |pitch| above this (deg) out of the statistics (kept in the trace, "
                   "in_stats = 0)")
       ->check(CLI::Range(0.0, 90.0));
   add_model_options(*sub, opt->model);
   add_log_options(*sub, opt->log);
-  sub->callback([opt]() { run_heading(*opt); });
+  sub->callback([opt]() { run_heading_inputs(*opt); });
 }
 
-void run_heading(const HeadingOptions& o) {
+void run_heading_inputs(const HeadingOptions& options) {
+  if (!is_batch(options.inputs)) {
+    HeadingOptions o = options;
+    o.input = options.inputs.at(0);
+    run_heading(o);
+    return;
+  }
+  if (options.output == "-")
+    throw CliError(exit_usage, "-o -: with several logs (or a directory) -o must be an output directory");
+  const std::vector<BatchItem> items = expand_batch_inputs(options.inputs);
+  prepare_output_dir(options.output, "-o/--output");
+  if (!options.summary.empty()) prepare_output_dir(options.summary, "--summary");
+  const BatchOutcome b = run_batch(
+      items.size(), options.jobs,
+      [&](std::size_t i, std::ostream& out) {
+        HeadingOptions o = options;
+        o.input = items[i].input;
+        o.output = batch_output_path(options.output, items[i].stem, ".heading.csv");
+        if (!options.summary.empty()) o.summary = batch_output_path(options.summary, items[i].stem, ".summary.json");
+        run_heading(o, out);
+      },
+      [&](std::size_t i) { return items[i].input; }, std::cout, std::cerr);
+  if (b.failed > 0)
+    throw CliError(b.worst_exit_code, "heading: " + std::to_string(b.failed) + " of " +
+                                          std::to_string(items.size()) + " logs failed (see above)");
+}
+
+void run_heading(const HeadingOptions& o) { run_heading(o, o.output == "-" ? std::cerr : std::cout); }
+
+void run_heading(const HeadingOptions& o, std::ostream& report) {
   const ParamsDoc doc = read_params(o.params);
   const Calibration<double> cal = calibration_of(doc);
   const ReferenceField model = load_model(o.model);
@@ -146,7 +186,7 @@ void run_heading(const HeadingOptions& o) {
       summary.commit();
     }
   }
-  std::ostream& out = o.output == "-" ? std::cerr : std::cout;
+  std::ostream& out = report;
   out << "magcal heading: " << o.input << ": " << rows << " rows, " << cal_stats.count() << " in the statistics";
   if (no_heading) out << ", " << no_heading << " without reference heading";
   if (excluded_pitch) out << ", " << excluded_pitch << " with |pitch| > " << *o.max_abs_pitch_deg << "°";

@@ -19,12 +19,18 @@
 #include <CLI/CLI.hpp>
 
 #include <optional>
+#include <ostream>
 #include <string>
+#include <vector>
 
 namespace magcal::cli {
 
 struct HeadingOptions {
-  std::string input;    ///< log CSV
+  std::string input;    ///< log CSV (the one run_heading() works on)
+  /// The command line's logs (files or directories). More than one, or a
+  /// directory: a batch (batch.hpp), -o and --summary are output directories.
+  std::vector<std::string> inputs;
+  int jobs{1};          ///< batch: logs processed in parallel
   std::string params;   ///< params JSON (magcal calibrate)
   std::string output;   ///< trace CSV
   std::string summary;  ///< optional summary JSON
@@ -58,5 +64,16 @@ std::string heading_trace_header();
 void setup_heading(CLI::App& app);
 /// Runs it. @throws InputError (bad log or params), CliError(exit_model), CliError(exit_io).
 void run_heading(const HeadingOptions& options);
+/// Runs it on options.input, printing the statistics to `report` (run_heading:
+/// std::cout, or std::cerr when the trace goes to stdout).
+void run_heading(const HeadingOptions& options, std::ostream& report);
+
+/// Runs heading on every log of options.inputs with the one --params file
+/// (batch.hpp naming rule: with a batch, input DIR/NAME.csv writes
+/// OUTPUT/NAME.heading.csv and, with --summary, SUMMARY/NAME.summary.json) on
+/// options.jobs threads; one input: run_heading().
+/// @throws CliError(exit_usage) for an ambiguous batch or "-o -" with a batch,
+///   CliError(worst exit code) naming the failed inputs, after every input ran.
+void run_heading_inputs(const HeadingOptions& options);
 
 }  // namespace magcal::cli
