@@ -8,6 +8,9 @@ target_link_libraries(bench_field_cache PRIVATE magcal::magcal magcal_warnings)
 if(TARGET magcal_app)
   add_executable(bench_csv_throughput csv_throughput.cpp)
   target_link_libraries(bench_csv_throughput PRIVATE magcal_app magcal_warnings)
+  # The parse-only floor of bench/pipeline.py (scripts/bench_pipeline.sh).
+  add_executable(bench_parse_only parse_only.cpp)
+  target_link_libraries(bench_parse_only PRIVATE magcal_app magcal_warnings)
 endif()
 
 # Accuracy: heading error after calibration on a different (validation) walk.
