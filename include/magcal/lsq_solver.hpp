@@ -256,7 +256,13 @@ template <class Scalar, int P, int K> class IncrementalQR {
       const Scalar rj = r(j);
       if (rj == Scalar(0)) continue;
       const Scalar rjj = R_(j, j);
-      const Scalar h = std::hypot(rjj, rj);
+      // sqrt(a² + b²) first: std::hypot's overflow guard costs ~20 ns and this runs
+      // ~24 times per calibration sample; fall back to it only when the sum of
+      // squares under- or overflowed (not a finite normal number).
+      const Scalar ss = rjj * rjj + rj * rj;
+      const Scalar h = ss >= std::numeric_limits<Scalar>::min() && ss <= std::numeric_limits<Scalar>::max()
+                           ? std::sqrt(ss)
+                           : std::hypot(rjj, rj);
       const Scalar c = rjj / h, s = rj / h;
       R_(j, j) = h;
       for (int k = j + 1; k < P; ++k) {
