@@ -18,7 +18,7 @@ Then `magcal field --input` on N points against GeographicLib's MagneticField
 on the same points (checks that every printed number is identical).
 
 Every figure is one child process: wall time (best of --repeat), CPU time
-(user + sys) and peak RSS from os.wait4's rusage. MB/s = log size / wall time.
+(user + sys, os.wait4's rusage) and peak RSS (/usr/bin/time -f %M). MB/s = log size / wall time.
 Prints a markdown table and the ratios. The machine is shared: read CPU time
 when wall time looks inflated.
 """
@@ -36,10 +36,21 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 
 
+TIME = "/usr/bin/time" if os.access("/usr/bin/time", os.X_OK) else None
+RSS_FILE = None
+
+
 def run(cmd, stdout=subprocess.DEVNULL, check=True):
-    """Runs cmd; returns (wall_s, cpu_s, peak_rss_MiB, returncode)."""
+    """Runs cmd; returns (wall_s, cpu_s, peak_rss_MiB, returncode).
+
+    Peak RSS comes from /usr/bin/time -f %M when present: os.wait4's ru_maxrss
+    of a child forked from python includes python's own RSS from before the
+    exec (Linux keeps the pre-exec high-water mark), about 15 MiB."""
+    full = cmd
+    if TIME:
+        full = [TIME, "-f", "%M", "-o", RSS_FILE] + cmd
     t0 = time.perf_counter()
-    p = subprocess.Popen(cmd, stdout=stdout, stderr=subprocess.PIPE)
+    p = subprocess.Popen(full, stdout=stdout, stderr=subprocess.PIPE)
     _, status, ru = os.wait4(p.pid, 0)
     wall = time.perf_counter() - t0
     err = p.stderr.read().decode(errors="replace")
@@ -47,7 +58,11 @@ def run(cmd, stdout=subprocess.DEVNULL, check=True):
     code = os.waitstatus_to_exitcode(status)
     if check and code != 0:
         sys.exit(f"bench: {' '.join(cmd)} failed ({code}):\n{err}")
-    return wall, ru.ru_utime + ru.ru_stime, ru.ru_maxrss / 1024.0, code
+    rss = ru.ru_maxrss / 1024.0
+    if TIME:
+        with open(RSS_FILE) as f:
+            rss = float(f.read().strip().splitlines()[-1]) / 1024.0
+    return wall, ru.ru_utime + ru.ru_stime, rss, code
 
 
 def best(cmd, repeat, **kw):
@@ -64,7 +79,8 @@ def main():
     ap.add_argument("--sizes", default="100000,1000000", help="log sizes in samples")
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--field-points", type=int, default=1000000)
-    ap.add_argument("--jobs", type=int, default=0, help="also time calibrate --jobs N on 4 copies of the 100k log")
+    ap.add_argument("--jobs", type=int, default=2, help="also time calibrate --jobs N on 4 copies of the smallest log "
+                    "(0: skip)")
     ap.add_argument("--tmp", default=os.environ.get("TMPDIR", "/tmp"))
     ap.add_argument("--keep", action="store_true", help="keep the generated files")
     a = ap.parse_args()
@@ -84,6 +100,8 @@ def main():
     model_dir = os.path.join(ROOT, "data", "magnetic")
     work = os.path.join(a.tmp, f"magcal_pipeline_{os.getpid()}")
     os.makedirs(work, exist_ok=True)
+    global RSS_FILE
+    RSS_FILE = os.path.join(work, "rss.txt")
 
     lat, lon, alt, date, rate = 51.08, -114.13, 1100.0, "2026-06-01", 100.0
     fj = subprocess.run([magcal, "field", "--lat", str(lat), "--lon", str(lon), "--alt", str(alt), "--date", date,
@@ -114,8 +132,10 @@ def main():
             r["numpy"] = best([py, numpy_script, log, "--field-ned-uT", field_uT, "-o", npout], a.repeat)
             ours = json.load(open(params))
             theirs = json.load(open(npout))
-            d = max(abs(x - y) for x, y in zip(ours["bias_uT"], theirs["bias_uT"]))
-            checks.append(f"{n} samples: max |bias(magcal diagonal) - bias(numpy)| = {d:.2e} uT")
+            d = max(abs(x - y) for x, y in zip(ours["bias"], theirs["bias_uT"]))
+            ds = max(abs(x - y) for x, y in zip(ours["scale"], theirs["scale"]))
+            checks.append(f"{n} samples: magcal --fit diagonal vs numpy: max |bias difference| {d:.2g} uT, "
+                          f"max |scale difference| {ds:.2g}")
         # Timing splits (CPU s of one child each): where calibrate's time goes.
         split = []
         for stage in ("csv", "log", "samples", "accumulate", "quality"):
@@ -132,16 +152,35 @@ def main():
             rows.append((n, names[k], v[0], v[1], v[2], mb))
         rss[n] = {k: v[2] for k, v in r.items()}
         fl = r["parse"][0]
-        ratios.append(f"{n} samples ({mb:.0f} MB): calibrate / parse floor = {r['calibrate'][0] / fl:.2f} "
-                      f"(CPU {r['calibrate'][1] / r['parse'][1]:.2f}); calibrate auto / floor = "
-                      f"{r['calibrate_auto'][0] / fl:.2f}; heading / floor = {r['heading'][0] / fl:.2f}")
+        fc = r["parse"][1]
+        ratios.append(f"{n} samples ({mb:.0f} MB), time / parse floor, wall (CPU): calibrate "
+                      f"{r['calibrate'][0] / fl:.2f} ({r['calibrate'][1] / fc:.2f}), calibrate auto "
+                      f"{r['calibrate_auto'][0] / fl:.2f} ({r['calibrate_auto'][1] / fc:.2f}), heading "
+                      f"{r['heading'][0] / fl:.2f} ({r['heading'][1] / fc:.2f})")
         if "numpy" in r:
-            ratios.append(f"{n} samples: pandas+numpy / calibrate = {r['numpy'][0] / r['calibrate'][0]:.1f}x "
-                          f"(auto: {r['numpy'][0] / r['calibrate_auto'][0]:.1f}x)")
+            ratios.append(f"{n} samples: pandas+numpy time / calibrate time, wall (CPU): "
+                          f"{r['numpy'][0] / r['calibrate'][0]:.1f}x ({r['numpy'][1] / r['calibrate'][1]:.1f}x); "
+                          f"vs calibrate auto {r['numpy'][0] / r['calibrate_auto'][0]:.1f}x "
+                          f"({r['numpy'][1] / r['calibrate_auto'][1]:.1f}x)")
+    # Both cores on many logs: calibrate a directory of 4 copies of the smallest log, --jobs 1 vs N.
+    if a.jobs > 1 and rss:
+        n0 = min(rss)
+        d = os.path.join(work, "fleet")
+        os.makedirs(d, exist_ok=True)
+        for i in range(4):
+            shutil.copyfile(os.path.join(work, f"log_{n0}.csv"), os.path.join(d, f"log{i}.csv"))
+        mb4 = 4 * os.path.getsize(os.path.join(work, f"log_{n0}.csv")) / 1e6
+        jr = {}
+        for j in (1, a.jobs):
+            jr[j] = best([magcal, "calibrate", d, "--fit", "diagonal", "-o", os.path.join(work, f"fleet_out{j}"),
+                          "--jobs", str(j)], a.repeat)
+            rows.append((4 * n0, f"magcal calibrate DIR (4 logs) --jobs {j}", jr[j][0], jr[j][1], jr[j][2], mb4))
+        ratios.append(f"4 logs of {n0:,} samples: --jobs 1 wall / --jobs {a.jobs} wall = {jr[1][0] / jr[a.jobs][0]:.2f}x "
+                      f"(CPU {jr[1][1]:.2f} s vs {jr[a.jobs][1]:.2f} s)")
     sizes = sorted(rss)
     if len(sizes) >= 2:
         s0, s1 = sizes[0], sizes[-1]
-        ratios.append(f"peak RSS {s1}/{s0}: " + ", ".join(
+        ratios.append(f"peak RSS {s1:,} / {s0:,} samples: " + ", ".join(
             f"{k} {rss[s1][k] / rss[s0][k]:.2f}" for k in rss[s0]))
 
     # magcal field --input vs GeographicLib's MagneticField on the same points.
@@ -169,7 +208,8 @@ def main():
             w2 = best([mf, "-n", "wmm2025", "-d", model_dir, "-p", "4", "--input-file", pts_txt, "--output-file",
                        theirs], a.repeat)
             field_rows.append((a.field_points, "GeographicLib MagneticField -p 4", w2[0], w2[1], w2[2], mb))
-            ratios.append(f"field: MagneticField / magcal field = {w2[0] / w[0]:.2f}x (CPU {w2[1] / w[1]:.2f}x)")
+            ratios.append(f"field: MagneticField time / magcal field time, wall (CPU): {w2[0] / w[0]:.2f}x "
+                          f"({w2[1] / w[1]:.2f}x)")
             # Angles: MagneticField -p 5 prints them with 6 decimals, as magcal does (untimed).
             theirs6 = os.path.join(work, "field_mf6.txt")
             run([mf, "-n", "wmm2025", "-d", model_dir, "-p", "5", "--input-file", pts_txt, "--output-file", theirs6])
@@ -193,10 +233,10 @@ def main():
         else:
             print("bench: MagneticField not found: skipping the GeographicLib row", file=sys.stderr)
 
-    print("| samples | run | wall s | CPU s | MB/s (wall) | peak RSS MiB |")
-    print("|---|---|---|---|---|---|")
+    print("| samples | run | wall s | CPU s | MB/s (wall) | MB/s (CPU) | peak RSS MiB |")
+    print("|---|---|---|---|---|---|---|")
     for n, what, w, c, r_, mb in rows + field_rows:
-        print(f"| {n:,} | {what} | {w:.2f} | {c:.2f} | {mb / w:.0f} | {r_:.1f} |")
+        print(f"| {n:,} | {what} | {w:.2f} | {c:.2f} | {mb / w:.0f} | {mb / max(c, 1e-9):.0f} | {r_:.1f} |")
     print()
     if splits:
         print("Timing splits (CPU s, bench_parse_only STAGE; each stage includes the previous, "
