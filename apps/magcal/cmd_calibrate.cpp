@@ -176,6 +176,9 @@ void setup_calibrate(CLI::App& app) {
   sub->add_option("-j,--jobs", opt->jobs, "batch: logs calibrated in parallel")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();
+  sub->add_flag("!--no-reader-thread", opt->reader_thread,
+                "parse the log on this thread only (default: a second thread parses while this one fits; "
+                "the results are identical)");
   sub->add_option("--fit", opt->fit,
                   "model: auto (lowest expected heading error among affine, diagonal, bias), diagonal "
                   "(the paper), affine, bias, sphere, ellipsoid")
@@ -247,6 +250,7 @@ void run_calibrate_inputs(const CalibrateOptions& options) {
       [&](std::size_t i, std::ostream& out) {
         CalibrateOptions o = options;
         o.input = items[i].input;
+        o.reader_thread = options.reader_thread && options.jobs == 1;  // the jobs use the cores
         o.output = batch_output_path(options.output, items[i].stem, ".params.json");
         if (!options.report.empty()) o.report = batch_output_path(options.report, items[i].stem, ".report.json");
         run_calibrate(o, out);
@@ -268,7 +272,7 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   LogSummary summary;
   LogRecord first;
   {
-    LogSampleReader reader(o.input, o.log, model, o.model);
+    LogSampleReader reader(o.input, o.log, model, o.model, true, o.reader_thread);
     LogSample ls;
     while (reader.next(ls)) {
       if (reader.summary().records == 1) first = ls.record;
@@ -317,7 +321,7 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   }
   QualityAccumulator<double> qacc(cal);
   {
-    LogSampleReader reader(o.input, o.log, model, o.model, false);
+    LogSampleReader reader(o.input, o.log, model, o.model, false, o.reader_thread);
     LogSample ls;
     while (reader.next(ls)) qacc.add(ls.sample);
   }

@@ -80,6 +80,9 @@ void setup_heading(CLI::App& app) {
   sub->add_option("-j,--jobs", opt->jobs, "batch: logs processed in parallel")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();
+  sub->add_flag("!--no-reader-thread", opt->reader_thread,
+                "parse the log on this thread only (default: a second thread parses while this one computes; "
+                "the results are identical)");
   sub->add_option("--max-abs-pitch", opt->max_abs_pitch_deg,
                   "leave rows with |pitch| above this (deg) out of the statistics (kept in the trace, "
                   "in_stats = 0)")
@@ -106,6 +109,7 @@ void run_heading_inputs(const HeadingOptions& options) {
       [&](std::size_t i, std::ostream& out) {
         HeadingOptions o = options;
         o.input = items[i].input;
+        o.reader_thread = options.reader_thread && options.jobs == 1;  // the jobs use the cores
         o.output = batch_output_path(options.output, items[i].stem, ".heading.csv");
         if (!options.summary.empty()) o.summary = batch_output_path(options.summary, items[i].stem, ".summary.json");
         run_heading(o, out);
@@ -129,7 +133,7 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
     AtomicOutputFile trace(o.output);
     std::ostream& out = trace.stream();
     out << heading_trace_header() << "\n";
-    LogSampleReader reader(o.input, o.log, model, o.model);
+    LogSampleReader reader(o.input, o.log, model, o.model, true, o.reader_thread);
     LogSample ls;
     char line[320];
     while (reader.next(ls)) {

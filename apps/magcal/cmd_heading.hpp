@@ -31,6 +31,8 @@ struct HeadingOptions {
   /// directory: a batch (batch.hpp), -o and --summary are output directories.
   std::vector<std::string> inputs;
   int jobs{1};          ///< batch: logs processed in parallel
+  /// Parse the log on a second thread while this one fits (LogSampleReader); same results.
+  bool reader_thread{true};
   std::string params;   ///< params JSON (magcal calibrate)
   std::string output;   ///< trace CSV
   std::string summary;  ///< optional summary JSON

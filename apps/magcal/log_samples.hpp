@@ -11,6 +11,8 @@
 #include <magcal/reference_field.hpp>
 #include <magcal/sample.hpp>
 
+#include <cstddef>
+#include <memory>
 #include <string>
 
 namespace magcal::cli {
@@ -23,25 +25,45 @@ struct LogSample {
 };
 
 /// Streams a log as samples (see file comment).
+///
+/// With `reader_thread`, a second thread parses and validates the rows
+/// (LogReader) ahead of the caller, in batches of reader_batch_records, at most
+/// two batches ahead (memory stays constant); the caller pairs them with the model
+/// field. The samples, their order, and the first error (the same InputError,
+/// thrown by next() at the same row) are exactly those of the single-threaded
+/// reader; only the reader's stderr warnings may come earlier relative to the
+/// caller's own output.
 class LogSampleReader {
  public:
+  /// Rows handed over per batch when reading on a second thread.
+  static constexpr std::size_t reader_batch_records = 2048;
+
   /// Opens the log. @throws InputError as LogReader.
   /// @param model the loaded model (copied, cheap)
   /// @param model_opts for --allow-extrapolation (validity violations: CliError(exit_model),
   ///   or one warning per log on stderr when allowed)
   /// @param warnings false: the reader's warnings are not printed (a second pass)
+  /// @param reader_thread parse on a second thread (see the class comment)
   LogSampleReader(const std::string& path, const LogOptions& log_opts, const ReferenceField& model,
-                  const ModelOptions& model_opts, bool warnings = true);
+                  const ModelOptions& model_opts, bool warnings = true, bool reader_thread = false);
+  ~LogSampleReader();
+  LogSampleReader(const LogSampleReader&) = delete;
+  LogSampleReader& operator=(const LogSampleReader&) = delete;
   /// Reads the next row. @return false at the end.
   /// @throws InputError for a bad row, CliError(exit_model) for a date/height outside the model.
   bool next(LogSample& out);
-  /// The reader's counters.
-  const LogSummary& summary() const { return reader_.summary(); }
+  /// The reader's counters. `records` counts the rows next() returned; with a
+  /// reader thread the other counters may run up to two batches ahead until the end.
+  const LogSummary& summary() const;
   /// Model evaluations made so far (cache misses).
   std::size_t evaluations() const { return field_.evaluations(); }
 
  private:
+  struct Prefetch;
+  bool next_record(LogRecord& r);
+
   LogReader reader_;
+  std::unique_ptr<Prefetch> prefetch_;
   CachedReferenceField field_;
   ModelOptions model_opts_;
   ReferenceField model_;
