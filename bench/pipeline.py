@@ -8,7 +8,8 @@ For each log size (samples) it generates a log with `magcal simulate` (scenario
 dangling, 100 Hz, quaternion attitude columns, fixed position), then times on
 that same file:
   - parse floor: bench_parse_only (one LogReader pass: split, parse, validate);
-  - magcal calibrate --fit diagonal (the paper's model) and --fit auto;
+  - magcal calibrate --fit diagonal (the paper's model), the same with
+    --no-reader-thread (one thread), and --fit auto;
   - magcal heading with the params just written;
   - bench/python/calibrate_numpy.py (pandas + numpy, same diagonal method, ONE
     model field value for the whole log, taken from `magcal field` at the log's
@@ -124,6 +125,8 @@ def main():
         r = {}
         r["parse"] = best([parse_only, log], a.repeat)
         r["calibrate"] = best([magcal, "calibrate", log, "--fit", "diagonal", "-o", params], a.repeat)
+        r["calibrate_1t"] = best([magcal, "calibrate", log, "--fit", "diagonal", "-o", params + ".1t",
+                                  "--no-reader-thread"], a.repeat)
         r["calibrate_auto"] = best([magcal, "calibrate", log, "-o", params + ".auto"], a.repeat)
         r["heading"] = best([magcal, "heading", log, "--params", params, "-o", os.path.join(work, f"trace_{n}.csv")],
                             a.repeat)
@@ -145,6 +148,7 @@ def main():
         splits[n] = split
         names = {"parse": "parse only (bench_parse_only, the floor)",
                  "calibrate": "magcal calibrate --fit diagonal",
+                 "calibrate_1t": "magcal calibrate --fit diagonal --no-reader-thread",
                  "calibrate_auto": "magcal calibrate (--fit auto)",
                  "heading": "magcal heading",
                  "numpy": "pandas + numpy (calibrate_numpy.py, diagonal)"}
@@ -157,6 +161,10 @@ def main():
                       f"{r['calibrate'][0] / fl:.2f} ({r['calibrate'][1] / fc:.2f}), calibrate auto "
                       f"{r['calibrate_auto'][0] / fl:.2f} ({r['calibrate_auto'][1] / fc:.2f}), heading "
                       f"{r['heading'][0] / fl:.2f} ({r['heading'][1] / fc:.2f})")
+        ratios.append(f"{n} samples: calibrate --no-reader-thread wall / calibrate wall = "
+                      f"{r['calibrate_1t'][0] / r['calibrate'][0]:.2f}x (CPU {r['calibrate_1t'][1]:.2f} s vs "
+                      f"{r['calibrate'][1]:.2f} s); params identical: "
+                      f"{open(params, 'rb').read() == open(params + '.1t', 'rb').read()}")
         if "numpy" in r:
             ratios.append(f"{n} samples: pandas+numpy time / calibrate time, wall (CPU): "
                           f"{r['numpy'][0] / r['calibrate'][0]:.1f}x ({r['numpy'][1] / r['calibrate'][1]:.1f}x); "
