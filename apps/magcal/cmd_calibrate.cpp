@@ -1,6 +1,7 @@
 #include "cmd_calibrate.hpp"
 
 #include "atomic_output.hpp"
+#include "batch.hpp"
 #include "errors.hpp"
 #include "log_samples.hpp"
 #include "params_json.hpp"
@@ -166,8 +167,20 @@ void setup_calibrate(CLI::App& app) {
       "calibrate",
       "Fit a magnetometer calibration from a log with a reference attitude (Wahdan et al.),\n"
       "check coverage and quality, and write the params JSON (docs/params.schema.json).");
-  sub->add_option("log", opt->input, "log CSV (docs/log-format.md)")->required()->check(CLI::ExistingFile);
-  sub->add_option("-o,--output", opt->output, "params JSON to write")->required();
+  sub->add_option("log", opt->inputs,
+                  "log CSV (docs/log-format.md); several logs or a directory of .csv logs: a batch, see -o")
+      ->required()
+      ->check(CLI::ExistingPath);
+  sub->add_option("-o,--output", opt->output,
+                  "params JSON to write; with several logs or a directory: an output directory, one "
+                  "NAME.params.json per log NAME.csv")
+      ->required();
+  sub->add_option("-j,--jobs", opt->jobs, "batch: logs calibrated in parallel")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  sub->add_flag("!--no-reader-thread", opt->reader_thread,
+                "parse the log on this thread only (default: a second thread parses while this one fits; "
+                "the results are identical)");
   sub->add_option("--fit", opt->fit,
                   "model: auto (lowest expected heading error among affine, diagonal, bias), diagonal "
                   "(the paper), affine, bias, sphere, ellipsoid")
@@ -218,17 +231,50 @@ void setup_calibrate(CLI::App& app) {
   sub->add_option("--max-residual-rms", l.max_residual_rms_uT, "quality: largest fit residual RMS (uT)")
       ->check(CLI::Range(0.0, 1e9))->capture_default_str();
   sub->add_flag("--force", opt->force, "write the params file even when rejected (with \"passed\": false)");
-  sub->add_option("--report", opt->report, "also write a JSON report (written even when rejected)");
+  sub->add_option("--report", opt->report,
+                  "also write a JSON report (written even when rejected); batch: a directory, one "
+                  "NAME.report.json per log");
   sub->add_option("--plot", opt->plot,
                   "also write an SVG figure: attitude coverage, residuals, calibrated field vs model (written "
-                  "even when rejected)");
+                  "even when rejected); batch: a directory, one NAME.calibration.svg per log");
   sub->add_flag("-q,--quiet", opt->quiet, "no progress bar and no report on stdout (errors and warnings only)");
-  sub->callback([opt]() { run_calibrate(*opt); });
+  sub->callback([opt]() { run_calibrate_inputs(*opt); });
 }
 
-void run_calibrate(const CalibrateOptions& o) {
+void run_calibrate_inputs(const CalibrateOptions& options) {
+  if (!is_batch(options.inputs)) {
+    CalibrateOptions o = options;
+    o.input = options.inputs.at(0);
+    run_calibrate(o);
+    return;
+  }
+  const std::vector<BatchItem> items = expand_batch_inputs(options.inputs);
+  prepare_output_dir(options.output, "-o/--output");
+  if (!options.report.empty()) prepare_output_dir(options.report, "--report");
+  if (!options.plot.empty()) prepare_output_dir(options.plot, "--plot");
+  const BatchOutcome b = run_batch(
+      items.size(), options.jobs,
+      [&](std::size_t i, std::ostream& out) {
+        CalibrateOptions o = options;
+        o.input = items[i].input;
+        o.reader_thread = options.reader_thread && options.jobs == 1;  // the jobs use the cores
+        o.output = batch_output_path(options.output, items[i].stem, ".params.json");
+        if (!options.report.empty()) o.report = batch_output_path(options.report, items[i].stem, ".report.json");
+        if (!options.plot.empty()) o.plot = batch_output_path(options.plot, items[i].stem, ".calibration.svg");
+        o.progress = false;  // the logs may run concurrently: one bar each would garble the line
+        run_calibrate(o, out);
+      },
+      [&](std::size_t i) { return items[i].input; }, std::cout, std::cerr);
+  if (b.failed > 0)
+    throw CliError(b.worst_exit_code, "calibrate: " + std::to_string(b.failed) + " of " +
+                                          std::to_string(items.size()) + " logs failed (see above)");
+}
+
+void run_calibrate(const CalibrateOptions& o) { run_calibrate(o, std::cout); }
+
+void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   const ReferenceField model = load_model(o.model);
-  ReadProgress progress(o.quiet, "calibrate",
+  ReadProgress progress(o.quiet || !o.progress, "calibrate",
                         file_size_bytes(o.input) * (2 + (o.robust ? 1 : 0) + (o.plot.empty() ? 0 : 1)));
 
   // Pass 1: the streaming fit and the unit check.
@@ -237,7 +283,7 @@ void run_calibrate(const CalibrateOptions& o) {
   LogSummary summary;
   LogRecord first;
   {
-    LogSampleReader reader(o.input, o.log, model, o.model);
+    LogSampleReader reader(o.input, o.log, model, o.model, true, o.reader_thread);
     LogSample ls;
     while (reader.next(ls)) {
       if (reader.summary().records == 1) first = ls.record;
@@ -286,7 +332,7 @@ void run_calibrate(const CalibrateOptions& o) {
   }
   QualityAccumulator<double> qacc(cal);
   {
-    LogSampleReader reader(o.input, o.log, model, o.model, false);
+    LogSampleReader reader(o.input, o.log, model, o.model, false, o.reader_thread);
     LogSample ls;
     while (reader.next(ls)) qacc.add(ls.sample);
   }
@@ -379,8 +425,8 @@ void run_calibrate(const CalibrateOptions& o) {
   if (plot_file) plot_file->commit();
   progress.bar().finish();
 
-  if (!o.quiet) print_report(std::cout, o, doc, r, summary, checks, write);
-  std::cout.flush();
+  if (!o.quiet) print_report(report, o, doc, r, summary, checks, write);
+  report.flush();
   if (!passed) {
     std::string why;
     for (const QualityCheck& c : checks.checks)
