@@ -149,10 +149,41 @@ inline std::string fmt(double v, const char* f = "%.3g") {
 
 }  // namespace detail
 
-/// Streaming calibration: feed samples one at a time; every model's incremental
-/// QR is updated at once, plus coverage. O(1) memory, no allocation in add().
+/// A set of models (bit mask over FitKind) that a CalibrationAccumulator updates.
+using ModelSet = unsigned;
+
+/// The bit of model k in a ModelSet.
+constexpr ModelSet model_bit(FitKind k) { return ModelSet(1) << static_cast<unsigned>(k); }
+
+/// Every model (the default of CalibrationAccumulator).
+constexpr ModelSet all_models = model_bit(FitKind::bias) | model_bit(FitKind::diagonal) | model_bit(FitKind::affine) |
+                                model_bit(FitKind::sphere) | model_bit(FitKind::ellipsoid);
+
+/// The models CalibrationAccumulator::solve(opt) reads: the automatic choice
+/// reads affine, diagonal and bias; a given kind reads that model; the estimate of
+/// the raw noise for the errors-in-variables correction (errors_in_variables with
+/// mag_noise_uT < 0) also reads the uncorrected affine and diagonal fits. An
+/// accumulator restricted to this set gives the same solve(opt) as a full one.
+template <class Scalar> ModelSet models_needed(const FitOptions<Scalar>& opt) {
+  ModelSet m = opt.kind ? model_bit(*opt.kind)
+                        : model_bit(FitKind::affine) | model_bit(FitKind::diagonal) | model_bit(FitKind::bias);
+  if (opt.errors_in_variables && opt.mag_noise_uT < 0) m |= model_bit(FitKind::affine) | model_bit(FitKind::diagonal);
+  return m;
+}
+
+/// Streaming calibration: feed samples one at a time; the incremental QR of
+/// every model in models() is updated at once, plus coverage. O(1) memory, no
+/// allocation in add(). Restricting the models (models_needed(opt)) saves most
+/// of the per-sample cost when sphere and ellipsoid are not wanted.
 template <class Scalar> class CalibrationAccumulator {
  public:
+  /// An empty accumulator that updates the models in `models` (default: all).
+  /// solve_model() of a model not in the set returns Status::invalid_input.
+  explicit CalibrationAccumulator(ModelSet models = all_models) : models_(models & all_models) {}
+
+  /// The models this accumulator updates.
+  ModelSet models() const { return models_; }
+
   /// Adds one sample with weight w (default 1). Samples with non-finite values,
   /// a zero quaternion, or w ≤ 0 are ignored (counted in rejected()). Samples
   /// without a reference heading feed only sphere/ellipsoid and tilt coverage.
@@ -197,19 +228,24 @@ template <class Scalar> class CalibrationAccumulator {
     wsum_ += weight;
     const Vector3<Scalar> u = (s.mag_raw - o_) / s0_;
     // Reference-free models.
-    sphere_.add_row(Eigen::Matrix<Scalar, 4, 1>(2 * u.x(), 2 * u.y(), 2 * u.z(), Scalar(1)),
-                    Eigen::Matrix<Scalar, 1, 1>(u.squaredNorm()), weight);
-    Eigen::Matrix<Scalar, 9, 1> q;
-    q << u.x() * u.x(), u.y() * u.y(), u.z() * u.z(), 2 * u.x() * u.y(), 2 * u.x() * u.z(),
-        2 * u.y() * u.z(), 2 * u.x(), 2 * u.y(), 2 * u.z();
-    ellipsoid_.add_row(q, Eigen::Matrix<Scalar, 1, 1>(Scalar(1)), weight);
+    if (models_ & model_bit(FitKind::sphere))
+      sphere_.add_row(Eigen::Matrix<Scalar, 4, 1>(2 * u.x(), 2 * u.y(), 2 * u.z(), Scalar(1)),
+                      Eigen::Matrix<Scalar, 1, 1>(u.squaredNorm()), weight);
+    if (models_ & model_bit(FitKind::ellipsoid)) {
+      Eigen::Matrix<Scalar, 9, 1> q;
+      q << u.x() * u.x(), u.y() * u.y(), u.z() * u.z(), 2 * u.x() * u.y(), 2 * u.x() * u.z(),
+          2 * u.y() * u.z(), 2 * u.x(), 2 * u.y(), 2 * u.z();
+      ellipsoid_.add_row(q, Eigen::Matrix<Scalar, 1, 1>(Scalar(1)), weight);
+    }
     if (!s.has_reference_heading) return;
     ++n_ref_;
     const Vector3<Scalar> v = h / s0_;
-    affine_.add_row(Eigen::Matrix<Scalar, 4, 1>(u.x(), u.y(), u.z(), Scalar(-1)), v, weight);
-    for (int i = 0; i < 3; ++i)
-      diagonal_[i].add_row(Eigen::Matrix<Scalar, 2, 1>(u(i), Scalar(-1)), Eigen::Matrix<Scalar, 1, 1>(v(i)), weight);
-    bias_.add_row(Eigen::Matrix<Scalar, 1, 1>(Scalar(1)), u - v, weight);
+    if (models_ & model_bit(FitKind::affine))
+      affine_.add_row(Eigen::Matrix<Scalar, 4, 1>(u.x(), u.y(), u.z(), Scalar(-1)), v, weight);
+    if (models_ & model_bit(FitKind::diagonal))
+      for (int i = 0; i < 3; ++i)
+        diagonal_[i].add_row(Eigen::Matrix<Scalar, 2, 1>(u(i), Scalar(-1)), Eigen::Matrix<Scalar, 1, 1>(v(i)), weight);
+    if (models_ & model_bit(FitKind::bias)) bias_.add_row(Eigen::Matrix<Scalar, 1, 1>(Scalar(1)), u - v, weight);
   }
 
   /// Solves with options `opt` (opt.robust is ignored here; see fit_calibration).
@@ -256,6 +292,7 @@ template <class Scalar> class CalibrationAccumulator {
   detail::ModelFit<Scalar> from_affine_form(FitKind k, const Matrix3<Scalar>& M, const Vector3<Scalar>& c,
                                             const Eigen::Matrix<Scalar, 12, 12>& cov_phi) const;
 
+  ModelSet models_{all_models};
   IncrementalQR<Scalar, 4, 3> affine_;
   IncrementalQR<Scalar, 2, 1> diagonal_[3];
   IncrementalQR<Scalar, 1, 3> bias_;
@@ -331,6 +368,9 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_model(FitKind k, 
     return r;
   };
   auto cond_of = [](Scalar cnd) { return std::isfinite(cnd) ? cnd : std::numeric_limits<Scalar>::max(); };
+  if (!(models_ & model_bit(k)))
+    return fail(Status::invalid_input, "model not accumulated (CalibrationAccumulator built without it)", 0, 0,
+                Scalar(0));
   switch (k) {
     case FitKind::affine: {
       const auto s = affine_.solve(tol);
@@ -672,7 +712,7 @@ Scalar robust_mag_noise_uT(const std::vector<Sample<Scalar>>& samples, const Cal
 /// @return FitResult (never throws; status says why a fit is unusable)
 template <class Scalar>
 FitResult<Scalar> fit_calibration(const std::vector<Sample<Scalar>>& samples, const FitOptions<Scalar>& opt) {
-  CalibrationAccumulator<Scalar> acc;
+  CalibrationAccumulator<Scalar> acc(models_needed(opt));
   for (const auto& s : samples) acc.add(s);
   FitResult<Scalar> r = acc.solve(opt);
   if (!opt.robust || r.status == Status::invalid_input || r.status == Status::too_few_samples ||
@@ -705,7 +745,7 @@ FitResult<Scalar> fit_calibration(const std::vector<Sample<Scalar>>& samples, co
     w = wn;
     // Outliers inflate the streaming second-difference noise estimate; use a MAD one.
     if (estimate_noise) o2.mag_noise_uT = detail::robust_mag_noise_uT(samples, r.calibration);
-    CalibrationAccumulator<Scalar> a2;
+    CalibrationAccumulator<Scalar> a2(models_needed(o2));
     a2.set_normalization(acc.offset(), acc.scale());
     for (std::size_t i = 0; i < samples.size(); ++i) a2.add(samples[i], w[i]);
     FitResult<Scalar> r2 = a2.solve(o2);

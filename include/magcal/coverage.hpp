@@ -69,7 +69,10 @@ inline std::string fmt_deg(double v) {
 }  // namespace detail
 
 /// Streams attitudes into 1° heading and roll bins and a pitch range.
-/// O(1) memory (720 bytes), no allocation.
+/// O(1) memory (720 bytes), no allocation. The circular spans are cached and
+/// recomputed only after a bin became occupied (the online calibrator asks for
+/// them on every sample; a scan of 360 bins costs about 1 µs). Because of that
+/// cache, const accessors must not be called from several threads at once.
 template <class Scalar> class CoverageAccumulator {
  public:
   static constexpr std::size_t kBins = 360;
@@ -85,13 +88,23 @@ template <class Scalar> class CoverageAccumulator {
     pmax_ = std::max(pmax_, p);
     ++n_;
     if (std::abs(p) > Scalar(85)) return;
-    if (has_reference_heading) heading_[bin(rad_to_deg(e.heading_rad))] = 1;
-    roll_[bin(rad_to_deg(e.roll_rad))] = 1;
+    if (has_reference_heading) {
+      std::uint8_t& h = heading_[bin(rad_to_deg(e.heading_rad))];
+      if (!h) { h = 1; heading_dirty_ = true; }
+    }
+    std::uint8_t& r = roll_[bin(rad_to_deg(e.roll_rad))];
+    if (!r) { r = 1; roll_dirty_ = true; }
   }
 
   long samples() const { return n_; }
-  Scalar heading_span_deg() const { return detail::circular_span_deg<Scalar>(heading_); }
-  Scalar roll_span_deg() const { return detail::circular_span_deg<Scalar>(roll_); }
+  Scalar heading_span_deg() const {
+    if (heading_dirty_) { heading_span_ = detail::circular_span_deg<Scalar>(heading_); heading_dirty_ = false; }
+    return heading_span_;
+  }
+  Scalar roll_span_deg() const {
+    if (roll_dirty_) { roll_span_ = detail::circular_span_deg<Scalar>(roll_); roll_dirty_ = false; }
+    return roll_span_;
+  }
   Scalar pitch_span_deg() const { return n_ ? pmax_ - pmin_ : Scalar(0); }
 
   /// Checks the spans against the thresholds; the reason names every failing
@@ -133,6 +146,9 @@ template <class Scalar> class CoverageAccumulator {
   std::array<std::uint8_t, kBins> roll_{};
   Scalar pmin_{0}, pmax_{0};
   long n_{0};
+  // Span cache (see the class comment); an empty accumulator has span 0.
+  mutable Scalar heading_span_{0}, roll_span_{0};
+  mutable bool heading_dirty_{false}, roll_dirty_{false};
 };
 
 // ---- heading uncertainty from the parameter covariance -------------------------

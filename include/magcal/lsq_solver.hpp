@@ -256,7 +256,10 @@ template <class Scalar, int P, int K> class IncrementalQR {
       const Scalar rj = r(j);
       if (rj == Scalar(0)) continue;
       const Scalar rjj = R_(j, j);
-      const Scalar h = std::hypot(rjj, rj);
+      // sqrt(a² + b²) is several times cheaper than std::hypot and differs only
+      // by rounding; hypot is kept for the rare over/underflow of the squares.
+      Scalar h = std::sqrt(rjj * rjj + rj * rj);
+      if (!(h > std::numeric_limits<Scalar>::min()) || !std::isfinite(h)) h = std::hypot(rjj, rj);
       const Scalar c = rjj / h, s = rj / h;
       R_(j, j) = h;
       for (int k = j + 1; k < P; ++k) {

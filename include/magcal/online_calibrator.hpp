@@ -316,7 +316,7 @@ template <class Scalar> class OnlineCalibrator {
   }
 
   void restart_collection() {
-    acc_ = CalibrationAccumulator<Scalar>();
+    acc_ = CalibrationAccumulator<Scalar>(models_needed(cfg_.fit));
     std::fill(bins_.begin(), bins_.end(), std::uint16_t(0));
     store_.clear();
     stored_seen_ = 0;
@@ -515,7 +515,7 @@ template <class Scalar> class OnlineCalibrator {
 
   OnlineConfig<Scalar> cfg_;
   EnvironmentMonitor<Scalar> monitor_;
-  CalibrationAccumulator<Scalar> acc_{};
+  CalibrationAccumulator<Scalar> acc_{models_needed(cfg_.fit)};
   std::vector<std::uint16_t> bins_;
   int nh_{24}, np_{12};
   std::vector<Sample<Scalar>> store_;
