@@ -21,8 +21,19 @@
 // Coverage thresholds are reported but not enforced (enforce_coverage = false),
 // so that every method is measured at every coverage.
 //
+// Second table (issue #5, "disturbed calibration data"): the same calibration
+// walk of the same sensor with and without transient disturbances: 10 % of the
+// samples (whole 1 s slots of the walk, drawn per seed without replacement) carry
+// an extra 20 µT field, world-fixed, in a random direction per burst (walking past
+// a car). Per seed the calibration-only mean error on the validation walk of
+// (a) the plain fit on the clean walk, (b) the robust fit (FitOptions::robust,
+// Huber IRLS + 5σ cut-off) on the disturbed walk, (c) the plain fit on the
+// disturbed walk; the table shows their means over seeds and the mean and worst
+// per-seed |(b) − (a)| and |(c) − (a)|.
+//
 // Usage: bench_accuracy [--seeds N] [--quick] [--markdown] [--threads N] [--auto-gate G]
-//   --quick: 3 seeds and 4 rows (a smoke run); results do not depend on --threads.
+//   --quick: 3 seeds, 4 rows and 1 disturbance row (a smoke run); results do not
+//   depend on --threads.
 //   --auto-gate G: also print "auto-gate", a PROTOTYPE of the automatic choice with
 //   the model-error significance gate G instead of calibration_fit.hpp's 3.
 #include "magcal/calibration_fit.hpp"
@@ -170,6 +181,89 @@ SeedResult run_one(const Row& row, std::uint64_t seed, const Eigen::Vector3d& fi
       e.per_sample_deg.push_back(static_cast<float>(std::abs(rad_to_deg(heading_error(noisy, s.q_ref, D)))));
     }
   }
+  return r;
+}
+
+/// Calibration-only mean |heading error| (deg) of `cal` on the validation walk.
+double calib_only_mean_deg(const Calibration<double>& cal, const SimLog& vlog, double D) {
+  double sum = 0;
+  for (const SimSample& s : vlog.samples)
+    sum += std::abs(rad_to_deg(heading_error(cal.apply(vlog.sensor.distort(s.field_body_uT)), s.q_true, D)));
+  return sum / double(vlog.samples.size());
+}
+
+/// Transient disturbances on 10 % of the walk: whole 1 s slots drawn without
+/// replacement, each a world-fixed `magnitude_uT` field in a random direction.
+std::vector<Disturbance> transient_bursts(double duration_s, double fraction, double magnitude_uT, SimRng& rng) {
+  const int slots = static_cast<int>(std::floor(duration_s));
+  std::vector<int> idx(static_cast<std::size_t>(slots));
+  for (int i = 0; i < slots; ++i) idx[static_cast<std::size_t>(i)] = i;
+  const int n = static_cast<int>(std::lround(fraction * slots));
+  std::vector<Disturbance> out;
+  for (int k = 0; k < n; ++k) {  // partial Fisher-Yates
+    const int j = k + static_cast<int>(rng.uniform() * double(slots - k));
+    std::swap(idx[static_cast<std::size_t>(k)], idx[static_cast<std::size_t>(std::min(j, slots - 1))]);
+    Eigen::Vector3d dir;
+    do {
+      dir = Eigen::Vector3d(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1));
+    } while (!(dir.norm() > 0.1 && dir.norm() <= 1.0));
+    Disturbance d;
+    d.t_start_s = double(idx[static_cast<std::size_t>(k)]);
+    d.duration_s = 1.0;
+    d.field_uT = magnitude_uT * dir.normalized();
+    out.push_back(d);
+  }
+  return out;
+}
+
+struct DisturbedResult {
+  double clean_deg{0}, robust_deg{0}, plain_deg{0};  ///< calibration-only mean |error|
+  long disturbed_samples{0}, samples{0};
+  long downweighted{0};  ///< samples the robust fit down-weighted or rejected
+  bool ok_clean{true}, ok_robust{true}, ok_plain{true};
+};
+
+DisturbedResult run_disturbed(const Row& row, std::uint64_t seed, const Eigen::Vector3d& field_ned_uT) {
+  SimRng hrng = SimRng::stream(seed, 100);
+  SimConfig cal;
+  cal.trajectory = default_trajectory(row.scenario);
+  if (row.scenario != Scenario::tumble) {
+    cal.trajectory.heading_turn_deg = row.turn_deg;
+    cal.trajectory.swing_deg = row.swing_deg;
+  }
+  cal.trajectory.initial_heading_deg = hrng.uniform(0, 360);
+  const SimLog clean = simulate(cal, field_ned_uT, seed);
+  SimRng drng = SimRng::stream(seed, 200);
+  SimConfig dcfg = cal;
+  dcfg.sensor = clean.sensor;
+  dcfg.disturbances = transient_bursts(cal.trajectory.duration_s, 0.10, 20.0, drng);
+  const SimLog disturbed = simulate(dcfg, field_ned_uT, seed);  // same seed: same noise, same reference errors
+
+  SimConfig val;
+  val.trajectory = default_trajectory(Scenario::validation);
+  val.trajectory.initial_heading_deg = hrng.uniform(0, 360);
+  val.sensor = clean.sensor;
+  const SimLog vlog = simulate(val, field_ned_uT, seed ^ 0x5A5A5A5A5A5A5A5AULL);
+  const double D = declination_of(field_ned_uT);
+
+  FitOptions<double> opt;
+  opt.enforce_coverage = false;
+  FitOptions<double> robust = opt;
+  robust.robust = true;
+  const std::vector<Sample<double>> cs = to_samples<double>(clean), ds = to_samples<double>(disturbed);
+  const FitResult<double> fc = fit_calibration(cs, opt);
+  const FitResult<double> fr = fit_calibration(ds, robust);
+  const FitResult<double> fp = fit_calibration(ds, opt);
+  DisturbedResult r;
+  r.clean_deg = calib_only_mean_deg(fc.calibration, vlog, D);
+  r.robust_deg = calib_only_mean_deg(fr.calibration, vlog, D);
+  r.plain_deg = calib_only_mean_deg(fp.calibration, vlog, D);
+  r.ok_clean = fc.ok();
+  r.ok_robust = fr.ok();
+  r.ok_plain = fp.ok();
+  r.downweighted = fr.robust.downweighted;
+  r.samples = static_cast<long>(disturbed.samples.size());
+  for (const SimSample& s : disturbed.samples) r.disturbed_samples += s.disturbance_body_uT.squaredNorm() > 0 ? 1 : 0;
   return r;
 }
 
@@ -338,6 +432,67 @@ int main(int argc, char** argv) {
     std::printf("\nAuto choice per row (of %d seeds):\n\n```\n", seeds);
     for (const std::string& h : histograms) std::printf("%s\n", h.c_str());
     std::printf("```\n");
+  }
+
+  // ---- disturbed calibration data (issue #5) ----
+  std::vector<Row> drows;
+  drows.push_back({Scenario::dangling, 70, 20});
+  if (!quick) {
+    drows.push_back({Scenario::handheld, 90, 20});
+    drows.push_back({Scenario::pocket, 70, 40});
+    drows.push_back({Scenario::tumble, 0, 0});
+  }
+  std::printf("\n%sdisturbed calibration walk: 10%% of the samples (1 s bursts) with an extra 20 uT world-fixed field; "
+              "calibration-only mean |heading error| (deg) on the validation walk, auto model choice, %d seeds/row\n",
+              lead, seeds);
+  std::printf("%sclean = plain fit on the clean walk; robust / plain = fit on the disturbed walk with / without "
+              "FitOptions::robust; diff = per-seed |fit - clean|\n",
+              lead);
+  if (markdown) {
+    std::printf("\n| scenario | turn° | swing° | clean | robust | plain | robust diff mean | robust diff worst | plain diff mean | plain diff worst | disturbed samples | down-weighted | fail |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  } else {
+    std::printf("%-9s %5s %5s | %6s %6s %6s | %9s %9s | %9s %9s | %6s %6s | %4s\n", "scenario", "turn", "swing", "clean",
+                "robust", "plain", "r.diff", "r.worst", "p.diff", "p.worst", "dist%", "down%", "fail");
+  }
+  for (const Row& row : drows) {
+    std::vector<DisturbedResult> res(static_cast<std::size_t>(seeds));
+    std::atomic<int> next{0};
+    auto worker = [&]() {
+      for (int k = next++; k < seeds; k = next++)
+        res[static_cast<std::size_t>(k)] = run_disturbed(row, 1000u + static_cast<std::uint64_t>(k), field_ned_uT);
+    };
+    std::vector<std::thread> pool;
+    for (unsigned t = 1; t < threads; ++t) pool.emplace_back(worker);
+    worker();
+    for (std::thread& t : pool) t.join();
+    double c = 0, rb = 0, pl = 0, rd = 0, rw = 0, pd = 0, pw = 0, dist = 0, down = 0;
+    int fails = 0;
+    for (const DisturbedResult& r : res) {
+      c += r.clean_deg / seeds;
+      rb += r.robust_deg / seeds;
+      pl += r.plain_deg / seeds;
+      const double a = std::abs(r.robust_deg - r.clean_deg), b = std::abs(r.plain_deg - r.clean_deg);
+      rd += a / seeds;
+      pd += b / seeds;
+      rw = std::max(rw, a);
+      pw = std::max(pw, b);
+      dist += 100.0 * double(r.disturbed_samples) / double(r.samples) / seeds;
+      down += 100.0 * double(r.downweighted) / double(r.samples) / seeds;
+      fails += (r.ok_clean ? 0 : 1) + (r.ok_robust ? 0 : 1) + (r.ok_plain ? 0 : 1);
+    }
+    char a[32] = "all", b[32] = "all";
+    if (row.scenario != Scenario::tumble) {
+      std::snprintf(a, sizeof a, "%.0f", row.turn_deg);
+      std::snprintf(b, sizeof b, "%.0f", row.swing_deg);
+    }
+    if (markdown)
+      std::printf("| %s | %s | %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.1f%% | %.1f%% | %d |\n",
+                  to_string(row.scenario), a, b, c, rb, pl, rd, rw, pd, pw, dist, down, fails);
+    else
+      std::printf("%s | %6.2f %6.2f %6.2f | %9.2f %9.2f | %9.2f %9.2f | %5.1f%% %5.1f%% | %4d\n", fmt_row_label(row).c_str(), c,
+                  rb, pl, rd, rw, pd, pw, dist, down, fails);
+    std::fflush(stdout);
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::fprintf(stderr, "bench_accuracy: %.1f s with %u thread(s)\n", secs, threads);

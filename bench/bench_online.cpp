@@ -110,6 +110,20 @@ template <class S> void BM_accumulator_add(benchmark::State& state) {
 }
 BENCHMARK_TEMPLATE(BM_accumulator_add, double);
 
+// The accumulator restricted to what the automatic choice reads (affine, diagonal,
+// bias: models_needed(FitOptions{})), as the online calibrator uses it by default.
+template <class S> void BM_accumulator_add_auto(benchmark::State& state) {
+  const std::vector<Sample<S>>& v = samples<S>();
+  CalibrationAccumulator<S> acc(models_needed(FitOptions<S>()));
+  std::size_t i = 0;
+  for (auto _ : state) {
+    acc.add(v[i]);
+    benchmark::ClobberMemory();
+    if (++i == v.size()) i = 0;
+  }
+}
+BENCHMARK_TEMPLATE(BM_accumulator_add_auto, double);
+
 // One IncrementalQR row update with the model's shape (P unknowns, K right-hand sides).
 template <int P, int K> void BM_qr_row(benchmark::State& state) {
   IncrementalQR<double, P, K> qr;

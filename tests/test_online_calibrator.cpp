@@ -331,3 +331,84 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: BROAD trial 30 (magnet) is flagged, calibr
   CHECK(untrusted > n / 50);
   CHECK(untrusted < n);
 }
+
+// Trial 02 online (issue #4): under the default limits every candidate is
+// rejected by heading_p95 (5.9–7.1° > 5°), and so is the offline fit of the whole
+// trial: the per-sample heading error against the lab's optical reference is
+// ≈3° RMS even with a good calibration (PROVENANCE.md: 3.1° RMS before and after
+// a per-axis fit), while the default heading limits assume a 1° reference.
+// Stating that accuracy (QualityLimits::reference_heading_sigma_deg = 3) widens
+// the two heading limits by the excess reference error; the first candidate
+// (t = 102 s) is then accepted. Its heading on trial 05 is close to the offline
+// fit's, not equal: measured mean |error| on trial 05 (|pitch| < 60°) online
+// 2.69° (affine, refined until 148 s, 5605 selected samples), offline fit of all
+// of trial 02 2.36°, device calibration 2.39°. The gap is the online sample
+// selection (at most 20 samples per 15° attitude bin weights rarely visited
+// attitudes like common ones; with the cap lifted it is 2.46°), and it is
+// causal (offline fit of the first 148 s: 2.40°). Hence the 0.4° tolerance.
+TEST_CASE("OnlineCalibrator: BROAD trial 02 is accepted with the stated 3 deg reference heading accuracy",
+          "[online][real]") {
+  MAGCAL_REQUIRE_SHARED();
+  const auto dir = test::shared_dir() / "data" / "real" / "broad";
+  const double deg = 3.14159265358979323846 / 180;
+  const double D = 4.36 * deg, I = 67.96 * deg, F = 49.82;
+  const Vector3<double> field(F * std::cos(I) * std::cos(D), F * std::cos(I) * std::sin(D), F * std::sin(I));
+  const std::vector<Sample<double>> t02 =
+      read_broad<double>((dir / "broad_02_undisturbed_slow_rotation_B.csv").string(), field);
+  const std::vector<Sample<double>> t05 =
+      read_broad<double>((dir / "broad_05_undisturbed_slow_rotation_with_breaks_B.csv").string(), field);
+  REQUIRE(t02.size() > 40000);
+  REQUIRE(t05.size() > 40000);
+  // Mean |heading error| (deg) on trial 05 over |pitch| < 60° (as test_real_broad.cpp).
+  const auto heading_mean = [&](const Calibration<double>& cal) {
+    double sum = 0;
+    long n = 0;
+    for (const Sample<double>& s : t05) {
+      if (std::abs(rad_to_deg(euler_from_quaternion(s.q_nb).pitch_rad)) >= 60.0) continue;
+      sum += std::abs(rad_to_deg(heading_error(cal.apply(s.mag_raw), s.q_nb, declination_of(field))));
+      ++n;
+    }
+    return sum / double(n);
+  };
+
+  SECTION("default limits (1 deg reference): every candidate fails heading_p95") {
+    OnlineCalibrator<double> oc;
+    long rejected = 0, p95 = 0;
+    for (const Sample<double>& s : t02)
+      for (const OnlineEvent<double>& e : oc.update(s)) {
+        INFO(e.reason());
+        CHECK(e.kind == OnlineEventKind::rejected);
+        ++rejected;
+        p95 += std::string(e.reason()).find("calibrated heading p95 error") != std::string::npos ? 1 : 0;
+      }
+    CHECK_FALSE(oc.has_calibration());
+    CHECK(rejected >= 10);
+    CHECK(p95 == rejected);
+  }
+  SECTION("reference heading sigma 3 deg: accepted, trial 05 heading as the offline fit's") {
+    OnlineConfig<double> cfg;
+    cfg.limits.reference_heading_sigma_deg = 3;
+    OnlineCalibrator<double> oc(cfg);
+    int calibrated = 0;
+    double t_cal = -1;
+    std::string why;
+    for (const Sample<double>& s : t02)
+      for (const OnlineEvent<double>& e : oc.update(s))
+        if (e.kind == OnlineEventKind::calibrated) {
+          ++calibrated;
+          t_cal = double(e.time_s);
+          why = e.reason();
+        }
+    INFO("calibrated at t=" << t_cal << " s: " << why);
+    REQUIRE(oc.has_calibration());
+    CHECK(calibrated == 1);
+    CHECK(why.find("calibration accepted") != std::string::npos);
+    const FitResult<double> offline = fit_calibration(t02, FitOptions<double>());
+    REQUIRE(offline.ok());
+    const double online_deg = heading_mean(oc.calibration()), offline_deg = heading_mean(offline.calibration);
+    INFO("trial 05 mean |heading error|: online " << online_deg << " deg (" << to_string(oc.calibration().fit)
+                                                  << "), offline " << offline_deg << " deg ("
+                                                  << to_string(offline.kind) << ")");
+    CHECK(std::abs(online_deg - offline_deg) <= 0.4);
+  }
+}

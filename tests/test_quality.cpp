@@ -379,3 +379,49 @@ TEST_CASE("external checks append and print like the built-in ones", "[quality]"
   CHECK(r.checks[2].value == 0.0);
   CHECK_FALSE(r.checks[2].passed);
 }
+
+TEMPLATE_TEST_CASE("a stated reference heading sigma widens the heading limits in quadrature", "[quality]", float,
+                   double) {
+  using S = TestType;
+  QualityLimits<S> l;
+  CHECK(effective_heading_mean_limit_deg(l) == Approx(3.0));
+  CHECK(effective_heading_p95_limit_deg(l) == Approx(5.0));
+  l.reference_heading_sigma_deg = S(0.5);  // a better reference does not tighten them
+  CHECK(effective_heading_mean_limit_deg(l) == Approx(3.0));
+  CHECK(effective_heading_p95_limit_deg(l) == Approx(5.0));
+  l.reference_heading_sigma_deg = S(NAN);
+  CHECK(effective_heading_p95_limit_deg(l) == Approx(5.0));
+  l.reference_heading_sigma_deg = S(3);  // excess variance 9 − 1 = 8 deg²
+  CHECK(effective_heading_mean_limit_deg(l) == Approx(std::sqrt(9.0 + 2.0 / 3.14159265358979 * 8.0)).epsilon(1e-6));
+  CHECK(effective_heading_p95_limit_deg(l) == Approx(std::sqrt(25.0 + 1.96 * 1.96 * 8.0)).epsilon(1e-6));
+
+  // Samples whose magnetometer heading is 3.5° off the reference everywhere:
+  // over the nominal mean limit of 3°, under the widened 3.75°.
+  const Vector3<S> F = calgary<S>();
+  std::vector<Sample<S>> v;
+  for (int k = 0; k < 100; ++k) {
+    const double psi = 3.6 * k;
+    Sample<S> s;
+    s.q_nb = quaternion_from_euler(EulerAngles<S>{deg_to_rad(S(psi)), S(0), S(0)});
+    const Quaternion<S> q_true = quaternion_from_euler(EulerAngles<S>{deg_to_rad(S(psi + 3.5)), S(0), S(0)});
+    s.mag_raw = q_true.conjugate() * F;
+    s.field_ned = F;
+    s.has_reference_heading = true;
+    v.push_back(s);
+  }
+  QualityAccumulator<S> acc(Calibration<S>::identity());
+  for (const Sample<S>& s : v) acc.add(s);
+  const QualityReport nominal = evaluate_quality(acc, FitSummary<S>{}, QualityLimits<S>{});
+  REQUIRE(nominal.find("heading_mean_abs") != nullptr);
+  CHECK_FALSE(nominal.find("heading_mean_abs")->passed);
+  CHECK(nominal.find("heading_mean_abs")->limit == Approx(3.0));
+  CHECK(nominal.find("heading_mean_abs")->message.find("widened") == std::string::npos);
+  const QualityReport widened = evaluate_quality(acc, FitSummary<S>{}, l);
+  INFO(widened.find("heading_mean_abs")->message);
+  CHECK(widened.find("heading_mean_abs")->passed);
+  CHECK(widened.find("heading_mean_abs")->limit == Approx(effective_heading_mean_limit_deg(l)));
+  CHECK(widened.find("heading_mean_abs")->message ==
+        "calibrated heading mean error 3.5° \xE2\x89\xA4 3.75406° (limits 3° and 5° widened for a reference heading "
+        "sigma of 3°)");
+  CHECK(widened.passed());
+}

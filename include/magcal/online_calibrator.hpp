@@ -44,6 +44,16 @@
 /// σ (an initial calibration) and the candidate's mean |heading error| on the
 /// stored samples is lower.
 ///
+/// **Reference accuracy**: the candidate's heading checks (quality.hpp) compare
+/// the calibrated heading with the reference heading, with limits meant for a 1°
+/// reference. A worse reference must be stated in
+/// OnlineConfig::limits.reference_heading_sigma_deg, which widens those two limits
+/// by the excess reference error; otherwise no candidate can pass. Example: on the
+/// real BROAD trial 02 (optical reference ≈3° RMS against the magnetometer) every
+/// candidate fails heading_p95 (5.9–7.1° > 5°) under the defaults, and so does the
+/// offline fit of the whole trial; with reference_heading_sigma_deg = 3 the first
+/// candidate is accepted (tests/test_online_calibrator.cpp).
+///
 /// **Events** (OnlineEvent, at most max_events per update, fixed storage, reason as
 /// a fixed char buffer so that emitting one does not allocate): calibrated (first),
 /// refined (better while monitoring), recalibrated (after a recalibration request),

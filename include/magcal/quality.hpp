@@ -29,6 +29,14 @@
 ///   0.5° tilt noise and 1° reference noise is ≈1.55° mean (≈3.8° p95 for a
 ///   normal error with that mean), so a good calibration passes with margin while
 ///   a heading-biased one (a reference bias passes almost 1:1 into the fit) fails.
+///   These two limits are for a reference heading of 1° (1σ); a worse reference is
+///   stated in QualityLimits::reference_heading_sigma_deg and widens them by its
+///   excess error in quadrature (effective_heading_mean_limit_deg /
+///   effective_heading_p95_limit_deg). The calibration's own heading quality is
+///   still gated by the predicted heading uncertainty (below), which the reference
+///   noise enters only through the fit residuals. Example: the BROAD lab reference
+///   (optical heading aligned once to the magnetometer, ≈3° RMS against a good
+///   calibration) fails p95 ≤ 5° with every fit, offline ones included.
 /// - |mean intensity difference| ≤ 5 µT (≈10 % of a 50 µT field, ¼ of PX4's
 ///   EKF2 ±0.2 G strength gate) and |mean inclination difference| ≤ 5° (¼ of PX4's
 ///   ±20° gate; 5° of dip is ≈4.8 µT of displacement in a 55 µT field, matching
@@ -198,8 +206,44 @@ template <class Scalar> struct QualityLimits {
   Scalar max_vertical_diff_uT{Scalar(10)};   ///< RMS down difference (µT) (--max-vertical-diff)
   Scalar max_residual_rms_uT{Scalar(3)};     ///< fit residual RMS (µT) (--max-residual-rms)
   Scalar max_heading_sigma_deg{Scalar(2)};   ///< predicted heading uncertainty (°) (--max-heading-sigma)
+  /// Stated 1σ accuracy of the reference heading (°). The two heading limits above
+  /// are meant for a reference of nominal_reference_heading_sigma_deg (1°); a larger
+  /// value widens them (effective_heading_mean_limit_deg, effective_heading_p95_limit_deg);
+  /// a smaller one leaves them as they are. NaN or ≤ 0 counts as the nominal 1°.
+  Scalar reference_heading_sigma_deg{Scalar(1)};
+  /// The reference heading σ (°) the default heading limits were derived for.
+  static constexpr double nominal_reference_heading_sigma_deg = 1.0;
   std::size_t min_samples{1};                ///< fewest valid samples for the data checks
 };
+
+namespace detail {
+/// Extra heading error variance (deg²) of a reference worse than the nominal 1°.
+template <class Scalar> double excess_reference_variance_deg2(const QualityLimits<Scalar>& l) {
+  const double s = static_cast<double>(l.reference_heading_sigma_deg);
+  const double s0 = QualityLimits<Scalar>::nominal_reference_heading_sigma_deg;
+  return (std::isfinite(s) && s > s0) ? s * s - s0 * s0 : 0.0;
+}
+}  // namespace detail
+
+/// Mean |heading error| limit (°) actually applied: for normal errors the mean
+/// |error| is √(2/π)·σ, so the excess reference variance Δ = σ_ref² − 1°² adds
+/// (2/π)·Δ to the squared limit: sqrt(max_heading_mean_deg² + (2/π)·Δ).
+/// Equals max_heading_mean_deg when reference_heading_sigma_deg ≤ 1°.
+template <class Scalar> double effective_heading_mean_limit_deg(const QualityLimits<Scalar>& l) {
+  const double L = static_cast<double>(l.max_heading_mean_deg);
+  const double d = detail::excess_reference_variance_deg2(l);
+  return d > 0 ? std::sqrt(L * L + (2.0 / 3.14159265358979323846) * d) : L;
+}
+
+/// p95 |heading error| limit (°) actually applied: the 95th percentile of |error|
+/// is 1.96·σ for normal errors, so sqrt(max_heading_p95_deg² + 1.96²·Δ) with Δ as
+/// in effective_heading_mean_limit_deg. Equals max_heading_p95_deg when
+/// reference_heading_sigma_deg ≤ 1°.
+template <class Scalar> double effective_heading_p95_limit_deg(const QualityLimits<Scalar>& l) {
+  const double L = static_cast<double>(l.max_heading_p95_deg);
+  const double d = detail::excess_reference_variance_deg2(l);
+  return d > 0 ? std::sqrt(L * L + 1.96 * 1.96 * d) : L;
+}
 
 /// Figures the fit itself reports (the solver computes them; they are passed in).
 template <class Scalar> struct FitSummary {
@@ -490,15 +534,24 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
   const char* no_samples = "not evaluated: no valid calibration samples";
   const char* no_heading = "not evaluated: no sample has a reference heading; the heading checks need one";
   if (have && have_heading) {
-    r.checks.push_back(make_check("heading_mean_abs", st.heading_mean_abs_deg, L(limits.max_heading_mean_deg),
+    const double mean_limit = effective_heading_mean_limit_deg(limits);
+    const double p95_limit = effective_heading_p95_limit_deg(limits);
+    r.checks.push_back(make_check("heading_mean_abs", st.heading_mean_abs_deg, mean_limit,
                                   CheckBound::maximum, "deg", "°", QualityReason::heading_mean_too_large,
                                   "calibrated heading mean error", "%.1f",
                                   "check the reference heading for a bias, recalibrate away from steel "
                                   "structures or raise --max-heading-mean"));
-    r.checks.push_back(make_check("heading_p95", st.heading_p95_deg, L(limits.max_heading_p95_deg),
+    r.checks.push_back(make_check("heading_p95", st.heading_p95_deg, p95_limit,
                                   CheckBound::maximum, "deg", "°", QualityReason::heading_p95_too_large,
                                   "calibrated heading p95 error", "%.1f",
                                   "recalibrate away from steel structures or raise --max-heading-p95"));
+    if (detail::excess_reference_variance_deg2(limits) > 0) {
+      const std::string note = detail::format(" (limits %g° and %g° widened for a reference heading sigma of %g°)",
+                                              L(limits.max_heading_mean_deg), L(limits.max_heading_p95_deg),
+                                              L(limits.reference_heading_sigma_deg));
+      r.checks[r.checks.size() - 2].message += note;
+      r.checks[r.checks.size() - 1].message += note;
+    }
   } else {
     const QualityReason why = have ? QualityReason::no_reference_heading : QualityReason::too_few_samples;
     const char* msg = have ? no_heading : no_samples;
