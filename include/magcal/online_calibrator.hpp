@@ -44,6 +44,16 @@
 /// σ (an initial calibration) and the candidate's mean |heading error| on the
 /// stored samples is lower.
 ///
+/// **Reference accuracy**: the candidate's heading checks (quality.hpp) compare
+/// the calibrated heading with the reference heading, with limits meant for a 1°
+/// reference. A worse reference must be stated in
+/// OnlineConfig::limits.reference_heading_sigma_deg, which widens those two limits
+/// by the excess reference error; otherwise no candidate can pass. Example: on the
+/// real BROAD trial 02 (optical reference ≈3° RMS against the magnetometer) every
+/// candidate fails heading_p95 (5.9–7.1° > 5°) under the defaults, and so does the
+/// offline fit of the whole trial; with reference_heading_sigma_deg = 3 the first
+/// candidate is accepted (tests/test_online_calibrator.cpp).
+///
 /// **Events** (OnlineEvent, at most max_events per update, fixed storage, reason as
 /// a fixed char buffer so that emitting one does not allocate): calibrated (first),
 /// refined (better while monitoring), recalibrated (after a recalibration request),
@@ -319,7 +329,7 @@ template <class Scalar> class OnlineCalibrator {
   }
 
   void restart_collection() {
-    acc_ = CalibrationAccumulator<Scalar>();
+    acc_ = CalibrationAccumulator<Scalar>(models_needed(cfg_.fit));
     std::fill(bins_.begin(), bins_.end(), std::uint16_t(0));
     store_.clear();
     stored_seen_ = 0;
@@ -518,7 +528,7 @@ template <class Scalar> class OnlineCalibrator {
 
   OnlineConfig<Scalar> cfg_;
   EnvironmentMonitor<Scalar> monitor_;
-  CalibrationAccumulator<Scalar> acc_{};
+  CalibrationAccumulator<Scalar> acc_{models_needed(cfg_.fit)};
   std::vector<std::uint16_t> bins_;
   int nh_{24}, np_{12};
   std::vector<Sample<Scalar>> store_;
