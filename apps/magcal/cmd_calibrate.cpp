@@ -277,8 +277,20 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   ReadProgress progress(o.quiet || !o.progress, "calibrate",
                         file_size_bytes(o.input) * (2 + (o.robust ? 1 : 0) + (o.plot.empty() ? 0 : 1)));
 
-  // Pass 1: the streaming fit and the unit check.
-  CalibrationAccumulator<double> acc;
+  // The fit options, first: they decide which models pass 1 accumulates.
+  FitOptions<double> fo;
+  if (o.fit != "auto") {
+    FitKind k{};
+    if (!parse_fit_kind(o.fit.c_str(), k)) throw CliError(exit_usage, "--fit: unknown model '" + o.fit + "'");
+    fo.kind = k;
+  }
+  fo.coverage = o.coverage;
+  fo.coverage_by_uncertainty = o.coverage_by_uncertainty;
+  fo.max_predicted_heading_sigma_deg = o.limits.max_heading_sigma_deg;
+  fo.robust = o.robust;
+
+  // Pass 1: the streaming fit and the unit check (only the models `fo` can choose).
+  CalibrationAccumulator<double> acc(models_needed(fo));
   LogMedian mag_norm;
   LogSummary summary;
   LogRecord first;
@@ -296,16 +308,6 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   if (!hint.empty()) throw InputError(o.input, 0, 0, hint);
 
   // Solve.
-  FitOptions<double> fo;
-  if (o.fit != "auto") {
-    FitKind k{};
-    if (!parse_fit_kind(o.fit.c_str(), k)) throw CliError(exit_usage, "--fit: unknown model '" + o.fit + "'");
-    fo.kind = k;
-  }
-  fo.coverage = o.coverage;
-  fo.coverage_by_uncertainty = o.coverage_by_uncertainty;
-  fo.max_predicted_heading_sigma_deg = o.limits.max_heading_sigma_deg;
-  fo.robust = o.robust;
   FitResult<double> r;
   if (o.robust) {
     const std::vector<Sample<double>> set = read_robust_set(o, model, summary.records);

@@ -103,24 +103,19 @@ template <class Scalar> class CoverageAccumulator {
     if (!r) { r = 1; roll_dirty_ = true; }
   }
 
-<<<<<<< HEAD
   long samples() const { return n_; }  ///< attitudes added (finite ones)
-  /// Span of the occupied heading bins on the circle (deg): 360° minus the largest empty gap.
-  Scalar heading_span_deg() const { return detail::circular_span_deg<Scalar>(heading_); }
-  /// Span of the occupied roll bins on the circle (deg), as for heading.
-  Scalar roll_span_deg() const { return detail::circular_span_deg<Scalar>(roll_); }
-  /// Largest − smallest pitch seen (deg); 0 before the first sample.
-=======
-  long samples() const { return n_; }
+  /// Span of the occupied heading bins on the circle (deg): 360° minus the largest empty gap
+  /// (cached: recomputed only after a bin first fills; not safe to call from several threads).
   Scalar heading_span_deg() const {
     if (heading_dirty_) { heading_span_ = detail::circular_span_deg<Scalar>(heading_); heading_dirty_ = false; }
     return heading_span_;
   }
+  /// Span of the occupied roll bins on the circle (deg), as for heading.
   Scalar roll_span_deg() const {
     if (roll_dirty_) { roll_span_ = detail::circular_span_deg<Scalar>(roll_); roll_dirty_ = false; }
     return roll_span_;
   }
->>>>>>> online2
+  /// Largest − smallest pitch seen (deg); 0 before the first sample.
   Scalar pitch_span_deg() const { return n_ ? pmax_ - pmin_ : Scalar(0); }
 
   /// Checks the spans against the thresholds; the reason names every failing
