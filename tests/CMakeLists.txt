@@ -14,6 +14,9 @@ file(GLOB MAGCAL_TEST_SOURCES CONFIGURE_DEPENDS
 add_library(magcal_catch_main OBJECT main.cpp)
 target_link_libraries(magcal_catch_main PRIVATE Catch2::Catch2)
 target_compile_options(magcal_catch_main PRIVATE -O0)
+# C++17 like the tests (clang defaults to C++14): Catch2 then compiles its
+# std::string_view support into the main, which the tests link against.
+target_compile_features(magcal_catch_main PRIVATE cxx_std_17)
 if(MAGCAL_SANITIZE)
   target_compile_options(magcal_catch_main PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer)
 endif()
