@@ -7,6 +7,7 @@
 #include <condition_variable>
 #include <exception>
 #include <filesystem>
+#include <iostream>
 #include <map>
 #include <mutex>
 #include <sstream>
@@ -158,6 +159,15 @@ BatchOutcome run_batch(std::size_t items, int jobs, const std::function<void(std
   }
   for (std::thread& t : threads) t.join();
   return outcome;
+}
+
+void run_batch_logs(const std::string& command, const std::vector<BatchItem>& items, int jobs,
+                    const std::function<void(std::size_t, std::ostream&)>& work) {
+  const BatchOutcome b =
+      run_batch(items.size(), jobs, work, [&](std::size_t i) { return items[i].input; }, std::cout, std::cerr);
+  if (b.failed > 0)
+    throw CliError(b.worst_exit_code, command + ": " + std::to_string(b.failed) + " of " +
+                                          std::to_string(items.size()) + " logs failed (see above)");
 }
 
 }  // namespace magcal::cli

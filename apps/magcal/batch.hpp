@@ -71,4 +71,10 @@ BatchOutcome run_batch(std::size_t items, int jobs, const std::function<void(std
               const std::function<std::string(std::size_t)>& input_name, std::ostream& report,
               std::ostream& errors);
 
+/// The batch of a subcommand: run_batch over `items` (reports to std::cout,
+/// failures to std::cerr), then, if any log failed,
+/// @throws CliError(worst exit code, "COMMAND: F of N logs failed (see above)").
+void run_batch_logs(const std::string& command, const std::vector<BatchItem>& items, int jobs,
+                    const std::function<void(std::size_t, std::ostream&)>& work);
+
 }  // namespace magcal::cli

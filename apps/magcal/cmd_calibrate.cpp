@@ -252,22 +252,16 @@ void run_calibrate_inputs(const CalibrateOptions& options) {
   prepare_output_dir(options.output, "-o/--output");
   if (!options.report.empty()) prepare_output_dir(options.report, "--report");
   if (!options.plot.empty()) prepare_output_dir(options.plot, "--plot");
-  const BatchOutcome b = run_batch(
-      items.size(), options.jobs,
-      [&](std::size_t i, std::ostream& out) {
-        CalibrateOptions o = options;
-        o.input = items[i].input;
-        o.reader_thread = options.reader_thread && options.jobs == 1;  // the jobs use the cores
-        o.output = batch_output_path(options.output, items[i].stem, ".params.json");
-        if (!options.report.empty()) o.report = batch_output_path(options.report, items[i].stem, ".report.json");
-        if (!options.plot.empty()) o.plot = batch_output_path(options.plot, items[i].stem, ".calibration.svg");
-        o.progress = false;  // the logs may run concurrently: one bar each would garble the line
-        run_calibrate(o, out);
-      },
-      [&](std::size_t i) { return items[i].input; }, std::cout, std::cerr);
-  if (b.failed > 0)
-    throw CliError(b.worst_exit_code, "calibrate: " + std::to_string(b.failed) + " of " +
-                                          std::to_string(items.size()) + " logs failed (see above)");
+  run_batch_logs("calibrate", items, options.jobs, [&](std::size_t i, std::ostream& out) {
+    CalibrateOptions o = options;
+    o.input = items[i].input;
+    o.reader_thread = options.reader_thread && options.jobs == 1;  // the jobs use the cores
+    o.output = batch_output_path(options.output, items[i].stem, ".params.json");
+    if (!options.report.empty()) o.report = batch_output_path(options.report, items[i].stem, ".report.json");
+    if (!options.plot.empty()) o.plot = batch_output_path(options.plot, items[i].stem, ".calibration.svg");
+    o.progress = false;  // the logs may run concurrently: one bar each would garble the line
+    run_calibrate(o, out);
+  });
 }
 
 void run_calibrate(const CalibrateOptions& o) { run_calibrate(o, std::cout); }

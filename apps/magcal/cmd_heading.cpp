@@ -111,22 +111,16 @@ void run_heading_inputs(const HeadingOptions& options) {
   prepare_output_dir(options.output, "-o/--output");
   if (!options.summary.empty()) prepare_output_dir(options.summary, "--summary");
   if (!options.plot.empty()) prepare_output_dir(options.plot, "--plot");
-  const BatchOutcome b = run_batch(
-      items.size(), options.jobs,
-      [&](std::size_t i, std::ostream& out) {
-        HeadingOptions o = options;
-        o.input = items[i].input;
-        o.reader_thread = options.reader_thread && options.jobs == 1;  // the jobs use the cores
-        o.output = batch_output_path(options.output, items[i].stem, ".heading.csv");
-        if (!options.summary.empty()) o.summary = batch_output_path(options.summary, items[i].stem, ".summary.json");
-        if (!options.plot.empty()) o.plot = batch_output_path(options.plot, items[i].stem, ".heading.svg");
-        o.progress = false;  // the logs may run concurrently: one bar each would garble the line
-        run_heading(o, out);
-      },
-      [&](std::size_t i) { return items[i].input; }, std::cout, std::cerr);
-  if (b.failed > 0)
-    throw CliError(b.worst_exit_code, "heading: " + std::to_string(b.failed) + " of " +
-                                          std::to_string(items.size()) + " logs failed (see above)");
+  run_batch_logs("heading", items, options.jobs, [&](std::size_t i, std::ostream& out) {
+    HeadingOptions o = options;
+    o.input = items[i].input;
+    o.reader_thread = options.reader_thread && options.jobs == 1;  // the jobs use the cores
+    o.output = batch_output_path(options.output, items[i].stem, ".heading.csv");
+    if (!options.summary.empty()) o.summary = batch_output_path(options.summary, items[i].stem, ".summary.json");
+    if (!options.plot.empty()) o.plot = batch_output_path(options.plot, items[i].stem, ".heading.svg");
+    o.progress = false;  // the logs may run concurrently: one bar each would garble the line
+    run_heading(o, out);
+  });
 }
 
 void run_heading(const HeadingOptions& o) { run_heading(o, o.output == "-" ? std::cerr : std::cout); }

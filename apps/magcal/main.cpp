@@ -1,14 +1,7 @@
 // magcal command-line tool: registers the subcommands and maps every error to
 // a message and an exit code, in this one place.
-#include "cmd_calibrate.hpp"
-#include "cmd_convert_model.hpp"
-#include "cmd_field.hpp"
-#include "cmd_heading.hpp"
-#include "cmd_monitor.hpp"
-#include "cmd_simulate.hpp"
-#include "cmd_import.hpp"
+#include "commands.hpp"
 #include "errors.hpp"
-#include "help_examples.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -23,15 +16,7 @@ int main(int argc, char** argv) {
                "earth-field models (WMM2025, IGRF-14)."};
   app.set_version_flag("--version", std::string("magcal ") + MAGCAL_VERSION);
   app.require_subcommand(1);
-  // Subcommands (one setup_x per cmd_x.hpp):
-  setup_field(app);
-  setup_convert_model(app);
-  setup_simulate(app);
-  setup_calibrate(app);
-  setup_heading(app);
-  setup_import(app);
-  setup_monitor(app);
-  add_help_examples(app);  // after every setup_x: the "Examples:" footers
+  setup_commands(app);  // every subcommand (commands.cpp)
 
   try {
     app.parse(argc, argv);

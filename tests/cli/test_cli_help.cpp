@@ -1,13 +1,7 @@
 // --help of every subcommand has examples, and every option an example uses
 // exists; --version prints the version.
 #include "cli_support.hpp"
-#include "cmd_calibrate.hpp"
-#include "cmd_convert_model.hpp"
-#include "cmd_field.hpp"
-#include "cmd_heading.hpp"
-#include "cmd_import.hpp"
-#include "cmd_monitor.hpp"
-#include "cmd_simulate.hpp"
+#include "commands.hpp"
 #include "help_examples.hpp"
 
 #include <catch2/catch.hpp>
@@ -25,14 +19,7 @@ const char* const subcommands[] = {"field", "convert-model", "simulate", "calibr
 
 TEST_CASE("help examples: 2 to 3 per subcommand, every option they use is declared", "[cli][help]") {
   CLI::App app;
-  setup_field(app);
-  setup_convert_model(app);
-  setup_simulate(app);
-  setup_calibrate(app);
-  setup_heading(app);
-  setup_import(app);
-  setup_monitor(app);
-  add_help_examples(app);
+  setup_commands(app);
   for (const char* name : subcommands) {
     INFO(name);
     CLI::App* sub = app.get_subcommand(name);
