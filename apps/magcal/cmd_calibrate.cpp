@@ -7,6 +7,7 @@
 #include "params_json.hpp"
 #include "plot_reports.hpp"
 #include "progress.hpp"
+#include "sample_spool.hpp"
 
 #include <magcal/calibration_fit.hpp>
 #include <magcal/heading.hpp>
@@ -57,15 +58,16 @@ bool coverage_caused(const FitResult<double>& r, bool by_uncertainty) {
   return false;
 }
 
-std::vector<Sample<double>> read_robust_set(const CalibrateOptions& o, const ReferenceField& model, long records) {
+/// The --robust sample set: every k-th sample of the spool (k = ceil(records / robust_max_samples)).
+std::vector<Sample<double>> robust_set(SampleSpool& spool, long records) {
   const long stride = std::max(1L, (records + robust_max_samples - 1) / robust_max_samples);
   std::vector<Sample<double>> samples;
   samples.reserve(static_cast<std::size_t>(std::min(records, robust_max_samples)));
-  LogSampleReader reader(o.input, o.log, model, o.model, false);
-  LogSample ls;
+  spool.rewind();
+  Sample<double> s;
   long i = 0;
-  while (reader.next(ls))
-    if (i++ % stride == 0) samples.push_back(ls.sample);
+  while (spool.next(s))
+    if (i++ % stride == 0) samples.push_back(s);
   if (stride > 1)
     std::cerr << "magcal: warning: --robust uses every " << stride << "th record (" << samples.size()
               << " of " << records << ")\n";
@@ -268,8 +270,8 @@ void run_calibrate(const CalibrateOptions& o) { run_calibrate(o, std::cout); }
 
 void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   const ReferenceField model = load_model(o.model);
-  ReadProgress progress(o.quiet || !o.progress, "calibrate",
-                        file_size_bytes(o.input) * (2 + (o.robust ? 1 : 0) + (o.plot.empty() ? 0 : 1)));
+  // One CSV pass: the later passes read the spool (the bar counts CSV bytes).
+  ReadProgress progress(o.quiet || !o.progress, "calibrate", file_size_bytes(o.input));
 
   // The fit options, first: they decide which models pass 1 accumulates.
   FitOptions<double> fo;
@@ -283,11 +285,13 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   fo.max_predicted_heading_sigma_deg = o.limits.max_heading_sigma_deg;
   fo.robust = o.robust;
 
-  // Pass 1: the streaming fit and the unit check (only the models `fo` can choose).
+  // Pass 1: the streaming fit and the unit check (only the models `fo` can choose);
+  // every sample also goes to the spool, which the later passes read instead of the CSV.
   CalibrationAccumulator<double> acc(models_needed(fo));
   LogMedian mag_norm;
   LogSummary summary;
   LogRecord first;
+  SampleSpool spool(o.input);
   {
     LogSampleReader reader(o.input, o.log, model, o.model, true, o.reader_thread);
     LogSample ls;
@@ -295,6 +299,7 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
       if (reader.summary().records == 1) first = ls.record;
       acc.add(ls.sample);
       mag_norm.add(ls.sample.mag_raw.norm());
+      spool.add(ls.sample);
     }
     summary = reader.summary();
   }
@@ -304,7 +309,7 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   // Solve.
   FitResult<double> r;
   if (o.robust) {
-    const std::vector<Sample<double>> set = read_robust_set(o, model, summary.records);
+    const std::vector<Sample<double>> set = robust_set(spool, summary.records);
     r = fit_calibration(set, fo);
   } else {
     r = acc.solve(fo);
@@ -328,9 +333,9 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   }
   QualityAccumulator<double> qacc(cal);
   {
-    LogSampleReader reader(o.input, o.log, model, o.model, false, o.reader_thread);
-    LogSample ls;
-    while (reader.next(ls)) qacc.add(ls.sample);
+    spool.rewind();
+    Sample<double> s;
+    while (spool.next(s)) qacc.add(s);
   }
   FitSummary<double> fs;
   if (r.ok() || coverage_caused(r, o.coverage_by_uncertainty)) {
@@ -405,10 +410,13 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
     j["params"] = nlohmann::ordered_json::parse(params_text);
     report_text = j.dump(2) + "\n";
   }
-  const std::string plot_svg =
-      o.plot.empty() ? std::string()
-                     : render_calibration_plot(o.input, o.log, model, o.model, cal, r.coverage, o.coverage,
-                                               "fit " + doc.fit + (passed ? ": passed" : ": REJECTED"));
+  std::string plot_svg;
+  if (!o.plot.empty()) {
+    spool.rewind();
+    plot_svg = render_calibration_plot(o.input, [&spool](Sample<double>& s) { return spool.next(s); }, cal,
+                                       r.coverage, o.coverage,
+                                       "fit " + doc.fit + (passed ? ": passed" : ": REJECTED"));
+  }
   std::unique_ptr<AtomicOutputFile> params_file, report_file, plot_file;
   if (write) params_file = std::make_unique<AtomicOutputFile>(o.output);
   if (!o.report.empty()) report_file = std::make_unique<AtomicOutputFile>(o.report);

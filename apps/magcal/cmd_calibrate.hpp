@@ -4,14 +4,18 @@
 // reference attitude; check coverage and quality; write the params JSON
 // (docs/params.schema.json).
 //
-// Passes over the log (memory does not grow with the log):
+// The CSV is parsed once; memory does not grow with the log:
 //  1. stream every record into a CalibrationAccumulator (calibration_fit.hpp) and a
-//     log-scale histogram of |mag| (the unit check);
-//  2. --robust only: re-read the log keeping at most robust_max_samples samples
+//     log-scale histogram of |mag| (the unit check), and copy each sample (full
+//     double precision) to a SampleSpool (sample_spool.hpp: an unlinked temporary
+//     file in $TMPDIR) that the later passes read instead of the CSV;
+//  2. --robust only: from the spool keep at most robust_max_samples samples
 //     (every k-th record, k = ceil(records / robust_max_samples)) for the Huber
 //     re-weighting of fit_calibration();
-//  3. re-read the log into a QualityAccumulator (quality.hpp) with the fitted
-//     calibration: the post-calibration checks are computed on every record.
+//  3. the spool into a QualityAccumulator (quality.hpp) with the fitted
+//     calibration: the post-calibration checks are computed on every record;
+//     --plot reads the spool once more.
+// The results are those of re-reading the CSV (the same samples, bit for bit).
 #include "log_options.hpp"
 #include "model_options.hpp"
 

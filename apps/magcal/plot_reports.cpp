@@ -107,14 +107,29 @@ std::string render_calibration_plot(const std::string& log_path, const LogOption
                                     const ModelOptions& model_opts, const Calibration<double>& cal,
                                     const CoverageReport<double>& coverage,
                                     const CoverageThresholds<double>& required, const std::string& subtitle) {
+  LogSampleReader reader(log_path, log, model, model_opts, false);
+  LogSample ls;
+  const std::string svg = render_calibration_plot(
+      log_path, [&](Sample<double>& s) {
+        if (!reader.next(ls)) return false;
+        s = ls.sample;
+        return true;
+      },
+      cal, coverage, required, subtitle);
+  return svg;
+}
+
+std::string render_calibration_plot(const std::string& log_path, const std::function<bool(Sample<double>&)>& next,
+                                    const Calibration<double>& cal, const CoverageReport<double>& coverage,
+                                    const CoverageThresholds<double>& required, const std::string& subtitle) {
   const std::size_t n = columns();
   MinMaxDecimator heading(n), pitch(n), roll(n), res[3] = {MinMaxDecimator(n), MinMaxDecimator(n), MinMaxDecimator(n)};
   MinMaxDecimator total_cal(n), total_model(n), incl_cal(n), incl_model(n);
   double roll_lo = std::numeric_limits<double>::infinity(), roll_hi = -roll_lo;
-  LogSampleReader reader(log_path, log, model, model_opts, false);
-  LogSample ls;
-  while (reader.next(ls)) {
-    const Sample<double>& s = ls.sample;
+  Sample<double> s;
+  long records = 0;
+  while (next(s)) {
+    ++records;
     const double t = s.time_s;
     const EulerAngles<double> e = euler_from_quaternion(s.q_nb);
     const double roll_deg = rad_to_deg(e.roll_rad);
@@ -137,7 +152,7 @@ std::string render_calibration_plot(const std::string& log_path, const LogOption
 
   Figure f;
   f.title = "magcal calibrate: coverage, residuals, calibrated field vs model";
-  f.subtitle = log_path + " (" + std::to_string(reader.summary().records) + " records); " + subtitle;
+  f.subtitle = log_path + " (" + std::to_string(records) + " records); " + subtitle;
   f.width_px = figure_width_px;
   f.panel_height_px = 200;
 

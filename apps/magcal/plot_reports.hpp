@@ -11,6 +11,9 @@
 #include <magcal/calibration.hpp>
 #include <magcal/coverage.hpp>
 #include <magcal/reference_field.hpp>
+#include <magcal/sample.hpp>
+
+#include <functional>
 
 #include <string>
 
@@ -40,6 +43,15 @@ std::string render_heading_plot(const std::string& log_path, const LogOptions& l
 std::string render_calibration_plot(const std::string& log_path, const LogOptions& log, const ReferenceField& model,
                                     const ModelOptions& model_opts, const Calibration<double>& cal,
                                     const CoverageReport<double>& coverage,
+                                    const CoverageThresholds<double>& required, const std::string& subtitle);
+
+/// The same figure from samples already paired with the model field (e.g. the
+/// SampleSpool of calibrate's first pass): `next` fills the next sample of the log
+/// in order and returns false at the end; the figure is identical to the one of
+/// the overload above for the same samples.
+/// @throws whatever `next` throws.
+std::string render_calibration_plot(const std::string& log_path, const std::function<bool(Sample<double>&)>& next,
+                                    const Calibration<double>& cal, const CoverageReport<double>& coverage,
                                     const CoverageThresholds<double>& required, const std::string& subtitle);
 
 }  // namespace magcal::cli
