@@ -3,6 +3,7 @@
 #include "atomic_output.hpp"
 #include "batch.hpp"
 #include "errors.hpp"
+#include "fixed_format.hpp"
 #include "log_samples.hpp"
 #include "params_json.hpp"
 #include "plot_reports.hpp"
@@ -142,7 +143,21 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
     out << heading_trace_header() << "\n";
     LogSampleReader reader(o.input, o.log, model, o.model, true, o.reader_thread);
     LogSample ls;
-    char line[320];
+    // Rows are formatted with append_fixed (= printf "%.6f"/"%.4f", faster) and
+    // written in blocks of about 64 kB.
+    std::string block;
+    block.reserve(70000);
+    auto num = [&block](double v, int precision) {
+      append_fixed(block, v, precision);
+      block += ',';
+    };
+    auto end_row = [&block, &out](const char* tail) {
+      block += tail;
+      if (block.size() >= 65536) {
+        out.write(block.data(), static_cast<std::streamsize>(block.size()));
+        block.clear();
+      }
+    };
     while (reader.next(ls)) {
       ++rows;
       const Sample<double>& s = ls.sample;
@@ -156,9 +171,14 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
         ++no_heading;
         const double raw_deg = rad_to_deg(heading_from_field(s.mag_raw, e.pitch_rad, e.roll_rad, D));
         const double mag_deg = rad_to_deg(heading_from_field(h_cal, e.pitch_rad, e.roll_rad, D));
-        std::snprintf(line, sizeof line, "%.6f,,%.4f,%.4f,,,%.4f,%.4f,0\n", s.time_s, raw_deg, mag_deg, pitch_deg,
-                      roll_deg);
-        out << line;
+        num(s.time_s, 6);
+        block += ',';
+        num(raw_deg, 4);
+        num(mag_deg, 4);
+        block += ",,";
+        num(pitch_deg, 4);
+        num(roll_deg, 4);
+        end_row("0\n");
         continue;
       }
       const double ref_deg = wrap_360_deg(rad_to_deg(e.heading_rad));
@@ -173,10 +193,17 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
       } else {
         ++excluded_pitch;
       }
-      std::snprintf(line, sizeof line, "%.6f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d\n", s.time_s, ref_deg, raw_deg,
-                    mag_deg, err_deg, raw_err_deg, pitch_deg, roll_deg, counted ? 1 : 0);
-      out << line;
+      num(s.time_s, 6);
+      num(ref_deg, 4);
+      num(raw_deg, 4);
+      num(mag_deg, 4);
+      num(err_deg, 4);
+      num(raw_err_deg, 4);
+      num(pitch_deg, 4);
+      num(roll_deg, 4);
+      end_row(counted ? "1\n" : "0\n");
     }
+    out.write(block.data(), static_cast<std::streamsize>(block.size()));
     std::unique_ptr<AtomicOutputFile> plot;
     if (!o.plot.empty()) (plot = std::make_unique<AtomicOutputFile>(o.plot))->write(plot_svg);
     if (o.summary.empty()) {
