@@ -1,9 +1,10 @@
 #pragma once
 // The --plot figures of `magcal heading` and `magcal calibrate` (SVG, svg_plot.hpp).
 // Each makes its own pass over the log (without printing the reader's warnings
-// again), decimating every series per pixel column, so memory does not grow
-// with the log and the commands that call them need one call, not a change in
-// their own loops. Nothing here writes a file: the caller writes the returned
+// again) — or, for calibrate, over samples the caller already has (its
+// SampleSpool) — decimating every series per pixel column, so memory does not
+// grow with the log and the commands that call them need one call, not a change
+// in their own loops. Nothing here writes a file: the caller writes the returned
 // text atomically together with its other outputs.
 #include "log_options.hpp"
 #include "model_options.hpp"
