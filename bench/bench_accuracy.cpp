@@ -36,6 +36,11 @@
 //   depend on --threads.
 //   --auto-gate G: also print "auto-gate", a PROTOTYPE of the automatic choice with
 //   the model-error significance gate G instead of calibration_fit.hpp's 3.
+//   --disturbed-only: only the second table; --row R: only its row R (0-based:
+//   dangling, handheld, pocket, tumble); --detail: per-seed lines of the second
+//   table (model kinds, errors, the "oracle" fit of the clean walk without the
+//   disturbed slots, fits with the kind fixed to the clean choice, noise σ, IRLS
+//   iterations, down-weighted and missed disturbed samples).
 #include "magcal/calibration_fit.hpp"
 #include "magcal/heading.hpp"
 #include "magcal/reference_field.hpp"
@@ -221,9 +226,19 @@ struct DisturbedResult {
   long disturbed_samples{0}, samples{0};
   long downweighted{0};  ///< samples the robust fit down-weighted or rejected
   bool ok_clean{true}, ok_robust{true}, ok_plain{true};
+  // --detail only:
+  FitKind kind_clean{FitKind::affine}, kind_robust{FitKind::affine}, kind_plain{FitKind::affine};
+  FitKind kind_oracle{FitKind::affine};  ///< auto choice of the clean walk without the disturbed slots
+  double oracle_deg{0};        ///< plain fit of the clean walk without the disturbed slots
+  double robust_fixed_deg{0};  ///< robust fit on the disturbed walk with the kind fixed to kind_clean
+  double oracle_fixed_deg{0};  ///< oracle with the kind fixed to kind_clean
+  double noise_clean_uT{0}, noise_robust_uT{0};
+  int iterations{0};
+  bool converged{false};
+  long missed{0};  ///< disturbed samples within the 5σ cut of the final robust fit
 };
 
-DisturbedResult run_disturbed(const Row& row, std::uint64_t seed, const Eigen::Vector3d& field_ned_uT) {
+DisturbedResult run_disturbed(const Row& row, std::uint64_t seed, const Eigen::Vector3d& field_ned_uT, bool detail) {
   SimRng hrng = SimRng::stream(seed, 100);
   SimConfig cal;
   cal.trajectory = default_trajectory(row.scenario);
@@ -264,6 +279,33 @@ DisturbedResult run_disturbed(const Row& row, std::uint64_t seed, const Eigen::V
   r.downweighted = fr.robust.downweighted;
   r.samples = static_cast<long>(disturbed.samples.size());
   for (const SimSample& s : disturbed.samples) r.disturbed_samples += s.disturbance_body_uT.squaredNorm() > 0 ? 1 : 0;
+  if (detail) {
+    r.kind_clean = fc.kind;
+    r.kind_robust = fr.kind;
+    r.kind_plain = fp.kind;
+    r.noise_clean_uT = fc.mag_noise_uT;
+    r.noise_robust_uT = fr.mag_noise_uT;
+    r.iterations = fr.robust.iterations;
+    r.converged = fr.robust.converged;
+    std::vector<Sample<double>> os;  // the clean walk without the disturbed slots
+    for (std::size_t i = 0; i < cs.size(); ++i)
+      if (!(disturbed.samples[i].disturbance_body_uT.squaredNorm() > 0)) os.push_back(cs[i]);
+    const FitResult<double> fo = fit_calibration(os, opt);
+    r.kind_oracle = fo.kind;
+    r.oracle_deg = calib_only_mean_deg(fo.calibration, vlog, D);
+    FitOptions<double> fixed = opt;
+    fixed.kind = fc.kind;
+    r.oracle_fixed_deg = calib_only_mean_deg(fit_calibration(os, fixed).calibration, vlog, D);
+    fixed.robust = true;
+    r.robust_fixed_deg = calib_only_mean_deg(fit_calibration(ds, fixed).calibration, vlog, D);
+    // Disturbed samples the final robust fit would not cut at 5σ.
+    Eigen::Matrix<double, Eigen::Dynamic, 3> res(static_cast<Eigen::Index>(ds.size()), 3);
+    for (std::size_t i = 0; i < ds.size(); ++i)
+      res.row(static_cast<Eigen::Index>(i)) = (ds[i].field_body() - fr.calibration.apply(ds[i].mag_raw)).transpose();
+    const std::vector<double> e = standardized_residuals<double, 3>(res);
+    for (std::size_t i = 0; i < ds.size(); ++i)
+      if (disturbed.samples[i].disturbance_body_uT.squaredNorm() > 0 && e[i] <= 5.0) ++r.missed;
+  }
   return r;
 }
 
@@ -303,7 +345,7 @@ std::string fmt_row_label(const Row& r) {
 }
 
 int usage(const char* argv0) {
-  std::fprintf(stderr, "usage: %s [--seeds N] [--quick] [--markdown] [--threads N] [--auto-gate G]\n", argv0);
+  std::fprintf(stderr, "usage: %s [--seeds N] [--quick] [--markdown] [--threads N] [--auto-gate G] [--disturbed-only] [--row R] [--detail]\n", argv0);
   return 2;
 }
 
@@ -311,12 +353,19 @@ int usage(const char* argv0) {
 
 int main(int argc, char** argv) {
   int seeds = 20;
-  bool quick = false, markdown = false, seeds_given = false;
+  bool quick = false, markdown = false, seeds_given = false, disturbed_only = false, detail = false;
+  int only_row = -1;  // --row R: only disturbed row R (0-based)
   double gate = 0;  // > 0: print the prototype choice
   unsigned threads = std::max(1u, std::min(2u, std::thread::hardware_concurrency()));
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--quick")) quick = true;
     else if (!std::strcmp(argv[i], "--markdown")) markdown = true;
+    else if (!std::strcmp(argv[i], "--disturbed-only")) disturbed_only = true;
+    else if (!std::strcmp(argv[i], "--detail")) detail = true;
+    else if (!std::strcmp(argv[i], "--row") && i + 1 < argc) {
+      only_row = std::atoi(argv[++i]);
+      if (only_row < 0) return usage(argv[0]);
+    }
     else if (!std::strcmp(argv[i], "--seeds") && i + 1 < argc) {
       seeds = std::atoi(argv[++i]);
       seeds_given = true;
@@ -343,7 +392,8 @@ int main(int argc, char** argv) {
   }
 
   std::vector<Row> rows;
-  if (quick) {
+  if (disturbed_only) {
+  } else if (quick) {
     rows = {{Scenario::dangling, 70, 20}, {Scenario::handheld, 90, 20}, {Scenario::pocket, 70, 40},
             {Scenario::tumble, 0, 0}};
   } else {
@@ -365,7 +415,8 @@ int main(int argc, char** argv) {
   std::printf("%ssensor: soft iron on, noise 0.3 uT; reference: heading noise 1 deg, tilt noise 0.5 deg; 50 Hz\n", lead);
   std::printf("%sheading error |deg|: calib = noise-free reading + true attitude; sample = noisy reading + reference attitude\n",
               lead);
-  if (markdown) {
+  if (rows.empty()) {
+  } else if (markdown) {
     std::printf("\n| scenario | turn° | swing° | method | calib mean | calib rms | calib p95 | sample mean | sample rms | sample p95 | fail |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
   } else {
@@ -428,7 +479,7 @@ int main(int argc, char** argv) {
     }
     std::fflush(stdout);
   }
-  if (markdown) {
+  if (markdown && !rows.empty()) {
     std::printf("\nAuto choice per row (of %d seeds):\n\n```\n", seeds);
     for (const std::string& h : histograms) std::printf("%s\n", h.c_str());
     std::printf("```\n");
@@ -441,6 +492,10 @@ int main(int argc, char** argv) {
     drows.push_back({Scenario::handheld, 90, 20});
     drows.push_back({Scenario::pocket, 70, 40});
     drows.push_back({Scenario::tumble, 0, 0});
+  }
+  if (only_row >= 0) {
+    if (only_row >= static_cast<int>(drows.size())) return usage(argv[0]);
+    drows = {drows[static_cast<std::size_t>(only_row)]};
   }
   std::printf("\n%sdisturbed calibration walk: 10%% of the samples (1 s bursts) with an extra 20 uT world-fixed field; "
               "calibration-only mean |heading error| (deg) on the validation walk, auto model choice, %d seeds/row\n",
@@ -460,7 +515,7 @@ int main(int argc, char** argv) {
     std::atomic<int> next{0};
     auto worker = [&]() {
       for (int k = next++; k < seeds; k = next++)
-        res[static_cast<std::size_t>(k)] = run_disturbed(row, 1000u + static_cast<std::uint64_t>(k), field_ned_uT);
+        res[static_cast<std::size_t>(k)] = run_disturbed(row, 1000u + static_cast<std::uint64_t>(k), field_ned_uT, detail);
     };
     std::vector<std::thread> pool;
     for (unsigned t = 1; t < threads; ++t) pool.emplace_back(worker);
@@ -492,6 +547,18 @@ int main(int argc, char** argv) {
     else
       std::printf("%s | %6.2f %6.2f %6.2f | %9.2f %9.2f | %9.2f %9.2f | %5.1f%% %5.1f%% | %4d\n", fmt_row_label(row).c_str(), c,
                   rb, pl, rd, rw, pd, pw, dist, down, fails);
+    if (detail) {
+      std::printf("%sseed: kind clean/robust/plain/oracle | clean robust |r-c| | oracle |o-c| | fixed-kind robust, oracle "
+                  "| noise clean robust (uT) | it conv down missed\n", lead);
+      for (int k = 0; k < seeds; ++k) {
+        const DisturbedResult& r = res[static_cast<std::size_t>(k)];
+        std::printf("%s%4d: %-8s %-8s %-8s %-8s | %6.3f %6.3f %6.3f | %6.3f %6.3f | %6.3f %6.3f | %5.3f %5.3f | %2d %d %5ld %4ld\n",
+                    lead, 1000 + k, to_string(r.kind_clean), to_string(r.kind_robust), to_string(r.kind_plain),
+                    to_string(r.kind_oracle), r.clean_deg, r.robust_deg, std::abs(r.robust_deg - r.clean_deg), r.oracle_deg,
+                    std::abs(r.oracle_deg - r.clean_deg), r.robust_fixed_deg, r.oracle_fixed_deg, r.noise_clean_uT,
+                    r.noise_robust_uT, r.iterations, r.converged ? 1 : 0, r.downweighted, r.missed);
+      }
+    }
     std::fflush(stdout);
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
