@@ -29,7 +29,9 @@
 // (a) the plain fit on the clean walk, (b) the robust fit (FitOptions::robust,
 // Huber IRLS + 5σ cut-off) on the disturbed walk, (c) the plain fit on the
 // disturbed walk; the table shows their means over seeds and the mean and worst
-// per-seed |(b) − (a)| and |(c) − (a)|.
+// per-seed |(b) − (a)| and |(c) − (a)|, and the same for (d) the "oracle", the
+// plain fit of the clean walk without the disturbed slots (a perfect detector:
+// how far merely losing those 10 % of the samples moves the result).
 //
 // Usage: bench_accuracy [--seeds N] [--quick] [--markdown] [--threads N] [--auto-gate G]
 //   --quick: 3 seeds, 4 rows and 1 disturbance row (a smoke run); results do not
@@ -223,13 +225,13 @@ std::vector<Disturbance> transient_bursts(double duration_s, double fraction, do
 
 struct DisturbedResult {
   double clean_deg{0}, robust_deg{0}, plain_deg{0};  ///< calibration-only mean |error|
+  double oracle_deg{0};  ///< plain fit of the clean walk without the disturbed slots
   long disturbed_samples{0}, samples{0};
   long downweighted{0};  ///< samples the robust fit down-weighted or rejected
   bool ok_clean{true}, ok_robust{true}, ok_plain{true};
   // --detail only:
   FitKind kind_clean{FitKind::affine}, kind_robust{FitKind::affine}, kind_plain{FitKind::affine};
-  FitKind kind_oracle{FitKind::affine};  ///< auto choice of the clean walk without the disturbed slots
-  double oracle_deg{0};        ///< plain fit of the clean walk without the disturbed slots
+  FitKind kind_oracle{FitKind::affine};  ///< auto choice of the oracle fit
   double robust_fixed_deg{0};  ///< robust fit on the disturbed walk with the kind fixed to kind_clean
   double oracle_fixed_deg{0};  ///< oracle with the kind fixed to kind_clean
   double noise_clean_uT{0}, noise_robust_uT{0};
@@ -279,6 +281,11 @@ DisturbedResult run_disturbed(const Row& row, std::uint64_t seed, const Eigen::V
   r.downweighted = fr.robust.downweighted;
   r.samples = static_cast<long>(disturbed.samples.size());
   for (const SimSample& s : disturbed.samples) r.disturbed_samples += s.disturbance_body_uT.squaredNorm() > 0 ? 1 : 0;
+  std::vector<Sample<double>> os;  // the clean walk without the disturbed slots
+  for (std::size_t i = 0; i < cs.size(); ++i)
+    if (!(disturbed.samples[i].disturbance_body_uT.squaredNorm() > 0)) os.push_back(cs[i]);
+  const FitResult<double> fo = fit_calibration(os, opt);
+  r.oracle_deg = calib_only_mean_deg(fo.calibration, vlog, D);
   if (detail) {
     r.kind_clean = fc.kind;
     r.kind_robust = fr.kind;
@@ -287,12 +294,7 @@ DisturbedResult run_disturbed(const Row& row, std::uint64_t seed, const Eigen::V
     r.noise_robust_uT = fr.mag_noise_uT;
     r.iterations = fr.robust.iterations;
     r.converged = fr.robust.converged;
-    std::vector<Sample<double>> os;  // the clean walk without the disturbed slots
-    for (std::size_t i = 0; i < cs.size(); ++i)
-      if (!(disturbed.samples[i].disturbance_body_uT.squaredNorm() > 0)) os.push_back(cs[i]);
-    const FitResult<double> fo = fit_calibration(os, opt);
     r.kind_oracle = fo.kind;
-    r.oracle_deg = calib_only_mean_deg(fo.calibration, vlog, D);
     FitOptions<double> fixed = opt;
     fixed.kind = fc.kind;
     r.oracle_fixed_deg = calib_only_mean_deg(fit_calibration(os, fixed).calibration, vlog, D);
@@ -501,14 +503,15 @@ int main(int argc, char** argv) {
               "calibration-only mean |heading error| (deg) on the validation walk, auto model choice, %d seeds/row\n",
               lead, seeds);
   std::printf("%sclean = plain fit on the clean walk; robust / plain = fit on the disturbed walk with / without "
-              "FitOptions::robust; diff = per-seed |fit - clean|\n",
+              "FitOptions::robust; oracle = plain fit on the clean walk without the disturbed slots; diff = per-seed |fit - clean|\n",
               lead);
   if (markdown) {
-    std::printf("\n| scenario | turn° | swing° | clean | robust | plain | robust diff mean | robust diff worst | plain diff mean | plain diff worst | disturbed samples | down-weighted | fail |\n");
-    std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    std::printf("\n| scenario | turn° | swing° | clean | robust | plain | robust diff mean | robust diff worst | plain diff mean | plain diff worst | oracle diff mean | oracle diff worst | disturbed samples | down-weighted | fail |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   } else {
-    std::printf("%-9s %5s %5s | %6s %6s %6s | %9s %9s | %9s %9s | %6s %6s | %4s\n", "scenario", "turn", "swing", "clean",
-                "robust", "plain", "r.diff", "r.worst", "p.diff", "p.worst", "dist%", "down%", "fail");
+    std::printf("%-9s %5s %5s | %6s %6s %6s | %9s %9s | %9s %9s | %9s %9s | %6s %6s | %4s\n", "scenario", "turn", "swing",
+                "clean", "robust", "plain", "r.diff", "r.worst", "p.diff", "p.worst", "o.diff", "o.worst", "dist%", "down%",
+                "fail");
   }
   for (const Row& row : drows) {
     std::vector<DisturbedResult> res(static_cast<std::size_t>(seeds));
@@ -521,7 +524,7 @@ int main(int argc, char** argv) {
     for (unsigned t = 1; t < threads; ++t) pool.emplace_back(worker);
     worker();
     for (std::thread& t : pool) t.join();
-    double c = 0, rb = 0, pl = 0, rd = 0, rw = 0, pd = 0, pw = 0, dist = 0, down = 0;
+    double c = 0, rb = 0, pl = 0, rd = 0, rw = 0, pd = 0, pw = 0, od = 0, ow = 0, dist = 0, down = 0;
     int fails = 0;
     for (const DisturbedResult& r : res) {
       c += r.clean_deg / seeds;
@@ -532,6 +535,9 @@ int main(int argc, char** argv) {
       pd += b / seeds;
       rw = std::max(rw, a);
       pw = std::max(pw, b);
+      const double o = std::abs(r.oracle_deg - r.clean_deg);
+      od += o / seeds;
+      ow = std::max(ow, o);
       dist += 100.0 * double(r.disturbed_samples) / double(r.samples) / seeds;
       down += 100.0 * double(r.downweighted) / double(r.samples) / seeds;
       fails += (r.ok_clean ? 0 : 1) + (r.ok_robust ? 0 : 1) + (r.ok_plain ? 0 : 1);
@@ -542,11 +548,11 @@ int main(int argc, char** argv) {
       std::snprintf(b, sizeof b, "%.0f", row.swing_deg);
     }
     if (markdown)
-      std::printf("| %s | %s | %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.1f%% | %.1f%% | %d |\n",
-                  to_string(row.scenario), a, b, c, rb, pl, rd, rw, pd, pw, dist, down, fails);
+      std::printf("| %s | %s | %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.1f%% | %.1f%% | %d |\n",
+                  to_string(row.scenario), a, b, c, rb, pl, rd, rw, pd, pw, od, ow, dist, down, fails);
     else
-      std::printf("%s | %6.2f %6.2f %6.2f | %9.2f %9.2f | %9.2f %9.2f | %5.1f%% %5.1f%% | %4d\n", fmt_row_label(row).c_str(), c,
-                  rb, pl, rd, rw, pd, pw, dist, down, fails);
+      std::printf("%s | %6.2f %6.2f %6.2f | %9.2f %9.2f | %9.2f %9.2f | %9.2f %9.2f | %5.1f%% %5.1f%% | %4d\n",
+                  fmt_row_label(row).c_str(), c, rb, pl, rd, rw, pd, pw, od, ow, dist, down, fails);
     if (detail) {
       std::printf("%sseed: kind clean/robust/plain/oracle | clean robust |r-c| | oracle |o-c| | fixed-kind robust, oracle "
                   "| noise clean robust (uT) | it conv down missed\n", lead);
