@@ -29,13 +29,20 @@
 // (a) the plain fit on the clean walk, (b) the robust fit (FitOptions::robust,
 // Huber IRLS + 5σ cut-off) on the disturbed walk, (c) the plain fit on the
 // disturbed walk; the table shows their means over seeds and the mean and worst
-// per-seed |(b) − (a)| and |(c) − (a)|.
+// per-seed |(b) − (a)| and |(c) − (a)|, and the same for (d) the "oracle", the
+// plain fit of the clean walk without the disturbed slots (a perfect detector:
+// how far merely losing those 10 % of the samples moves the result).
 //
 // Usage: bench_accuracy [--seeds N] [--quick] [--markdown] [--threads N] [--auto-gate G]
 //   --quick: 3 seeds, 4 rows and 1 disturbance row (a smoke run); results do not
 //   depend on --threads.
 //   --auto-gate G: also print "auto-gate", a PROTOTYPE of the automatic choice with
 //   the model-error significance gate G instead of calibration_fit.hpp's 3.
+//   --disturbed-only: only the second table; --row R: only its row R (0-based:
+//   dangling, handheld, pocket, tumble); --detail: per-seed lines of the second
+//   table (model kinds, errors, the "oracle" fit of the clean walk without the
+//   disturbed slots, fits with the kind fixed to the clean choice, noise σ, IRLS
+//   iterations, down-weighted and missed disturbed samples).
 #include "magcal/calibration_fit.hpp"
 #include "magcal/heading.hpp"
 #include "magcal/reference_field.hpp"
@@ -218,12 +225,22 @@ std::vector<Disturbance> transient_bursts(double duration_s, double fraction, do
 
 struct DisturbedResult {
   double clean_deg{0}, robust_deg{0}, plain_deg{0};  ///< calibration-only mean |error|
+  double oracle_deg{0};  ///< plain fit of the clean walk without the disturbed slots
   long disturbed_samples{0}, samples{0};
   long downweighted{0};  ///< samples the robust fit down-weighted or rejected
   bool ok_clean{true}, ok_robust{true}, ok_plain{true};
+  // --detail only:
+  FitKind kind_clean{FitKind::affine}, kind_robust{FitKind::affine}, kind_plain{FitKind::affine};
+  FitKind kind_oracle{FitKind::affine};  ///< auto choice of the oracle fit
+  double robust_fixed_deg{0};  ///< robust fit on the disturbed walk with the kind fixed to kind_clean
+  double oracle_fixed_deg{0};  ///< oracle with the kind fixed to kind_clean
+  double noise_clean_uT{0}, noise_robust_uT{0};
+  int iterations{0};
+  bool converged{false};
+  long missed{0};  ///< disturbed samples within the 5σ cut of the final robust fit
 };
 
-DisturbedResult run_disturbed(const Row& row, std::uint64_t seed, const Eigen::Vector3d& field_ned_uT) {
+DisturbedResult run_disturbed(const Row& row, std::uint64_t seed, const Eigen::Vector3d& field_ned_uT, bool detail) {
   SimRng hrng = SimRng::stream(seed, 100);
   SimConfig cal;
   cal.trajectory = default_trajectory(row.scenario);
@@ -264,6 +281,33 @@ DisturbedResult run_disturbed(const Row& row, std::uint64_t seed, const Eigen::V
   r.downweighted = fr.robust.downweighted;
   r.samples = static_cast<long>(disturbed.samples.size());
   for (const SimSample& s : disturbed.samples) r.disturbed_samples += s.disturbance_body_uT.squaredNorm() > 0 ? 1 : 0;
+  std::vector<Sample<double>> os;  // the clean walk without the disturbed slots
+  for (std::size_t i = 0; i < cs.size(); ++i)
+    if (!(disturbed.samples[i].disturbance_body_uT.squaredNorm() > 0)) os.push_back(cs[i]);
+  const FitResult<double> fo = fit_calibration(os, opt);
+  r.oracle_deg = calib_only_mean_deg(fo.calibration, vlog, D);
+  if (detail) {
+    r.kind_clean = fc.kind;
+    r.kind_robust = fr.kind;
+    r.kind_plain = fp.kind;
+    r.noise_clean_uT = fc.mag_noise_uT;
+    r.noise_robust_uT = fr.mag_noise_uT;
+    r.iterations = fr.robust.iterations;
+    r.converged = fr.robust.converged;
+    r.kind_oracle = fo.kind;
+    FitOptions<double> fixed = opt;
+    fixed.kind = fc.kind;
+    r.oracle_fixed_deg = calib_only_mean_deg(fit_calibration(os, fixed).calibration, vlog, D);
+    fixed.robust = true;
+    r.robust_fixed_deg = calib_only_mean_deg(fit_calibration(ds, fixed).calibration, vlog, D);
+    // Disturbed samples the final robust fit would not cut at 5σ.
+    Eigen::Matrix<double, Eigen::Dynamic, 3> res(static_cast<Eigen::Index>(ds.size()), 3);
+    for (std::size_t i = 0; i < ds.size(); ++i)
+      res.row(static_cast<Eigen::Index>(i)) = (ds[i].field_body() - fr.calibration.apply(ds[i].mag_raw)).transpose();
+    const std::vector<double> e = standardized_residuals<double, 3>(res);
+    for (std::size_t i = 0; i < ds.size(); ++i)
+      if (disturbed.samples[i].disturbance_body_uT.squaredNorm() > 0 && e[i] <= 5.0) ++r.missed;
+  }
   return r;
 }
 
@@ -303,7 +347,7 @@ std::string fmt_row_label(const Row& r) {
 }
 
 int usage(const char* argv0) {
-  std::fprintf(stderr, "usage: %s [--seeds N] [--quick] [--markdown] [--threads N] [--auto-gate G]\n", argv0);
+  std::fprintf(stderr, "usage: %s [--seeds N] [--quick] [--markdown] [--threads N] [--auto-gate G] [--disturbed-only] [--row R] [--detail]\n", argv0);
   return 2;
 }
 
@@ -311,12 +355,19 @@ int usage(const char* argv0) {
 
 int main(int argc, char** argv) {
   int seeds = 20;
-  bool quick = false, markdown = false, seeds_given = false;
+  bool quick = false, markdown = false, seeds_given = false, disturbed_only = false, detail = false;
+  int only_row = -1;  // --row R: only disturbed row R (0-based)
   double gate = 0;  // > 0: print the prototype choice
   unsigned threads = std::max(1u, std::min(2u, std::thread::hardware_concurrency()));
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--quick")) quick = true;
     else if (!std::strcmp(argv[i], "--markdown")) markdown = true;
+    else if (!std::strcmp(argv[i], "--disturbed-only")) disturbed_only = true;
+    else if (!std::strcmp(argv[i], "--detail")) detail = true;
+    else if (!std::strcmp(argv[i], "--row") && i + 1 < argc) {
+      only_row = std::atoi(argv[++i]);
+      if (only_row < 0) return usage(argv[0]);
+    }
     else if (!std::strcmp(argv[i], "--seeds") && i + 1 < argc) {
       seeds = std::atoi(argv[++i]);
       seeds_given = true;
@@ -343,7 +394,8 @@ int main(int argc, char** argv) {
   }
 
   std::vector<Row> rows;
-  if (quick) {
+  if (disturbed_only) {
+  } else if (quick) {
     rows = {{Scenario::dangling, 70, 20}, {Scenario::handheld, 90, 20}, {Scenario::pocket, 70, 40},
             {Scenario::tumble, 0, 0}};
   } else {
@@ -365,7 +417,8 @@ int main(int argc, char** argv) {
   std::printf("%ssensor: soft iron on, noise 0.3 uT; reference: heading noise 1 deg, tilt noise 0.5 deg; 50 Hz\n", lead);
   std::printf("%sheading error |deg|: calib = noise-free reading + true attitude; sample = noisy reading + reference attitude\n",
               lead);
-  if (markdown) {
+  if (rows.empty()) {
+  } else if (markdown) {
     std::printf("\n| scenario | turn° | swing° | method | calib mean | calib rms | calib p95 | sample mean | sample rms | sample p95 | fail |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
   } else {
@@ -428,7 +481,7 @@ int main(int argc, char** argv) {
     }
     std::fflush(stdout);
   }
-  if (markdown) {
+  if (markdown && !rows.empty()) {
     std::printf("\nAuto choice per row (of %d seeds):\n\n```\n", seeds);
     for (const std::string& h : histograms) std::printf("%s\n", h.c_str());
     std::printf("```\n");
@@ -442,31 +495,36 @@ int main(int argc, char** argv) {
     drows.push_back({Scenario::pocket, 70, 40});
     drows.push_back({Scenario::tumble, 0, 0});
   }
+  if (only_row >= 0) {
+    if (only_row >= static_cast<int>(drows.size())) return usage(argv[0]);
+    drows = {drows[static_cast<std::size_t>(only_row)]};
+  }
   std::printf("\n%sdisturbed calibration walk: 10%% of the samples (1 s bursts) with an extra 20 uT world-fixed field; "
               "calibration-only mean |heading error| (deg) on the validation walk, auto model choice, %d seeds/row\n",
               lead, seeds);
   std::printf("%sclean = plain fit on the clean walk; robust / plain = fit on the disturbed walk with / without "
-              "FitOptions::robust; diff = per-seed |fit - clean|\n",
+              "FitOptions::robust; oracle = plain fit on the clean walk without the disturbed slots; diff = per-seed |fit - clean|\n",
               lead);
   if (markdown) {
-    std::printf("\n| scenario | turn° | swing° | clean | robust | plain | robust diff mean | robust diff worst | plain diff mean | plain diff worst | disturbed samples | down-weighted | fail |\n");
-    std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    std::printf("\n| scenario | turn° | swing° | clean | robust | plain | robust diff mean | robust diff worst | plain diff mean | plain diff worst | oracle diff mean | oracle diff worst | disturbed samples | down-weighted | fail |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   } else {
-    std::printf("%-9s %5s %5s | %6s %6s %6s | %9s %9s | %9s %9s | %6s %6s | %4s\n", "scenario", "turn", "swing", "clean",
-                "robust", "plain", "r.diff", "r.worst", "p.diff", "p.worst", "dist%", "down%", "fail");
+    std::printf("%-9s %5s %5s | %6s %6s %6s | %9s %9s | %9s %9s | %9s %9s | %6s %6s | %4s\n", "scenario", "turn", "swing",
+                "clean", "robust", "plain", "r.diff", "r.worst", "p.diff", "p.worst", "o.diff", "o.worst", "dist%", "down%",
+                "fail");
   }
   for (const Row& row : drows) {
     std::vector<DisturbedResult> res(static_cast<std::size_t>(seeds));
     std::atomic<int> next{0};
     auto worker = [&]() {
       for (int k = next++; k < seeds; k = next++)
-        res[static_cast<std::size_t>(k)] = run_disturbed(row, 1000u + static_cast<std::uint64_t>(k), field_ned_uT);
+        res[static_cast<std::size_t>(k)] = run_disturbed(row, 1000u + static_cast<std::uint64_t>(k), field_ned_uT, detail);
     };
     std::vector<std::thread> pool;
     for (unsigned t = 1; t < threads; ++t) pool.emplace_back(worker);
     worker();
     for (std::thread& t : pool) t.join();
-    double c = 0, rb = 0, pl = 0, rd = 0, rw = 0, pd = 0, pw = 0, dist = 0, down = 0;
+    double c = 0, rb = 0, pl = 0, rd = 0, rw = 0, pd = 0, pw = 0, od = 0, ow = 0, dist = 0, down = 0;
     int fails = 0;
     for (const DisturbedResult& r : res) {
       c += r.clean_deg / seeds;
@@ -477,6 +535,9 @@ int main(int argc, char** argv) {
       pd += b / seeds;
       rw = std::max(rw, a);
       pw = std::max(pw, b);
+      const double o = std::abs(r.oracle_deg - r.clean_deg);
+      od += o / seeds;
+      ow = std::max(ow, o);
       dist += 100.0 * double(r.disturbed_samples) / double(r.samples) / seeds;
       down += 100.0 * double(r.downweighted) / double(r.samples) / seeds;
       fails += (r.ok_clean ? 0 : 1) + (r.ok_robust ? 0 : 1) + (r.ok_plain ? 0 : 1);
@@ -487,11 +548,23 @@ int main(int argc, char** argv) {
       std::snprintf(b, sizeof b, "%.0f", row.swing_deg);
     }
     if (markdown)
-      std::printf("| %s | %s | %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.1f%% | %.1f%% | %d |\n",
-                  to_string(row.scenario), a, b, c, rb, pl, rd, rw, pd, pw, dist, down, fails);
+      std::printf("| %s | %s | %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.1f%% | %.1f%% | %d |\n",
+                  to_string(row.scenario), a, b, c, rb, pl, rd, rw, pd, pw, od, ow, dist, down, fails);
     else
-      std::printf("%s | %6.2f %6.2f %6.2f | %9.2f %9.2f | %9.2f %9.2f | %5.1f%% %5.1f%% | %4d\n", fmt_row_label(row).c_str(), c,
-                  rb, pl, rd, rw, pd, pw, dist, down, fails);
+      std::printf("%s | %6.2f %6.2f %6.2f | %9.2f %9.2f | %9.2f %9.2f | %9.2f %9.2f | %5.1f%% %5.1f%% | %4d\n",
+                  fmt_row_label(row).c_str(), c, rb, pl, rd, rw, pd, pw, od, ow, dist, down, fails);
+    if (detail) {
+      std::printf("%sseed: kind clean/robust/plain/oracle | clean robust |r-c| | oracle |o-c| | fixed-kind robust, oracle "
+                  "| noise clean robust (uT) | it conv down missed\n", lead);
+      for (int k = 0; k < seeds; ++k) {
+        const DisturbedResult& r = res[static_cast<std::size_t>(k)];
+        std::printf("%s%4d: %-8s %-8s %-8s %-8s | %6.3f %6.3f %6.3f | %6.3f %6.3f | %6.3f %6.3f | %5.3f %5.3f | %2d %d %5ld %4ld\n",
+                    lead, 1000 + k, to_string(r.kind_clean), to_string(r.kind_robust), to_string(r.kind_plain),
+                    to_string(r.kind_oracle), r.clean_deg, r.robust_deg, std::abs(r.robust_deg - r.clean_deg), r.oracle_deg,
+                    std::abs(r.oracle_deg - r.clean_deg), r.robust_fixed_deg, r.oracle_fixed_deg, r.noise_clean_uT,
+                    r.noise_robust_uT, r.iterations, r.converged ? 1 : 0, r.downweighted, r.missed);
+      }
+    }
     std::fflush(stdout);
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
