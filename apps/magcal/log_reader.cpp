@@ -70,6 +70,9 @@ struct LogReader::Impl {
   double prev_time{0};
   long prev_line{0};
   int dup_warnings{0};
+  bool have_place{false};           // prev_year/prev_alt hold the previous row's values
+  double prev_year{0}, prev_alt{0};
+  long date_column{0}, alt_column{0};  // where those values last changed
 
   Impl(const std::string& path, const LogOptions& o, LogWarningHandler w, std::size_t chunk)
       : csv(path, ',', chunk), opts(o), warn(std::move(w)) {}
@@ -324,6 +327,19 @@ bool LogReader::next(LogRecord& r) {
   } else {
     r.decimal_year = *m.opts.decimal_year;
   }
+  // Columns only where the value changed (LogRecord::date_column): finding a
+  // character column scans the line, 5-15 % of the parse time if done per row.
+  if (!m.have_place || r.decimal_year != m.prev_year) {
+    const int kd = m.idx[k_year] >= 0 ? k_year : k_date;
+    m.date_column = m.idx[kd] >= 0 ? csv.column(static_cast<std::size_t>(m.idx[kd])) : 0;
+  }
+  if (!m.have_place || r.alt_m != m.prev_alt)
+    m.alt_column = m.idx[k_alt] >= 0 ? csv.column(static_cast<std::size_t>(m.idx[k_alt])) : 0;
+  m.have_place = true;
+  m.prev_year = r.decimal_year;
+  m.prev_alt = r.alt_m;
+  r.date_column = m.date_column;
+  r.alt_column = m.alt_column;
 
   if (summary_.records == 0) summary_.first_time_s = r.time_s;
   summary_.last_time_s = r.time_s;

@@ -26,6 +26,14 @@ struct LogRecord {
   double lon_deg{0};       ///< longitude (deg), [−360, 360]
   double alt_m{0};         ///< height above the WGS84 ellipsoid (m)
   double decimal_year{0};  ///< date (decimal year, date.hpp)
+  /// 1-based character column of the date field (the decimal_year or date column)
+  /// in the last row where the date changed: this row's whenever its date differs
+  /// from the previous row's, which is when the model validity is (re)checked.
+  /// 0 when the date is the command-line constant --date.
+  long date_column{0};
+  /// The same for the altitude field (alt_m); 0 when the height is --alt or the
+  /// default 0 m.
+  long alt_column{0};
 };
 
 /// Where the attitude of the records comes from.

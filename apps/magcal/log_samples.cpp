@@ -98,6 +98,11 @@ struct LogSampleReader::Prefetch {
   }
 };
 
+std::string validity_location(const std::string& file, const LogRecord& r, const ReferenceField& model) {
+  const long column = !model.time_in_range(r.decimal_year) ? r.date_column : r.alt_column;
+  return file + ":" + std::to_string(r.line) + (column > 0 ? ":" + std::to_string(column) : std::string()) + ": ";
+}
+
 LogSampleReader::LogSampleReader(const std::string& path, const LogOptions& log_opts, const ReferenceField& model,
                                  const ModelOptions& model_opts, bool warnings, bool reader_thread)
     : reader_(path, log_opts, warnings ? stderr_warnings() : LogWarningHandler()),
@@ -125,7 +130,7 @@ bool LogSampleReader::next(LogSample& out) {
   const LogRecord& r = out.record;
   // The validity depends only on date and height: check when either changed.
   if (!have_last_ || r.decimal_year != last_year_ || r.alt_m != last_alt_) {
-    const std::string where = reader_.file() + ":" + std::to_string(r.line) + ": ";
+    const std::string where = validity_location(reader_.file(), r, model_);
     if (check_validity(model_, model_opts_, r.decimal_year, r.alt_m, where) && !warned_) {
       std::cerr << "magcal: warning: " << where << validity_problem(model_, r.decimal_year, r.alt_m)
                 << " (extrapolated: --allow-extrapolation)\n";

@@ -17,6 +17,12 @@
 
 namespace magcal::cli {
 
+/// The location prefix of a model-validity problem of record `r` of `file`:
+/// "FILE:LINE:COLUMN: " with the column of the date field when the date is outside
+/// `model`'s time range, else of the altitude field; "FILE:LINE: " when that value
+/// is a command-line constant (--date, --alt).
+std::string validity_location(const std::string& file, const LogRecord& r, const ReferenceField& model);
+
 /// One log row as a sample, with the model field it was paired with.
 struct LogSample {
   LogRecord record;          ///< the validated row (line, position, date, raw µT, q_nb)
