@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include <charconv>
+#include <filesystem>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -95,31 +96,53 @@ void print_json(std::ostream& o, const ReferenceField& f, double t, const FieldO
   o << j.dump(2) << "\n";
 }
 
+/// "FILE:LINE:COLUMN: " of a validity problem at `p` (the date's column when the
+/// date is outside the model's range, else the height's).
+std::string validity_location(const std::string& file, const FieldPoint& p, const ReferenceField& field) {
+  const long column = field.time_in_range(p.decimal_year) ? p.alt_column : p.date_column;
+  return file + ":" + std::to_string(p.line) + ":" + std::to_string(column) + ": ";
+}
+
+/// Batch mode, streamed: one point read, evaluated and written at a time. To a
+/// file the rows go to a temporary file renamed at the end; to standard output a
+/// first pass checks every line (syntax, model validity) so that a bad file
+/// prints nothing (for a regular file; a pipe is read once and streamed).
 void run_batch(const FieldOptions& opt) {
   const ReferenceField field = load_model(opt.model);
-  const std::vector<FieldPoint> points = read_field_points(opt.input);
-  std::string out = field_csv_header() + "\n";
+  const bool to_stdout = opt.output.empty() || opt.output == "-";
+  FieldPoint p{};
+  if (to_stdout && std::filesystem::is_regular_file(opt.input)) {
+    FieldPointReader check(opt.input);
+    while (check.next(p)) check_validity(field, opt.model, p.decimal_year, p.alt_m, validity_location(opt.input, p, field));
+  }
+  std::unique_ptr<AtomicOutputFile> file;
+  if (!to_stdout) file = std::make_unique<AtomicOutputFile>(opt.output);
+  std::ostream& out = to_stdout ? std::cout : file->stream();
+  out << field_csv_header() << '\n';
   long outside = 0;
   std::string first_problem;
-  ProgressBar progress(progress_wanted(opt.quiet), "field", points.size(), ProgressUnit::items, "points");
-  for (const FieldPoint& p : points) {
-    progress.add(1);
-    const std::string where = opt.input + ":" + std::to_string(p.line) + ": ";
+  FieldPointReader reader(opt.input);
+  ProgressBar progress(progress_wanted(opt.quiet), "field", file_size_bytes(opt.input));
+  std::uint64_t reported = 0;
+  while (reader.next(p)) {
+    progress.add(reader.bytes_read() - reported);
+    reported = reader.bytes_read();
+    const std::string where = validity_location(opt.input, p, field);
     if (check_validity(field, opt.model, p.decimal_year, p.alt_m, where)) {
       if (outside++ == 0) first_problem = where + validity_problem(field, p.decimal_year, p.alt_m);
     }
     const FieldValue v = evaluate_or_throw(field, p.decimal_year, p.lat_deg, p.lon_deg, p.alt_m);
-    out += field_csv_row(p, v);
-    out += '\n';
+    out << field_csv_row(p, v) << '\n';
   }
   progress.finish();
   if (outside > 0)
     std::cerr << "magcal: warning: " << outside << " point(s) outside the model's validity, extrapolated (first: "
               << first_problem << ")\n";
-  if (opt.output.empty() || opt.output == "-") {
-    std::cout << out;
+  if (file) {
+    file->commit();
   } else {
-    write_file_atomically(opt.output, out);
+    std::cout.flush();
+    if (!std::cout) throw CliError(exit_io, "cannot write to standard output");
   }
 }
 
@@ -132,30 +155,31 @@ bool parse_date_or_decimal_year(const std::string& text, double& decimal_year_ou
   return parse_double(text, decimal_year_out);
 }
 
-std::vector<FieldPoint> read_field_points(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw CliError(exit_io, "cannot open " + path);
+FieldPointReader::FieldPointReader(const std::string& path) : path_(path), in_(path, std::ios::binary) {
+  if (!in_) throw CliError(exit_io, "cannot open " + path);
+}
+
+bool FieldPointReader::next(FieldPoint& out) {
   static const char* const names[4] = {"decimal_year", "lat_deg", "lon_deg", "alt_m"};
-  std::vector<FieldPoint> points;
-  std::string line;
-  long line_no = 0;
-  bool first_content = true;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
+  const std::string& line = line_;
+  while (std::getline(in_, line_)) {
+    ++line_no_;
+    bytes_ += line_.size() + 1;
+    if (!line_.empty() && line_.back() == '\r') line_.pop_back();
     const auto first = line.find_first_not_of(" \t");
     if (first == std::string::npos || line[first] == '#') continue;
-    if (first_content && line.compare(first, 12, "decimal_year") == 0) {
-      first_content = false;
+    if (first_content_ && line.compare(first, 12, "decimal_year") == 0) {
+      first_content_ = false;
       continue;
     }
-    first_content = false;
+    first_content_ = false;
     double values[4];
+    long columns[4];
     std::size_t pos = 0;
     for (int k = 0; k < 4; ++k) {
       if (k > 0) {
         if (pos >= line.size())
-          throw InputError(path, line_no, static_cast<long>(line.size() + 1),
+          throw InputError(path_, line_no_, static_cast<long>(line.size() + 1),
                            std::string("expected 4 columns decimal_year,lat_deg,lon_deg,alt_m; missing ") + names[k]);
         ++pos;  // the comma
       }
@@ -164,23 +188,24 @@ std::vector<FieldPoint> read_field_points(const std::string& path) {
       while (b < e && (line[b] == ' ' || line[b] == '\t')) ++b;
       while (e > b && (line[e - 1] == ' ' || line[e - 1] == '\t')) --e;
       const std::string field = line.substr(b, e - b);
-      const long column = static_cast<long>(b + 1);
+      columns[k] = static_cast<long>(b + 1);
       const bool ok = k == 0 ? parse_date_or_decimal_year(field, values[k]) : parse_double(field, values[k]);
       if (!ok)
-        throw InputError(path, line_no, column,
+        throw InputError(path_, line_no_, columns[k],
                          std::string("expected ") + names[k] +
                              (k == 0 ? " (a decimal year or YYYY-MM-DD)" : " (a number)") + ", got '" + field + "'");
       if (k == 1 && !(values[1] >= -90.0 && values[1] <= 90.0))
-        throw InputError(path, line_no, column, "latitude " + field + " deg is outside [-90, 90]");
+        throw InputError(path_, line_no_, columns[k], "latitude " + field + " deg is outside [-90, 90]");
       pos = end;
     }
     if (pos < line.size())
-      throw InputError(path, line_no, static_cast<long>(pos + 2),
+      throw InputError(path_, line_no_, static_cast<long>(pos + 2),
                        "expected 4 columns decimal_year,lat_deg,lon_deg,alt_m; found more");
-    points.push_back({values[0], values[1], values[2], values[3], line_no});
+    out = FieldPoint{values[0], values[1], values[2], values[3], line_no_, columns[0], columns[3]};
+    return true;
   }
-  if (in.bad()) throw CliError(exit_io, "cannot read " + path);
-  return points;
+  if (in_.bad()) throw CliError(exit_io, "cannot read " + path_);
+  return false;
 }
 
 std::string field_csv_header() {

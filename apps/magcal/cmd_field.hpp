@@ -5,8 +5,9 @@
 
 #include <CLI/CLI.hpp>
 
+#include <cstdint>
+#include <fstream>
 #include <string>
-#include <vector>
 
 namespace magcal::cli {
 
@@ -25,18 +26,37 @@ struct FieldOptions {
 struct FieldPoint {
   double decimal_year, lat_deg, lon_deg, alt_m;
   long line;  ///< 1-based line in the file
+  long date_column{0};  ///< 1-based character column of the date field
+  long alt_column{0};   ///< 1-based character column of the alt_m field
 };
 
 /// Parses a date argument: ISO `YYYY-MM-DD[THH:MM[:SS[.f]]][Z]` or a decimal year.
 /// @return false if it is neither.
 bool parse_date_or_decimal_year(const std::string& text, double& decimal_year);
 
-/// Reads a batch file: lines `decimal_year,lat_deg,lon_deg,alt_m` (the first
-/// column may also be an ISO date); an optional header line starting with
-/// "decimal_year", blank lines and lines starting with '#' are skipped.
-/// @throws InputError(file, line, column, what) for a malformed line or a latitude
-///   outside [−90, 90]; CliError(exit_io) if the file cannot be read.
-std::vector<FieldPoint> read_field_points(const std::string& path);
+/// Streams a batch file, one point at a time (memory does not grow with the
+/// file): lines `decimal_year,lat_deg,lon_deg,alt_m` (the first column may also be
+/// an ISO date); an optional header line starting with "decimal_year", blank
+/// lines and lines starting with '#' are skipped.
+class FieldPointReader {
+ public:
+  /// Opens `path`. @throws CliError(exit_io) if it cannot be opened.
+  explicit FieldPointReader(const std::string& path);
+  /// The next point. @return false at the end of the file.
+  /// @throws InputError(file, line, column, what) for a malformed line or a
+  ///   latitude outside [−90, 90]; CliError(exit_io) on a read error.
+  bool next(FieldPoint& out);
+  /// Bytes consumed so far (for a progress bar).
+  std::uint64_t bytes_read() const { return bytes_; }
+
+ private:
+  std::string path_;
+  std::ifstream in_;
+  std::string line_;
+  long line_no_{0};
+  bool first_content_{true};
+  std::uint64_t bytes_{0};
+};
 
 /// The batch output header (no newline).
 std::string field_csv_header();

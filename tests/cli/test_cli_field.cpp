@@ -171,12 +171,31 @@ TEST_CASE("magcal field --input: batch output and bad lines", "[cli][field]") {
     r = run_cli("field --input '" + in.string() + "' -o '" + out.string() + "'");
     CHECK(r.code == 4);
     CHECK(r.err == "magcal: error: " + in.string() +
-                       ":2: date 2024.500 is outside the validity of model wmm2025 (2025.0 to 2030.0) "
+                       ":2:1: date 2024.500 is outside the validity of model wmm2025 (2025.0 to 2030.0) "
                        "(use --allow-extrapolation to evaluate anyway)\n");
     const CliRun ok = run_cli("field --input '" + in.string() + "' -o '" + (dir / "x.csv").string() + "' --allow-extrapolation");
     CHECK(ok.code == 0);
     CHECK(ok.err.find("magcal: warning: 1 point(s) outside the model's validity") == 0);
     fs::remove(dir / "x.csv");
+  }
+  SECTION("outside the model's height range, to stdout: the alt_m column, nothing printed") {
+    std::ofstream(in) << "2026.0,45,7.25,0\n2026.5, 45, 7.25,  900000\n";
+    r = run_cli("field --input '" + in.string() + "'");
+    CHECK(r.code == 4);
+    CHECK(r.err == "magcal: error: " + in.string() +
+                       ":2:20: height 900000.0 m is outside the validity of model wmm2025 (-1000 to 850000 m above the WGS84 ellipsoid) "
+                       "(use --allow-extrapolation to evaluate anyway)\n");
+    CHECK(r.out.empty());
+  }
+  SECTION("a bad line late in the file, to stdout: nothing printed") {
+    std::ofstream o(in);
+    for (int i = 0; i < 5000; ++i) o << "2026.0,45,7.25," << i << "\n";
+    o << "2026.0,45,7.25,high\n";
+    o.close();
+    r = run_cli("field --input '" + in.string() + "'");
+    CHECK(r.code == 3);
+    CHECK(r.err == "magcal: error: " + in.string() + ":5001:16: expected alt_m (a number), got 'high'\n");
+    CHECK(r.out.empty());
   }
   CHECK(slurp(out) == before);
   CHECK(count_prefixed(dir, "out.csv.tmp") == 0);
