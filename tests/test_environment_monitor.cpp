@@ -4,6 +4,7 @@
 // The benchmark's walks (simulate.hpp + a residual calibration error); see its header.
 #include "../bench/monitor_walk.hpp"
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -51,8 +52,9 @@ template <class S> Run<S> run_walk(const MonitorWalk& walk) {
 
 // Noise-free, constant attitude (level, heading 30°), 50 Hz; `extra_ned(t)` is added
 // to the true field.
-template <class S, class F> Run<S> run_exact(double seconds, F extra_ned, bool heading_valid = true) {
-  EnvironmentMonitor<S> mon;
+template <class S, class F>
+Run<S> run_exact(double seconds, F extra_ned, bool heading_valid = true, const MonitorConfig<S>& cfg = {}) {
+  EnvironmentMonitor<S> mon(cfg);
   Run<S> r;
   const Vector3<double> m = bench::calgary_field_ned();
   const Quaternion<double> q = quaternion_from_euler(EulerAngles<double>{deg_to_rad(30.0), 0.0, 0.0});
@@ -231,6 +233,32 @@ TEMPLATE_TEST_CASE("monitor: a heading-only deviation is disturbed with reason h
   // Without a reference heading the same change is invisible (intensity and dip unchanged).
   const Run<S> r2 = run_exact<S>(15.0, [&](double t) { return t >= 10.0 ? delta : Vector3<double>::Zero(); }, false);
   CHECK(r2.events.empty());
+}
+
+TEMPLATE_TEST_CASE("monitor: a stated reference heading accuracy widens the heading limits",
+                   "[environment_monitor]", float, double) {
+  using S = TestType;
+  // The same 10° heading-only change as above, against limits widened by the
+  // stated reference accuracy σ: 6°·σ/1° to enter, 4°·σ/1° to clear.
+  const Vector3<double> m = bench::calgary_field_ned();
+  const Matrix3<double> Rz = Eigen::AngleAxis<double>(deg_to_rad(10.0), Vector3<double>::UnitZ()).toRotationMatrix();
+  const Vector3<double> delta = Rz * m - m;
+  const auto change = [&](double t) { return t >= 10.0 ? delta : Vector3<double>::Zero(); };
+  MonitorConfig<S> cfg;
+  cfg.reference_heading_sigma_deg = S(1.5);  // enter 9°: 10° still trips
+  CHECK(effective_heading_enter_deg(cfg) == Approx(9.0));
+  CHECK(effective_heading_exit_deg(cfg) == Approx(6.0));
+  const Run<S> r15 = run_exact<S>(15.0, change, true, cfg);
+  REQUIRE(r15.first(MonitorState::disturbed));
+  CHECK(r15.first(MonitorState::disturbed)->reason == MonitorReason::heading_deviation);
+  cfg.reference_heading_sigma_deg = S(2);  // enter 12°: a 10° residual is within the reference's own error
+  const Run<S> r2 = run_exact<S>(15.0, change, true, cfg);
+  CHECK(r2.events.empty());
+  cfg.reference_heading_sigma_deg = S(0.5);  // a better reference than nominal keeps the limits
+  CHECK(effective_heading_enter_deg(cfg) == Approx(6.0));
+  CHECK(effective_heading_exit_deg(cfg) == Approx(4.0));
+  cfg.reference_heading_sigma_deg = std::numeric_limits<S>::quiet_NaN();
+  CHECK(validate(cfg) == Status::invalid_input);
 }
 
 TEMPLATE_TEST_CASE("monitor: bad samples and bad config are rejected", "[environment_monitor]", float, double) {

@@ -305,8 +305,8 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: BROAD trial 30 (magnet) is flagged, calibr
   OnlineConfig<TestType> cfg;
   cfg.refine = false;
   struct Counts { int disturbed = 0, changed = 0; long untrusted = 0, n = 0; };
-  const auto run = [&](const char* file) {
-    OnlineCalibrator<TestType> oc(cfg, fit.calibration, fit.predicted_heading_sigma_deg);
+  const auto run = [&](const char* file, const OnlineConfig<TestType>& c_cfg) {
+    OnlineCalibrator<TestType> oc(c_cfg, fit.calibration, fit.predicted_heading_sigma_deg);
     Counts c;
     for (const Sample<TestType>& s : read_broad<TestType>((dir / file).string(), field)) {
       for (const OnlineEvent<TestType>& e : oc.update(s)) {
@@ -318,8 +318,8 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: BROAD trial 30 (magnet) is flagged, calibr
     }
     return c;
   };
-  const Counts clean = run("broad_05_undisturbed_slow_rotation_with_breaks_B.csv");
-  const Counts magnet = run("broad_30_disturbed_stationary_magnet_C.csv");
+  const Counts clean = run("broad_05_undisturbed_slow_rotation_with_breaks_B.csv", cfg);
+  const Counts magnet = run("broad_30_disturbed_stationary_magnet_C.csv", cfg);
   INFO("untrusted samples: trial 05 " << clean.untrusted << "/" << clean.n << ", trial 30 "
                                       << magnet.untrusted << "/" << magnet.n);
   const long n = magnet.n, untrusted = magnet.untrusted;
@@ -330,6 +330,25 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: BROAD trial 30 (magnet) is flagged, calibr
   // The magnet is near the path for part of the trial, not all of it.
   CHECK(untrusted > n / 50);
   CHECK(untrusted < n);
+
+  // The lab reference heading is ≈3° RMS (PROVENANCE.md): stating it widens the
+  // monitor's heading limits (6°/4° → 18°/12°). The clean trial then raises fewer
+  // spurious heading alarms, and the magnet is still flagged. Measured (float and
+  // double alike): trial 05 disturbed events 8 → 2, untrusted samples 4.8 % → 1.6 %;
+  // trial 30 disturbed events 8 → 8, untrusted 49.2 % → 48.6 %.
+  OnlineConfig<TestType> cfg3 = cfg;
+  cfg3.monitor.reference_heading_sigma_deg = 3;
+  cfg3.limits.reference_heading_sigma_deg = 3;
+  const Counts clean3 = run("broad_05_undisturbed_slow_rotation_with_breaks_B.csv", cfg3);
+  const Counts magnet3 = run("broad_30_disturbed_stationary_magnet_C.csv", cfg3);
+  INFO("trial 05 disturbed events: sigma 1 deg " << clean.disturbed << ", sigma 3 deg " << clean3.disturbed
+                                                  << "; untrusted " << clean.untrusted << " -> " << clean3.untrusted);
+  INFO("trial 30 disturbed events: sigma 1 deg " << magnet.disturbed << ", sigma 3 deg " << magnet3.disturbed
+                                                  << "; untrusted " << magnet.untrusted << " -> " << magnet3.untrusted);
+  CHECK(2 * clean3.disturbed <= clean.disturbed);
+  CHECK(2 * clean3.untrusted < clean.untrusted);
+  CHECK(magnet3.disturbed + magnet3.changed >= 1);
+  CHECK(double(magnet3.untrusted) / double(magnet3.n) > 2.0 * double(clean3.untrusted) / double(clean3.n));
 }
 
 // Trial 02 online (issue #4): under the default limits every candidate is

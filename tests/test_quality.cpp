@@ -226,10 +226,11 @@ TEMPLATE_TEST_CASE("a heading-biased calibration fails the heading checks with t
   CHECK(mean->value == Approx(8).margin(1.5));
   CHECK(p95->value > mean->value);
   CHECK(p95->message == "calibrated heading p95 error " + fmt1("%.1f", p95->value) +
-                            "° > 5° allowed; recalibrate away from steel structures or raise --max-heading-p95");
+                            "° > 5° allowed; recalibrate away from steel structures, state a noisier reference with "
+                            "--reference-heading-sigma, or raise --max-heading-p95");
   CHECK(mean->message == "calibrated heading mean error " + fmt1("%.1f", mean->value) +
                              "° > 3° allowed; check the reference heading for a bias, recalibrate away from steel "
-                             "structures or raise --max-heading-mean");
+                             "structures, state a noisier reference with --reference-heading-sigma, or raise --max-heading-mean");
   // The rotation keeps lengths: intensity and scale pass.
   CHECK(r.find("intensity_diff")->passed);
   CHECK(r.find("scale_max")->passed);

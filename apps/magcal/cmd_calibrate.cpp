@@ -207,6 +207,10 @@ void setup_calibrate(CLI::App& app) {
                   "largest predicted heading uncertainty (deg, 1 sigma); also the coverage criterion of "
                   "--coverage-by-uncertainty")
       ->check(CLI::Range(0.0, 180.0))->capture_default_str();
+  sub->add_option("--reference-heading-sigma", l.reference_heading_sigma_deg,
+                  "stated accuracy of the log's reference heading (deg, 1 sigma); above 1 it widens the "
+                  "heading-error checks by the excess reference error")
+      ->check(CLI::Range(0.0, 90.0))->capture_default_str();
   sub->add_option("--min-scale", l.min_scale, "quality: smallest scale factor")
       ->check(CLI::Range(0.0, 1e6))->capture_default_str();
   sub->add_option("--max-scale", l.max_scale, "quality: largest scale factor")

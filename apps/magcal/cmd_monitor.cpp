@@ -3,6 +3,7 @@
 #include "atomic_output.hpp"
 #include "errors.hpp"
 #include "log_reader.hpp"
+#include "log_samples.hpp"
 #include "params_json.hpp"
 #include "progress.hpp"
 
@@ -94,6 +95,10 @@ void setup_monitor(CLI::App& app) {
                   "largest change of the model field before it is re-evaluated (nT)")
       ->check(CLI::Range(0.001, 1000.0))
       ->capture_default_str();
+  sub->add_option("--reference-heading-sigma", opt->reference_heading_sigma_deg,
+                  "stated accuracy of the log's reference heading (deg, 1 sigma); above 1 it widens the "
+                  "candidates' heading checks and the monitor's heading limits (6/4 deg at 1 deg)")
+      ->check(CLI::Range(0.01, 90.0))->capture_default_str();
   sub->add_flag("--no-refine", opt->no_refine, "keep the accepted calibration unless the environment changes");
   sub->add_flag("-q,--quiet", opt->quiet, "no progress bar and no summary line on stderr");
   add_log_options(*sub, opt->log_options);
@@ -104,6 +109,8 @@ void setup_monitor(CLI::App& app) {
 void run_monitor(const MonitorOptions& o) {
   OnlineConfig<double> cfg;
   cfg.refine = !o.no_refine;
+  cfg.limits.reference_heading_sigma_deg = o.reference_heading_sigma_deg;
+  cfg.monitor.reference_heading_sigma_deg = o.reference_heading_sigma_deg;
   std::unique_ptr<OnlineCalibrator<double>> oc;
   if (!o.params.empty()) {
     const ParamsDoc doc = read_params(o.params);
@@ -124,19 +131,25 @@ void run_monitor(const MonitorOptions& o) {
   }
   std::ostream& ev_out = events.stream();
   long n = 0, n_events = 0, trusted = 0, calibrated_samples = 0;
-  std::size_t last_evaluations = 0;
+  bool have_place = false, warned_validity = false;
+  double last_year = 0, last_alt = 0;
   LogRecord rec;
   Sample<double> s;
   char line[160];
   while (reader.next(rec)) {
     const FieldValue& fv = field.evaluate(rec.decimal_year, rec.lat_deg, rec.lon_deg, rec.alt_m);
-    if (field.evaluations() != last_evaluations) {
-      // A fresh evaluation: the point may have left the model's validity.
-      last_evaluations = field.evaluations();
-      if (check_validity(field.field(), o.model, rec.decimal_year, rec.alt_m,
-                         reader.file() + ":" + std::to_string(rec.line) + ": "))
-        std::cerr << "magcal: warning: " << reader.file() << ":" << rec.line << ": "
+    // The validity depends only on date and height: check when either changed
+    // (also between cache hits); with --allow-extrapolation warn once.
+    if (!have_place || rec.decimal_year != last_year || rec.alt_m != last_alt) {
+      have_place = true;
+      last_year = rec.decimal_year;
+      last_alt = rec.alt_m;
+      const std::string where = validity_location(reader.file(), rec, field.field());
+      if (check_validity(field.field(), o.model, rec.decimal_year, rec.alt_m, where) && !warned_validity) {
+        std::cerr << "magcal: warning: " << where
                   << validity_problem(field.field(), rec.decimal_year, rec.alt_m) << "; extrapolating\n";
+        warned_validity = true;
+      }
     }
     s.time_s = rec.time_s;
     s.mag_raw = rec.mag_uT;

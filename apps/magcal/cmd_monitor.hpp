@@ -23,6 +23,7 @@ struct MonitorOptions {
   LogOptions log_options;   ///< --columns, --mag-unit, --lat, --lon, --alt, --date
   ModelOptions model;       ///< --model, --model-dir, --allow-extrapolation
   double field_tolerance_nT{10.0};  ///< CachedReferenceField tolerance (nT)
+  double reference_heading_sigma_deg{1.0};  ///< stated reference heading accuracy (deg, 1σ): quality + monitor limits
   bool no_refine{false};    ///< --no-refine: keep the calibration unless the environment changes
   bool quiet{false};        ///< --quiet: no progress bar, no summary line on stderr
 };

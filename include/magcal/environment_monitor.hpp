@@ -67,7 +67,9 @@
 /// heading, its heading residual exceeds `heading_enter_deg` (6°). Any non-ok state
 /// returns to ok only after that mean stayed below `exit_uT` (2.5 µT) and
 /// `heading_exit_deg` (4°) for `clear_s` (0.5 s). environment_changed never falls
-/// back to disturbed.
+/// back to disturbed. The two heading limits assume a 1° reference heading; a
+/// stated `reference_heading_sigma_deg` σ > 1° multiplies them by σ/1° (a lab or
+/// GNSS-course reference of 3° RMS would otherwise trip 6° on its own errors).
 ///
 /// **Defaults.** With 0.3 µT magnetometer noise, 0.5° tilt noise (≈0.48 µT across
 /// a 55 µT field) and 1° heading noise (≈0.28 µT across a 16 µT horizontal field),
@@ -191,7 +193,29 @@ template <class Scalar> struct MonitorConfig {
   Scalar steady_tol_uT{Scalar(1.5)};      ///< steadiness: absolute spread allowed (µT)
   Scalar steady_rel{Scalar(0.05)};        ///< steadiness: spread allowed per µT of deviation
   Scalar min_recal_duration_s{Scalar(3)};  ///< shortest deviation that may request recalibration (s)
+  /// Stated accuracy of the reference heading (°, 1σ). The heading limits above are
+  /// meant for a 1° reference (nominal_reference_heading_sigma_deg); a worse one
+  /// multiplies both by reference_heading_sigma_deg / 1° (effective_heading_enter_deg,
+  /// effective_heading_exit_deg), keeping them the same multiple of the reference
+  /// noise; a better one leaves them as they are.
+  Scalar reference_heading_sigma_deg{Scalar(1)};
+  /// The reference accuracy the heading limits are meant for (°, 1σ).
+  static constexpr double nominal_reference_heading_sigma_deg = 1.0;
 };
+
+/// Factor (≥ 1) by which the stated reference heading accuracy widens the heading limits.
+template <class Scalar> Scalar reference_heading_scale(const MonitorConfig<Scalar>& c) {
+  const Scalar f = c.reference_heading_sigma_deg / Scalar(MonitorConfig<Scalar>::nominal_reference_heading_sigma_deg);
+  return f > Scalar(1) ? f : Scalar(1);
+}
+/// heading_enter_deg widened for the stated reference accuracy (°).
+template <class Scalar> Scalar effective_heading_enter_deg(const MonitorConfig<Scalar>& c) {
+  return c.heading_enter_deg * reference_heading_scale(c);
+}
+/// heading_exit_deg widened for the stated reference accuracy (°).
+template <class Scalar> Scalar effective_heading_exit_deg(const MonitorConfig<Scalar>& c) {
+  return c.heading_exit_deg * reference_heading_scale(c);
+}
 
 /// Checks a configuration. Returns Status::ok, or Status::invalid_input with a
 /// reason in `*reason` (if given): non-finite or non-positive values, exit > enter,
@@ -202,7 +226,8 @@ template <class Scalar> Status validate(const MonitorConfig<Scalar>& c, const ch
     return Status::invalid_input;
   };
   const Scalar vals[] = {c.block_s, c.detect_window_s, c.enter_uT, c.exit_uT, c.heading_enter_deg,
-                         c.heading_exit_deg, c.clear_s, c.confirm_s, c.steady_tol_uT, c.min_recal_duration_s};
+                         c.heading_exit_deg, c.clear_s, c.confirm_s, c.steady_tol_uT, c.min_recal_duration_s,
+                         c.reference_heading_sigma_deg};
   for (Scalar v : vals)
     if (!std::isfinite(v) || !(v > Scalar(0))) return fail("every duration and limit must be finite and > 0");
   if (!std::isfinite(c.steady_rel) || c.steady_rel < Scalar(0)) return fail("steady_rel must be finite and >= 0");
@@ -241,6 +266,8 @@ template <class Scalar> class EnvironmentMonitor {
     k_confirm_ = blocks(cfg_.confirm_s);
     k_clear_ = blocks(cfg_.clear_s);
     k_recal_ = static_cast<long>(std::ceil(cfg_.min_recal_duration_s / cfg_.block_s - Scalar(1e-3))) + 2;
+    heading_enter_deg_ = effective_heading_enter_deg(cfg_);
+    heading_exit_deg_ = effective_heading_exit_deg(cfg_);
   }
 
   /// Status::ok, or invalid_input when the constructor's config was rejected.
@@ -450,7 +477,7 @@ template <class Scalar> class EnvironmentMonitor {
     const Scalar block_dev = (B.e_ned / nb).norm();
     const bool block_heading = 2 * B.n_heading >= B.n && B.n_heading > 0;
     const Scalar block_psi = block_heading ? std::abs(rad_to_deg(std::atan2(B.hs, B.hc))) : Scalar(0);
-    if (block_dev > cfg_.exit_uT || block_psi > cfg_.heading_exit_deg) {
+    if (block_dev > cfg_.exit_uT || block_psi > heading_exit_deg_) {
       if (run_blocks_ == 0) run_onset_s_ = t - cfg_.block_s;
       ++run_blocks_;
     } else {
@@ -460,8 +487,8 @@ template <class Scalar> class EnvironmentMonitor {
 
     const MonitorEvent<Scalar> w = window(k_detect_);
     const Scalar psi = std::abs(w.heading_diff_deg);
-    const bool over = w.deviation_uT > cfg_.enter_uT || (w.has_heading && psi > cfg_.heading_enter_deg);
-    const bool under = w.deviation_uT < cfg_.exit_uT && (!w.has_heading || psi < cfg_.heading_exit_deg);
+    const bool over = w.deviation_uT > cfg_.enter_uT || (w.has_heading && psi > heading_enter_deg_);
+    const bool under = w.deviation_uT < cfg_.exit_uT && (!w.has_heading || psi < heading_exit_deg_);
     clear_blocks_ = under ? clear_blocks_ + 1 : 0;
     const bool cleared = clear_blocks_ >= k_clear_;
 
@@ -527,7 +554,7 @@ template <class Scalar> class EnvironmentMonitor {
     const Scalar i_uT = std::abs(w.intensity_diff_uT);
     const Scalar d_uT = F * std::abs(deg_to_rad(w.inclination_diff_deg));
     const Scalar h_uT = w.has_heading ? H * std::abs(deg_to_rad(w.heading_diff_deg)) : Scalar(0);
-    const bool heading_trip = w.has_heading && std::abs(w.heading_diff_deg) > cfg_.heading_enter_deg;
+    const bool heading_trip = w.has_heading && std::abs(w.heading_diff_deg) > heading_enter_deg_;
     if ((h_uT >= i_uT && h_uT >= d_uT) || (heading_trip && !(w.deviation_uT > cfg_.enter_uT)))
       return MonitorReason::heading_deviation;
     return i_uT >= d_uT ? MonitorReason::intensity_deviation : MonitorReason::inclination_deviation;
@@ -537,6 +564,7 @@ template <class Scalar> class EnvironmentMonitor {
   Status config_status_{Status::ok};
   const char* config_reason_{""};
   long k_detect_{3}, k_confirm_{12}, k_clear_{5}, k_recal_{32};
+  Scalar heading_enter_deg_{Scalar(6)}, heading_exit_deg_{Scalar(4)};  // widened by the reference accuracy
 
   bool started_{false};
   Scalar t0_{0}, last_time_{0};

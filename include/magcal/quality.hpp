@@ -541,11 +541,13 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
                                   CheckBound::maximum, "deg", "°", QualityReason::heading_mean_too_large,
                                   "calibrated heading mean error", "%.1f",
                                   "check the reference heading for a bias, recalibrate away from steel "
-                                  "structures or raise --max-heading-mean"));
+                                  "structures, state a noisier reference with --reference-heading-sigma, "
+                                  "or raise --max-heading-mean"));
     r.checks.push_back(make_check("heading_p95", st.heading_p95_deg, p95_limit,
                                   CheckBound::maximum, "deg", "°", QualityReason::heading_p95_too_large,
                                   "calibrated heading p95 error", "%.1f",
-                                  "recalibrate away from steel structures or raise --max-heading-p95"));
+                                  "recalibrate away from steel structures, state a noisier reference with "
+                                  "--reference-heading-sigma, or raise --max-heading-p95"));
     if (detail::excess_reference_variance_deg2(limits) > 0) {
       const std::string note = detail::format(" (limits %g° and %g° widened for a reference heading sigma of %g°)",
                                               L(limits.max_heading_mean_deg), L(limits.max_heading_p95_deg),

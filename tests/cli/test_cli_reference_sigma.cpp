@@ -1,0 +1,65 @@
+// --reference-heading-sigma on `magcal calibrate` and `magcal monitor`: a log whose
+// reference heading is 4° noisy (1σ) fails the heading checks meant for a 1°
+// reference, and passes once the accuracy is stated (quality.hpp widens the two
+// heading limits by the excess reference error). The same for the online
+// calibrator's candidates in `magcal monitor`.
+#include "cli_support.hpp"
+
+#include <cstddef>
+#include <string>
+
+#ifdef MAGCAL_CLI
+
+namespace fs = std::filesystem;
+using magcal::test::run_cli;
+
+TEST_CASE("magcal calibrate --reference-heading-sigma: a 4 deg reference passes once stated",
+          "[cli][reference_sigma]") {
+  const fs::path d = magcal::test::fresh_dir("cli_reference_sigma");
+  const fs::path log = d / "walk.csv", params = d / "params.json";
+  REQUIRE(run_cli("simulate --scenario dangling --heading-noise-deg 4 --seed 3 -o " + log.string()).code == 0);
+
+  magcal::test::CliRun r = run_cli("calibrate " + log.string() + " -o " + params.string() + " -q");
+  INFO(r.err);
+  CHECK(r.code == 5);  // rejected
+  CHECK(r.err.find("calibrated heading p95 error") != std::string::npos);
+  CHECK(r.err.find("state a noisier reference with --reference-heading-sigma") != std::string::npos);
+  CHECK_FALSE(fs::exists(params));
+
+  r = run_cli("calibrate " + log.string() + " -o " + params.string() + " -q --reference-heading-sigma 4");
+  INFO(r.err);
+  CHECK(r.code == 0);
+  REQUIRE(fs::exists(params));
+  const std::string text = magcal::test::slurp(params);
+  CHECK(text.find("widened for a reference heading sigma of 4") != std::string::npos);
+  CHECK_FALSE(magcal::test::has_nan(text));
+
+  r = run_cli("calibrate " + log.string() + " -o " + params.string() + " --reference-heading-sigma -1");
+  CHECK(r.code == 2);  // usage: outside [0, 90]
+}
+
+TEST_CASE("magcal monitor --reference-heading-sigma: candidates rejected at 1 deg are accepted once stated",
+          "[cli][reference_sigma]") {
+  const fs::path d = magcal::test::fresh_dir("cli_reference_sigma_monitor");
+  const fs::path log = d / "walk.csv", events = d / "events.jsonl";
+  REQUIRE(run_cli("simulate --scenario dangling --heading-noise-deg 4 --seed 3 -o " + log.string()).code == 0);
+  const auto count = [](const std::string& text, const std::string& what) {
+    int n = 0;
+    for (std::size_t p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
+    return n;
+  };
+  magcal::test::CliRun r = run_cli("monitor " + log.string() + " -o " + events.string() + " -q");
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  std::string text = magcal::test::slurp(events);
+  CHECK(count(text, "\"event\":\"calibrated\"") == 0);
+  CHECK(count(text, "\"event\":\"rejected\"") >= 3);
+  r = run_cli("monitor " + log.string() + " -o " + events.string() + " -q --reference-heading-sigma 4");
+  REQUIRE(r.code == 0);
+  text = magcal::test::slurp(events);
+  CHECK(count(text, "\"event\":\"calibrated\"") == 1);
+  r = run_cli("monitor " + log.string() + " -o " + events.string() + " -q --reference-heading-sigma 0");
+  CHECK(r.code == 2);
+}
+
+#endif  // MAGCAL_CLI
