@@ -48,6 +48,8 @@
 #include "magcal/reference_field.hpp"
 #include "magcal/simulate.hpp"
 
+#include "transient_bursts.hpp"
+
 #include <algorithm>
 #include <array>
 #include <atomic>
@@ -61,6 +63,7 @@
 #include <vector>
 
 using namespace magcal;
+using magcal::bench::transient_bursts;
 
 namespace {
 
@@ -197,30 +200,6 @@ double calib_only_mean_deg(const Calibration<double>& cal, const SimLog& vlog, d
   for (const SimSample& s : vlog.samples)
     sum += std::abs(rad_to_deg(heading_error(cal.apply(vlog.sensor.distort(s.field_body_uT)), s.q_true, D)));
   return sum / double(vlog.samples.size());
-}
-
-/// Transient disturbances on 10 % of the walk: whole 1 s slots drawn without
-/// replacement, each a world-fixed `magnitude_uT` field in a random direction.
-std::vector<Disturbance> transient_bursts(double duration_s, double fraction, double magnitude_uT, SimRng& rng) {
-  const int slots = static_cast<int>(std::floor(duration_s));
-  std::vector<int> idx(static_cast<std::size_t>(slots));
-  for (int i = 0; i < slots; ++i) idx[static_cast<std::size_t>(i)] = i;
-  const int n = static_cast<int>(std::lround(fraction * slots));
-  std::vector<Disturbance> out;
-  for (int k = 0; k < n; ++k) {  // partial Fisher-Yates
-    const int j = k + static_cast<int>(rng.uniform() * double(slots - k));
-    std::swap(idx[static_cast<std::size_t>(k)], idx[static_cast<std::size_t>(std::min(j, slots - 1))]);
-    Eigen::Vector3d dir;
-    do {
-      dir = Eigen::Vector3d(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1));
-    } while (!(dir.norm() > 0.1 && dir.norm() <= 1.0));
-    Disturbance d;
-    d.t_start_s = double(idx[static_cast<std::size_t>(k)]);
-    d.duration_s = 1.0;
-    d.field_uT = magnitude_uT * dir.normalized();
-    out.push_back(d);
-  }
-  return out;
 }
 
 struct DisturbedResult {

@@ -10,39 +10,18 @@
 #include "magcal/simulate.hpp"
 #include "test_support.hpp"
 
+#include "../bench/transient_bursts.hpp"
+
 #include <cmath>
 #include <vector>
 
 using namespace magcal;
+using magcal::bench::transient_bursts;
 
 namespace {
 
 // IGRF-14 at Calgary (51.05° N, 114.07° W, 1045 m, 2025.5), NED µT: the bench's field.
 const Eigen::Vector3d kFieldNed_uT(15.81861670056314, 3.7742827320082379, 52.826603455923596);
-
-// bench_accuracy.cpp transient_bursts: whole 1 s slots drawn without replacement,
-// each a world-fixed field of magnitude_uT in a random direction.
-std::vector<Disturbance> transient_bursts(double duration_s, double fraction, double magnitude_uT, SimRng& rng) {
-  const int slots = static_cast<int>(std::floor(duration_s));
-  std::vector<int> idx(static_cast<std::size_t>(slots));
-  for (int i = 0; i < slots; ++i) idx[static_cast<std::size_t>(i)] = i;
-  const int n = static_cast<int>(std::lround(fraction * slots));
-  std::vector<Disturbance> out;
-  for (int k = 0; k < n; ++k) {
-    const int j = k + static_cast<int>(rng.uniform() * double(slots - k));
-    std::swap(idx[static_cast<std::size_t>(k)], idx[static_cast<std::size_t>(std::min(j, slots - 1))]);
-    Eigen::Vector3d dir;
-    do {
-      dir = Eigen::Vector3d(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1));
-    } while (!(dir.norm() > 0.1 && dir.norm() <= 1.0));
-    Disturbance d;
-    d.t_start_s = double(idx[static_cast<std::size_t>(k)]);
-    d.duration_s = 1.0;
-    d.field_uT = magnitude_uT * dir.normalized();
-    out.push_back(d);
-  }
-  return out;
-}
 
 struct Case {
   SimLog clean, disturbed, validation;
