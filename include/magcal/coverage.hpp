@@ -76,7 +76,7 @@ inline std::string fmt_deg(double v) {
 }  // namespace detail
 
 /// Streams attitudes into 1° heading and roll bins and a pitch range.
-/// O(1) memory (720 bytes), no allocation. The circular spans are cached and
+/// O(1) memory (under 1 kB), no allocation. The circular spans are cached and
 /// recomputed only after a bin became occupied (the online calibrator asks for
 /// them on every sample; a scan of 360 bins costs about 1 µs). Because of that
 /// cache, const accessors must not be called from several threads at once.
@@ -86,22 +86,42 @@ template <class Scalar> class CoverageAccumulator {
 
   /// Adds one attitude (body→NED). Heading counts only when has_reference_heading;
   /// heading and roll are skipped beyond |pitch| > 85°, where they are not separable.
+  ///
+  /// Same result as binning euler_from_quaternion(q_nb), cheaper: an angle is
+  /// only computed (atan2) when the attitude could change something. A pitch
+  /// strictly inside the range seen so far and inside ±85° (by more than
+  /// angle_margin_rad(), tested with cross products) cannot move the range, and a
+  /// heading or roll strictly inside the bin of the previous sample falls in that
+  /// already occupied bin. The margin is far above the rounding of atan2 and of
+  /// the tests, so skipping never changes a bin or an extreme.
   void add(const Quaternion<Scalar>& q_nb, bool has_reference_heading = true) {
-    const EulerAngles<Scalar> e = euler_from_quaternion(q_nb);
-    if (!std::isfinite(e.heading_rad) || !std::isfinite(e.pitch_rad) || !std::isfinite(e.roll_rad)) return;
-    const Scalar p = rad_to_deg(e.pitch_rad);
-    if (n_ == 0) { pmin_ = pmax_ = p; }
-    pmin_ = std::min(pmin_, p);
-    pmax_ = std::max(pmax_, p);
-    ++n_;
-    if (std::abs(p) > Scalar(85)) return;
-    if (has_reference_heading) {
-      std::uint8_t& h = heading_[bin(rad_to_deg(e.heading_rad))];
-      if (!h) { h = 1; heading_dirty_ = true; }
+    using std::abs;
+    using std::sqrt;
+    const Matrix3<Scalar> R = q_nb.normalized().toRotationMatrix();
+    // The pitch as a direction (cos, sin), as euler_from_rotation computes it.
+    const Scalar pc = sqrt(R(2, 1) * R(2, 1) + R(2, 2) * R(2, 2)), ps = -R(2, 0);
+    const Direction pv{pc, ps};
+    const Direction& up = edge_pitch_85(false);
+    const Direction& down = edge_pitch_85(true);
+    if (n_ > 0 && strictly_left_of(pmin_dir_, pv) && strictly_left_of(pv, pmax_dir_) && strictly_left_of(pv, up) &&
+        strictly_left_of(down, pv)) {
+      ++n_;  // inside the pitch range and within ±85°: nothing to update but the bins
+    } else {
+      const EulerAngles<Scalar> e = euler_from_rotation<Scalar>(R);
+      if (!std::isfinite(e.heading_rad) || !std::isfinite(e.pitch_rad) || !std::isfinite(e.roll_rad)) return;
+      const Scalar p = rad_to_deg(e.pitch_rad);
+      if (n_ == 0 || p < pmin_) { pmin_ = p; pmin_dir_ = pv; }
+      if (n_ == 0 || pmax_ < p) { pmax_ = p; pmax_dir_ = pv; }
+      ++n_;
+      if (abs(p) > Scalar(85)) return;
     }
-    std::uint8_t& r = roll_[bin(rad_to_deg(e.roll_rad))];
-    if (!r) { r = 1; roll_dirty_ = true; }
+    if (has_reference_heading) add_to_bin(heading_, last_heading_bin_, R(0, 0), R(1, 0), heading_dirty_);
+    add_to_bin(roll_, last_roll_bin_, R(2, 2), R(2, 1), roll_dirty_);
   }
+
+  /// The margin (rad) by which add() needs an angle strictly inside a range or
+  /// bin to skip computing it: 4096 ε (9e-13 rad for double, 5e-4 rad for float).
+  static constexpr Scalar angle_margin_rad() { return Scalar(4096) * Eigen::NumTraits<Scalar>::epsilon(); }
 
   long samples() const { return n_; }  ///< attitudes added (finite ones)
   /// Span of the occupied heading bins on the circle (deg): 360° minus the largest empty gap
@@ -153,9 +173,79 @@ template <class Scalar> class CoverageAccumulator {
     std::size_t b = static_cast<std::size_t>(w);
     return b >= kBins ? kBins - 1 : b;
   }
+  /// A direction in a plane, (x, y) = |v| (cos θ, sin θ); need not be unit.
+  struct Direction {
+    Scalar x{1}, y{0};
+  };
+  /// Is b counter-clockwise of a by more than angle_margin_rad() (and by less than
+  /// π − margin)? sin Δθ = cross / (|a| |b|), bounded with |v| ≤ |x| + |y|.
+  static bool strictly_left_of(const Direction& a, const Direction& b) {
+    using std::abs;
+    const Scalar cross = a.x * b.y - a.y * b.x;
+    return cross > angle_margin_rad() * (abs(a.x) + abs(a.y)) * (abs(b.x) + abs(b.y));
+  }
+  /// The direction of bin edge k (k°, 0 ≤ k ≤ kBins), computed once.
+  static const Direction& bin_edge(std::size_t k) {
+    static const std::array<Direction, kBins + 1> edges = [] {
+      std::array<Direction, kBins + 1> t{};
+      for (std::size_t i = 0; i <= kBins; ++i) {
+        const Scalar a = deg_to_rad(Scalar(static_cast<int>(i)));
+        t[i] = Direction{std::cos(a), std::sin(a)};
+      }
+      return t;
+    }();
+    return edges[k];
+  }
+  /// Is v strictly inside bin k (by more than the margin from both edges)?
+  static bool strictly_inside_bin(std::size_t k, const Direction& v) {
+    return strictly_left_of(bin_edge(k), v) && strictly_left_of(v, bin_edge(k + 1));
+  }
+  /// atan2(y, x) in degrees within about 1e-5 rad (Abramowitz & Stegun 4.4.49 on
+  /// the octant), NaN for (0, 0). Only a guess for the bin: add_to_bin checks it.
+  static Scalar approx_angle_deg(Scalar x, Scalar y) {
+    using std::abs;
+    const Scalar ax = abs(x), ay = abs(y);
+    const Scalar lo = ax < ay ? ax : ay, hi = ax < ay ? ay : ax;
+    const Scalar z = lo / hi, z2 = z * z;
+    Scalar a = z * (Scalar(0.99997726) +
+                    z2 * (Scalar(-0.33262347) +
+                          z2 * (Scalar(0.19354346) +
+                                z2 * (Scalar(-0.11643287) + z2 * (Scalar(0.05265332) + z2 * Scalar(-0.01172120))))));
+    const Scalar half_pi = Scalar(1.57079632679489661923), pi = Scalar(3.14159265358979323846);
+    if (ay > ax) a = half_pi - a;
+    if (x < 0) a = pi - a;
+    if (y < 0) a = -a;
+    return rad_to_deg(a);
+  }
+  /// The direction of pitch +85° (down = false) or −85° in the (cos, sin) plane.
+  static const Direction& edge_pitch_85(bool down) {
+    static const Direction up{std::cos(deg_to_rad(Scalar(85))), std::sin(deg_to_rad(Scalar(85)))};
+    static const Direction dn{up.x, -up.y};
+    return down ? dn : up;
+  }
+  /// Marks the bin of the angle atan2(y, x) as occupied. `last` is the bin of the
+  /// previous call (kBins: none): strictly inside it, the bin is known and full.
+  static void add_to_bin(std::array<std::uint8_t, kBins>& bins, std::size_t& last, Scalar x, Scalar y,
+                         bool& dirty) {
+    const Direction v{x, y};
+    if (last < kBins && strictly_inside_bin(last, v)) return;
+    // A guess from a cheap arctangent, accepted only if the exact test confirms it.
+    const Scalar guess = approx_angle_deg(x, y);
+    if (std::isfinite(guess) && strictly_inside_bin(bin(guess), v)) {
+      last = bin(guess);
+    } else {
+      using std::atan2;
+      const Scalar a = atan2(y, x);
+      if (!std::isfinite(a)) return;
+      last = bin(rad_to_deg(a));
+    }
+    if (!bins[last]) { bins[last] = 1; dirty = true; }
+  }
   std::array<std::uint8_t, kBins> heading_{};
   std::array<std::uint8_t, kBins> roll_{};
   Scalar pmin_{0}, pmax_{0};
+  Direction pmin_dir_, pmax_dir_;  // (cos, sin) of the attitudes that set pmin_ and pmax_
+  std::size_t last_heading_bin_{kBins}, last_roll_bin_{kBins};  // bins of the previous add (kBins: none)
   long n_{0};
   // Span cache (see the class comment); an empty accumulator has span 0.
   mutable Scalar heading_span_{0}, roll_span_{0};
