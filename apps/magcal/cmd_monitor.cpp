@@ -144,11 +144,13 @@ void run_monitor(const MonitorOptions& o) {
       have_place = true;
       last_year = rec.decimal_year;
       last_alt = rec.alt_m;
-      const std::string where = validity_location(reader.file(), rec, field.field());
-      if (check_validity(field.field(), o.model, rec.decimal_year, rec.alt_m, where) && !warned_validity) {
-        std::cerr << "magcal: warning: " << where
-                  << validity_problem(field.field(), rec.decimal_year, rec.alt_m) << "; extrapolating\n";
-        warned_validity = true;
+      if (!within_validity(field.field(), rec.decimal_year, rec.alt_m)) {  // the message is built only here
+        const std::string where = validity_location(reader.file(), rec, field.field());
+        if (check_validity(field.field(), o.model, rec.decimal_year, rec.alt_m, where) && !warned_validity) {
+          std::cerr << "magcal: warning: " << where
+                    << validity_problem(field.field(), rec.decimal_year, rec.alt_m) << "; extrapolating\n";
+          warned_validity = true;
+        }
       }
     }
     s.time_s = rec.time_s;

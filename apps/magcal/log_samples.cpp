@@ -130,11 +130,13 @@ bool LogSampleReader::next(LogSample& out) {
   const LogRecord& r = out.record;
   // The validity depends only on date and height: check when either changed.
   if (!have_last_ || r.decimal_year != last_year_ || r.alt_m != last_alt_) {
-    const std::string where = validity_location(reader_.file(), r, model_);
-    if (check_validity(model_, model_opts_, r.decimal_year, r.alt_m, where) && !warned_) {
-      std::cerr << "magcal: warning: " << where << validity_problem(model_, r.decimal_year, r.alt_m)
-                << " (extrapolated: --allow-extrapolation)\n";
-      warned_ = true;
+    if (!within_validity(model_, r.decimal_year, r.alt_m)) {  // the message is built only here
+      const std::string where = validity_location(reader_.file(), r, model_);
+      if (check_validity(model_, model_opts_, r.decimal_year, r.alt_m, where) && !warned_) {
+        std::cerr << "magcal: warning: " << where << validity_problem(model_, r.decimal_year, r.alt_m)
+                  << " (extrapolated: --allow-extrapolation)\n";
+        warned_ = true;
+      }
     }
     have_last_ = true;
     last_year_ = r.decimal_year;

@@ -33,6 +33,13 @@ ReferenceField load_model(const ModelOptions& options);
 /// outside the validity of model wmm2025 (2025.0 to 2030.0)".
 std::string validity_problem(const ReferenceField& field, double decimal_year, double height_m);
 
+/// True exactly when validity_problem() is empty; allocates nothing, so a reader
+/// can test every row and build its message (e.g. the FILE:LINE:COLUMN) only
+/// for a point outside.
+inline bool within_validity(const ReferenceField& field, double decimal_year, double height_m) {
+  return field.time_in_range(decimal_year) && field.height_in_range(height_m);
+}
+
 /// Enforces the validity: returns true (the caller should warn) if a point is
 /// outside but --allow-extrapolation was given; false if it is inside.
 /// @param where prefix for the message, e.g. "points.csv:3: " (may be empty)
