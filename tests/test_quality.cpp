@@ -2,6 +2,7 @@
 #include "test_support.hpp"
 
 #include <cstdio>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -425,4 +426,49 @@ TEMPLATE_TEST_CASE("a stated reference heading sigma widens the heading limits i
         "calibrated heading mean error 3.5° \xE2\x89\xA4 3.75406° (limits 3° and 5° widened for a reference heading "
         "sigma of 3°)");
   CHECK(widened.passed());
+}
+
+TEMPLATE_TEST_CASE("QualityAccumulator::merge of two halves equals one pass over both", "[quality][merge]", float,
+                   double) {
+  using S = TestType;
+  const Sensor sensor = make_sensor();
+  std::vector<Sample<S>> walk = make_walk<S>(sensor);
+  walk[17].mag_raw.x() = std::numeric_limits<S>::quiet_NaN();  // rejected: counted in either half
+  walk[2500].has_reference_heading = false;
+  // A second model field part-way (a moved device): the accumulator's model cache must follow it.
+  for (std::size_t i = 2000; i < walk.size(); ++i) walk[i].field_ned = (calgary<double>() * 1.01).cast<S>();
+  Calibration<S> cal = right_calibration<S>(sensor);
+  cal.bias.x() += S(2);  // a visible heading error, so that the heading sums are not ~0
+  QualityAccumulator<S> whole(cal), first(cal), second(cal);
+  const std::size_t half = 1234;
+  for (std::size_t i = 0; i < walk.size(); ++i) {
+    whole.add(walk[i]);
+    (i < half ? first : second).add(walk[i]);
+  }
+  first.merge(second);
+  const QualityStats a = whole.stats(), b = first.stats();
+  CHECK(b.samples == a.samples);
+  CHECK(b.rejected == 1);
+  CHECK(b.rejected == a.rejected);
+  CHECK(b.heading_samples == a.heading_samples);
+  CHECK(b.heading_samples == walk.size() - 2);
+  // The histogram merges exactly; the sums only by their order.
+  CHECK(b.heading_p95_deg == a.heading_p95_deg);
+  CHECK(b.heading_max_abs_deg == a.heading_max_abs_deg);
+  const double rel = 1e-12;
+  CHECK(b.heading_mean_deg == Approx(a.heading_mean_deg).epsilon(rel));
+  CHECK(b.heading_mean_abs_deg == Approx(a.heading_mean_abs_deg).epsilon(rel));
+  CHECK(b.intensity_diff_uT == Approx(a.intensity_diff_uT).epsilon(rel));
+  CHECK(b.inclination_diff_deg == Approx(a.inclination_diff_deg).epsilon(rel));
+  CHECK(b.horizontal_diff_rms_uT == Approx(a.horizontal_diff_rms_uT).epsilon(rel));
+  CHECK(b.vertical_diff_rms_uT == Approx(a.vertical_diff_rms_uT).epsilon(rel));
+  CHECK(std::abs(a.heading_mean_deg) > 0.1);
+  // The moved field changes the statistics (the cache is not stuck on the first field).
+  QualityAccumulator<S> unmoved(cal);
+  for (std::size_t i = 0; i < walk.size(); ++i) {
+    Sample<S> s = walk[i];
+    s.field_ned = calgary<S>();
+    unmoved.add(s);
+  }
+  CHECK(std::abs(unmoved.stats().intensity_diff_uT - a.intensity_diff_uT) > 0.1);
 }

@@ -17,9 +17,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <iostream>
 #include <memory>
 #include <sstream>
+#include <thread>
 #include <vector>
 
 namespace magcal::cli {
@@ -72,6 +74,44 @@ std::vector<Sample<double>> robust_set(SampleSpool& spool, long records) {
     std::cerr << "magcal: warning: --robust uses every " << stride << "th record (" << samples.size()
               << " of " << records << ")\n";
   return samples;
+}
+
+/// The quality statistics of `cal` over every spooled sample (the last pass). The
+/// samples are fed in two halves, each to its own accumulator, merged in order;
+/// the second half runs on another thread when `two_threads`. The split does not
+/// depend on `two_threads`, so neither do the statistics.
+QualityAccumulator<double> quality_pass(SampleSpool& spool, const Calibration<double>& cal, bool two_threads) {
+  spool.end_writing();
+  const std::uint64_t n = spool.size(), half = n / 2;
+  QualityAccumulator<double> first(cal), second(cal);
+  const auto feed = [&spool](QualityAccumulator<double>& q, std::uint64_t begin, std::uint64_t count) {
+    SampleSpool::Range range = spool.range(begin, count);
+    Sample<double> s;
+    while (range.next(s)) q.add(s);
+  };
+  if (two_threads) {
+    std::exception_ptr error;
+    std::thread worker([&] {
+      try {
+        feed(second, half, n - half);
+      } catch (...) {
+        error = std::current_exception();
+      }
+    });
+    try {
+      feed(first, 0, half);
+    } catch (...) {
+      worker.join();
+      throw;
+    }
+    worker.join();
+    if (error) std::rethrow_exception(error);
+  } else {
+    feed(first, 0, half);
+    feed(second, half, n - half);
+  }
+  first.merge(second);
+  return first;
 }
 
 void print_report(std::ostream& out, const CalibrateOptions& o, const ParamsDoc& doc, const FitResult<double>& r,
@@ -181,8 +221,8 @@ void setup_calibrate(CLI::App& app) {
       ->check(CLI::Range(1, 256))
       ->capture_default_str();
   sub->add_flag("!--no-reader-thread", opt->reader_thread,
-                "parse the log on this thread only (default: a second thread parses while this one fits; "
-                "the results are identical)");
+                "use this thread only (default: a second thread parses the log while this one fits, "
+                "and checks half of the samples in the quality pass; the results are identical)");
   sub->add_option("--fit", opt->fit,
                   "model: auto (lowest expected heading error among affine, diagonal, bias), diagonal "
                   "(the paper), affine, bias, sphere, ellipsoid")
@@ -335,12 +375,7 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
                                          "; record a walk with more turning and tilting, or choose a simpler --fit"));
     }
   }
-  QualityAccumulator<double> qacc(cal);
-  {
-    spool.rewind();
-    Sample<double> s;
-    while (spool.next(s)) qacc.add(s);
-  }
+  const QualityAccumulator<double> qacc = quality_pass(spool, cal, o.reader_thread);
   FitSummary<double> fs;
   if (r.ok() || coverage_caused(r, o.coverage_by_uncertainty)) {
     fs.residual_rms_uT = rms3(r.residual_rms_uT);

@@ -42,7 +42,8 @@ struct CalibrateOptions {
   /// directory: a batch (batch.hpp), -o and --report are output directories.
   std::vector<std::string> inputs;
   int jobs{1};                        ///< batch: logs calibrated in parallel
-  /// Parse the log on a second thread while this one fits (LogSampleReader); same results.
+  /// Use a second thread: it parses the log while this one fits (LogSampleReader),
+  /// then checks half of the samples in the quality pass; same results either way.
   bool reader_thread{true};
   std::string fit{"auto"};            ///< auto or a FitKind name
   ModelOptions model;

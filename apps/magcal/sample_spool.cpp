@@ -2,6 +2,7 @@
 
 #include "errors.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
@@ -65,11 +66,15 @@ void SampleSpool::flush() {
   pos_ = 0;
 }
 
-void SampleSpool::rewind() {
+void SampleSpool::end_writing() {
   if (writing_) {
     flush();
     writing_ = false;
   }
+}
+
+void SampleSpool::rewind() {
+  end_writing();
   if (::lseek(fd_, 0, SEEK_SET) != 0) fail("cannot seek", errno);
   pos_ = end_ = 0;
   read_ = 0;
@@ -85,6 +90,34 @@ void SampleSpool::fill() {
     if (n < 0 && errno == EINTR) continue;
     if (n < 0) fail("cannot read back", errno);
     if (n == 0) fail("shorter than written (" + std::to_string(read_) + " of " + std::to_string(count_) + " samples)", 0);
+    got += static_cast<std::size_t>(n);
+  }
+  pos_ = 0;
+  end_ = got;
+}
+
+SampleSpool::Range::Range(const SampleSpool& spool, std::uint64_t first, std::uint64_t count)
+    : spool_(&spool), first_(first), count_(count) {
+  if (spool.writing_ || first > spool.count_ || count > spool.count_ - first)
+    spool.fail("range [" + std::to_string(first) + ", " + std::to_string(first + count) + ") of " +
+                   std::to_string(spool.count_) + " samples" + (spool.writing_ ? " read before the end of writing" : ""),
+               0);
+  buf_.resize(static_cast<std::size_t>(std::min<std::uint64_t>(count, buffer_records)) * record_bytes);
+}
+
+void SampleSpool::Range::fill() {
+  const std::uint64_t left = count_ - read_;
+  const std::size_t want = static_cast<std::size_t>(std::min<std::uint64_t>(left, buffer_records)) * record_bytes;
+  const std::uint64_t offset = (first_ + read_) * record_bytes;
+  std::size_t got = 0;
+  while (got < want) {
+    const ssize_t n = ::pread(spool_->fd_, buf_.data() + got, want - got, static_cast<off_t>(offset + got));
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) spool_->fail("cannot read back", errno);
+    if (n == 0)
+      spool_->fail("shorter than written (sample " + std::to_string(first_ + read_) + " of " +
+                       std::to_string(spool_->count_) + ")",
+                   0);
     got += static_cast<std::size_t>(n);
   }
   pos_ = 0;

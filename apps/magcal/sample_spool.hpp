@@ -44,6 +44,9 @@ class SampleSpool {
     ++count_;
   }
 
+  /// Ends writing: writes the buffered samples (later calls do nothing).
+  /// @throws CliError(exit_io) when they cannot be written.
+  void end_writing();
   /// Ends writing (first call) and positions the reader at the first sample.
   /// @throws CliError(exit_io) when the buffered samples cannot be written.
   void rewind();
@@ -61,6 +64,35 @@ class SampleSpool {
 
   /// Samples added.
   std::uint64_t size() const { return count_; }
+
+  /// An independent reader of samples [first, first + count) (positional reads,
+  /// its own buffer): several ranges may be read at once on different threads.
+  /// Preconditions: end_writing() or rewind() was called; first + count ≤ size();
+  /// the spool outlives the range.
+  class Range {
+   public:
+    /// Reads the next sample of the range. @return false after its last one.
+    /// @throws CliError(exit_io) on a read error or a short file.
+    bool next(Sample<double>& s) {
+      if (read_ == count_) return false;
+      if (pos_ == end_) fill();
+      decode(buf_.data() + pos_, s);
+      pos_ += record_bytes;
+      ++read_;
+      return true;
+    }
+
+   private:
+    friend class SampleSpool;
+    Range(const SampleSpool& spool, std::uint64_t first, std::uint64_t count);
+    void fill();
+    const SampleSpool* spool_;
+    std::vector<unsigned char> buf_;
+    std::size_t pos_{0}, end_{0};
+    std::uint64_t first_, count_, read_{0};
+  };
+  /// The reader of samples [first, first + count) (see Range).
+  Range range(std::uint64_t first, std::uint64_t count) const { return Range(*this, first, count); }
 
  private:
   static void encode(const Sample<double>& s, unsigned char* p);

@@ -188,9 +188,11 @@ template <class Scalar> class CalibrationAccumulator {
   /// a zero quaternion, or w ≤ 0 are ignored (counted in rejected()). Samples
   /// without a reference heading feed only sphere/ellipsoid and tilt coverage.
   void add(const Sample<Scalar>& s, Scalar weight = Scalar(1)) {
-    const Scalar qn = s.q_nb.norm();
+    // |q| > 1e-6 without the square root when |q|² is clearly above 1e-12.
+    const Scalar qn2 = s.q_nb.squaredNorm();
+    const bool q_ok = qn2 > Scalar(2e-12) || s.q_nb.norm() > Scalar(1e-6);
     if (!(weight > 0) || !detail::all_finite(s.mag_raw) || !detail::all_finite(s.field_ned) ||
-        !detail::all_finite(s.q_nb.coeffs()) || !(qn > Scalar(1e-6)) || !std::isfinite(weight)) {
+        !detail::all_finite(s.q_nb.coeffs()) || !q_ok || !std::isfinite(weight)) {
       ++rejected_;
       return;
     }
@@ -224,7 +226,11 @@ template <class Scalar> class CalibrationAccumulator {
     n_prev_ = std::min(n_prev_ + 1, 2);
     coverage_.add(s.q_nb, s.has_reference_heading);
     fsum_ += weight * s.field_ned;
-    fnorm_sum_ += weight * s.field_ned.norm();
+    if (s.field_ned != last_field_ned_) {  // the model field changes with distance, not per sample
+      last_field_ned_ = s.field_ned;
+      last_field_norm_ = s.field_ned.norm();
+    }
+    fnorm_sum_ += weight * last_field_norm_;
     wsum_ += weight;
     const Vector3<Scalar> u = (s.mag_raw - o_) / s0_;
     // Reference-free models.
@@ -303,6 +309,8 @@ template <class Scalar> class CalibrationAccumulator {
   Scalar s0_{1};
   Vector3<Scalar> fsum_{Vector3<Scalar>::Zero()};
   Scalar fnorm_sum_{0}, wsum_{0};
+  Vector3<Scalar> last_field_ned_{Vector3<Scalar>::Zero()};  // cache of |field_ned| for consecutive equal fields
+  Scalar last_field_norm_{0};
   long n_{0}, n_ref_{0}, rejected_{0};
   bool fixed_norm_{false};
   Vector3<Scalar> prev1_{Vector3<Scalar>::Zero()}, prev2_{Vector3<Scalar>::Zero()};

@@ -66,7 +66,10 @@ class CachedReferenceField {
     if (!(lat_deg >= -90.0 && lat_deg <= 90.0) || !std::isfinite(lon_deg) || !std::isfinite(height_m) ||
         !std::isfinite(decimal_year))
       return refresh(decimal_year, lat_deg, lon_deg, height_m);  // throws with the model's message
-    if (valid_ && possible_change_nT(decimal_year, lat_deg, lon_deg, height_m) <= tolerance_nT_) {
+    // At the cached point itself (a stationary log) the bound is 0: skip computing it.
+    const bool same_point = valid_ && lat_deg == lat_deg_ && lon_deg == lon_deg_ && height_m == height_m_ &&
+                            decimal_year == decimal_year_ && tolerance_nT_ >= 0.0;
+    if (same_point || (valid_ && possible_change_nT(decimal_year, lat_deg, lon_deg, height_m) <= tolerance_nT_)) {
       value_.time_in_range = field_.time_in_range(decimal_year);
       value_.height_in_range = field_.height_in_range(height_m);
       return value_;

@@ -39,6 +39,13 @@ Scalar heading_from_field(const Vector3<Scalar>& field_body, Scalar pitch_rad, S
   return wrap_two_pi(std::atan2(-hy, hx) + declination_rad);
 }
 
+/// heading_error() for a field already rotated into NED (h_ned = q_nb · field_body):
+/// wrap_pi(D − atan2(E, N)) in radians, 0 when h_ned has no horizontal part.
+template <class Scalar> Scalar heading_error_of_ned(const Vector3<Scalar>& h_ned, Scalar declination_rad) {
+  if (h_ned.x() == Scalar(0) && h_ned.y() == Scalar(0)) return Scalar(0);
+  return wrap_pi(declination_rad - std::atan2(h_ned.y(), h_ned.x()));
+}
+
 /// The measured field's azimuth error: ψ_mag − ψ_ref (radians, (−π, π]), where
 /// ψ_ref is the heading of the attitude q_nb and ψ_mag the magnetometer heading
 /// with the same tilt. Positive: the magnetometer says the device points further
@@ -48,9 +55,7 @@ Scalar heading_from_field(const Vector3<Scalar>& field_body, Scalar pitch_rad, S
 template <class Scalar>
 Scalar heading_error(const Vector3<Scalar>& field_body, const Quaternion<Scalar>& q_nb,
                      Scalar declination_rad) {
-  const Vector3<Scalar> h_ned = q_nb.normalized() * field_body;
-  if (h_ned.x() == Scalar(0) && h_ned.y() == Scalar(0)) return Scalar(0);
-  return wrap_pi(declination_rad - std::atan2(h_ned.y(), h_ned.x()));
+  return heading_error_of_ned(Vector3<Scalar>(q_nb.normalized() * field_body), declination_rad);
 }
 
 /// Magnetometer heading (radians, [0, 2π)) using a quaternion attitude for the

@@ -305,6 +305,12 @@ class HeadingErrorHistogram {
   }
   /// Largest value added (degrees); 0 when empty.
   double max() const { return max_; }
+  /// Adds every value of `other`, as if they had been added here (exact: counts and max).
+  void merge(const HeadingErrorHistogram& other) {
+    for (std::size_t i = 0; i < counts_.size(); ++i) counts_[i] += other.counts_[i];
+    total_ += other.total_;
+    if (other.max_ > max_) max_ = other.max_;
+  }
 
  private:
   std::array<std::uint32_t, fine_bins + coarse_bins> counts_{};
@@ -352,16 +358,24 @@ template <class Scalar> class QualityAccumulator {
       ++rejected_;
       return;
     }
-    const Vector3<double> h_ned = (s.q_nb.normalized() * h_body).template cast<double>();
+    const Vector3<Scalar> h_ned_s = s.q_nb.normalized() * h_body;
+    const Vector3<double> h_ned = h_ned_s.template cast<double>();
+    if (!have_model_ || s.field_ned != model_ned_) {  // the model field changes with distance, not per sample
+      have_model_ = true;
+      model_ned_ = s.field_ned;
+      model_norm_ = model_ned_.template cast<double>().norm();
+      model_inclination_rad_ = inclination_of(Vector3<double>(model_ned_.template cast<double>()));
+      model_declination_rad_ = declination_of(model_ned_);
+    }
     const Vector3<double> m_ned = s.field_ned.template cast<double>();
     ++n_;
-    sum_intensity_ += h_ned.norm() - m_ned.norm();
-    sum_inclination_deg_ += rad_to_deg(inclination_of(h_ned) - inclination_of(m_ned));
+    sum_intensity_ += h_ned.norm() - model_norm_;
+    sum_inclination_deg_ += rad_to_deg(inclination_of(h_ned) - model_inclination_rad_);
     const Vector3<double> d = h_ned - m_ned;
     sum_vertical_sq_ += d.z() * d.z();
     if (s.has_reference_heading) {
-      const double err_deg = rad_to_deg(static_cast<double>(
-          heading_error(h_body, s.q_nb, declination_of(s.field_ned))));
+      const double err_deg =
+          rad_to_deg(static_cast<double>(heading_error_of_ned(h_ned_s, model_declination_rad_)));
       ++n_heading_;
       sum_heading_ += err_deg;
       sum_abs_heading_ += std::abs(err_deg);
@@ -372,6 +386,24 @@ template <class Scalar> class QualityAccumulator {
 
   /// The calibration under test.
   const Calibration<Scalar>& calibration() const { return cal_; }
+
+  /// Adds the samples of `later`, an accumulator of the same calibration fed with
+  /// the samples that follow this one's (e.g. the second half of a log on another
+  /// thread). Counts and the histogram merge exactly; each sum becomes this part's
+  /// sum plus the later part's, so a split at a fixed sample gives the same stats
+  /// whichever thread fed each part (not bit-identical to one unsplit pass).
+  void merge(const QualityAccumulator& later) {
+    n_ += later.n_;
+    n_heading_ += later.n_heading_;
+    rejected_ += later.rejected_;
+    sum_intensity_ += later.sum_intensity_;
+    sum_inclination_deg_ += later.sum_inclination_deg_;
+    sum_vertical_sq_ += later.sum_vertical_sq_;
+    sum_heading_ += later.sum_heading_;
+    sum_abs_heading_ += later.sum_abs_heading_;
+    sum_horizontal_sq_ += later.sum_horizontal_sq_;
+    hist_.merge(later.hist_);
+  }
 
   /// Statistics so far (all zero when no valid sample was added; never NaN).
   QualityStats stats() const {
@@ -398,6 +430,11 @@ template <class Scalar> class QualityAccumulator {
 
  private:
   Calibration<Scalar> cal_;
+  // The last model field and its derived values (recomputed when it changes).
+  bool have_model_{false};
+  Vector3<Scalar> model_ned_{Vector3<Scalar>::Zero()};
+  double model_norm_{0}, model_inclination_rad_{0};
+  Scalar model_declination_rad_{0};
   std::size_t n_{0}, n_heading_{0}, rejected_{0};
   double sum_intensity_{0}, sum_inclination_deg_{0}, sum_vertical_sq_{0};
   double sum_heading_{0}, sum_abs_heading_{0}, sum_horizontal_sq_{0};

@@ -20,6 +20,8 @@
 #include <cstring>
 #include <limits>
 #include <optional>
+#include <thread>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -109,6 +111,42 @@ TEST_CASE("single pass: the spool gives back every sample bit for bit, pass afte
     CHECK_FALSE(spool.next(s));
   }
   CHECK(entries(d) == 0);
+}
+
+TEST_CASE("single pass: spool ranges read their samples bit for bit, also two at once on two threads",
+          "[cli][single_pass]") {
+  const std::vector<Sample<double>> in = awkward_samples(25000);
+  SampleSpool spool("test.csv");
+  for (const Sample<double>& s : in) spool.add(s);
+  CHECK_THROWS_AS(spool.range(0, 1), CliError);  // still writing
+  spool.end_writing();
+  const auto read = [&](std::uint64_t first, std::uint64_t count, std::size_t& bad) {
+    SampleSpool::Range r = spool.range(first, count);
+    Sample<double> s;
+    std::uint64_t i = 0;
+    while (r.next(s)) {
+      if (first + i >= in.size() || !same_bits(s, in[first + i])) ++bad;
+      ++i;
+    }
+    return i;
+  };
+  // Range sizes around the reader's buffer (10922 records).
+  for (const auto& [first, count] : std::vector<std::pair<std::uint64_t, std::uint64_t>>{
+           {0, 25000}, {0, 0}, {24999, 1}, {10921, 2}, {5, 10922}, {7, 21845}, {25000, 0}}) {
+    std::size_t bad = 0;
+    CHECK(read(first, count, bad) == count);
+    CHECK(bad == 0);
+  }
+  std::size_t bad1 = 0, bad2 = 0;
+  std::uint64_t n2 = 0;
+  std::thread other([&] { n2 = read(12500, 12500, bad2); });
+  const std::uint64_t n1 = read(0, 12500, bad1);
+  other.join();
+  CHECK(n1 == 12500);
+  CHECK(n2 == 12500);
+  CHECK(bad1 + bad2 == 0);
+  CHECK_THROWS_AS(spool.range(24000, 1001), CliError);
+  CHECK_THROWS_AS(spool.range(25001, 0), CliError);
 }
 
 TEST_CASE("single pass: an empty spool reads back nothing", "[cli][single_pass]") {
