@@ -243,6 +243,211 @@ TEST_CASE("csv: the decimal fast path equals std::from_chars", "[csv]") {
   CHECK(v == -0.5);
 }
 
+namespace {
+
+/// The fast path's contract, written independently of it: [-]digits[.digits]
+/// (at least one digit on one side) with at most 15 digits in all, leading
+/// zeros counted.
+bool plain_decimal_15(const std::string& t) {
+  std::size_t i = t.size() > 0 && t[0] == '-' ? 1 : 0;
+  std::size_t digits = 0;
+  bool dot = false;
+  for (; i < t.size(); ++i) {
+    if (t[i] >= '0' && t[i] <= '9') {
+      ++digits;
+    } else if (t[i] == '.' && !dot) {
+      dot = true;
+    } else {
+      return false;
+    }
+  }
+  return digits >= 1 && digits <= 15;
+}
+
+std::uint64_t bits_of(double v) {
+  std::uint64_t u;
+  std::memcpy(&u, &v, sizeof u);
+  return u;
+}
+
+}  // namespace
+
+TEST_CASE("csv: fast_decimal matches std::from_chars bit for bit on 200k mixed strings", "[csv]") {
+  std::uint64_t state = 2024;
+  const auto next = [&state] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return state >> 11;
+  };
+  const auto digits = [&next](std::string& t, int n, bool zeros) {
+    for (int k = 0; k < n; ++k) t += zeros && next() % 2 ? '0' : static_cast<char>('0' + next() % 10);
+  };
+  // Junk includes bytes next to '0'..'9' ('/' ':'), high bytes and NUL, which
+  // the 8-byte digit test must reject.
+  static const char junk[] = {'-', '+', '.', 'e', 'E', ' ', '/', ':', 'x', '\0', '\x80', '\xff', '5'};
+  std::vector<std::string> cases = {"",      "-",       ".",       "-.",       "-.5",   "5.",
+                                    "-5.",   ".5",      "0",       "-0",       "00000000",
+                                    "-0.0",  "1e3",     "1.2.3",   "0x1",      "+1",    "1-",
+                                    "--1",   "12345678", "123456789", "1234567.8", "12345678.",
+                                    ".12345678", "123456789012345", "1234567890123456",
+                                    "0.00000000000001", "0.000000000000001", "99999999.9999999",
+                                    "999999999999999", "-999999999999999.", "0.996435679",
+                                    "51.080000000", "-114.130000000", "2026.413698630"};
+  for (int i = 0; i < 200000; ++i) {
+    std::string t = next() % 3 == 0 ? "-" : "";
+    // Digit counts 0..20 on both sides, often near the 8-byte boundaries.
+    const auto count = [&next] {
+      return next() % 2 ? static_cast<int>(next() % 21) : static_cast<int>(6 + next() % 5) + (next() % 2 ? 8 : 0);
+    };
+    const int int_digits = count(), frac_digits = count();
+    const bool zeros = next() % 4 == 0;
+    digits(t, int_digits, zeros);
+    if (next() % 5 != 0) t += '.';
+    digits(t, frac_digits, zeros);
+    switch (next() % 8) {
+      case 0:
+        if (!t.empty()) t[next() % t.size()] = junk[next() % sizeof junk];
+        break;
+      case 1: t += junk[next() % sizeof junk]; break;
+      default: break;
+    }
+    cases.push_back(std::move(t));
+  }
+  int failures = 0;
+  for (const std::string& t : cases) {
+    // Digits either side: a read outside [begin, end) would change the result.
+    const std::string buf = "77777777" + t + "77777777";
+    const char* b = buf.data() + 8;
+    const char* e = b + t.size();
+    double fast = 42.0, ref = 0.0;
+    const bool ok = fast_decimal(b, e, fast);
+    const auto r = std::from_chars(b, e, ref);
+    const bool ref_ok = r.ec == std::errc() && r.ptr == e;
+    const bool want = plain_decimal_15(t);
+    const bool good = ok == want && (ok ? ref_ok && bits_of(fast) == bits_of(ref) : bits_of(fast) == bits_of(42.0));
+    if (!good && ++failures <= 10) {
+      INFO("\"" << t << "\" fast_decimal " << ok << " " << fast << ", contract " << want
+                << ", from_chars " << ref_ok << " " << ref);
+      CHECK(good);
+    }
+  }
+  CHECK(failures == 0);
+}
+
+namespace {
+
+/// One field of a generated line, with what the reader must give for it.
+struct GenField {
+  std::string raw;      // as written in the line
+  std::string text;     // trimmed, unquoted
+  std::size_t offset;   // byte offset (in raw) of the reported column
+};
+
+}  // namespace
+
+TEST_CASE("csv: split equals a reference around the 16-byte blocks", "[csv]") {
+  // Lines of 4 fields whose delimiters, quotes and blanks fall everywhere in
+  // and around the 16-byte loads (short lines, positions 14-18 and 30-34,
+  // lines ending mid-block with the next line's delimiters in the same load).
+  std::uint64_t state = 77;
+  const auto next = [&state] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return state >> 11;
+  };
+  for (const char delim : {',', ';'}) {
+    const auto plain = [&](std::size_t len) {
+      static const char alphabet[] = {'a', '1', '.', ' ', '\t', '-', 'x'};
+      std::string s;
+      for (std::size_t k = 0; k < len; ++k) s += alphabet[next() % sizeof alphabet];
+      return s;
+    };
+    const auto make_field = [&](std::size_t len, bool quoted) {
+      GenField f;
+      if (!quoted) {
+        f.raw = plain(len);
+        const std::size_t b = f.raw.find_first_not_of(" \t");
+        const std::size_t e = f.raw.find_last_not_of(" \t");
+        f.offset = b == std::string::npos ? f.raw.size() : b;
+        f.text = b == std::string::npos ? "" : f.raw.substr(b, e - b + 1);
+        return f;
+      }
+      const std::string lead(next() % 3, ' '), trail(next() % 2, '\t');
+      std::string inner;
+      for (std::size_t k = 0; k < len; ++k) {
+        const auto r = next() % 6;
+        inner += r == 0 ? delim : r == 1 ? ' ' : static_cast<char>('a' + r);
+      }
+      if (next() % 3 == 0) inner.insert(next() % (inner.size() + 1), 1, '"');  // written doubled
+      f.text = inner;
+      std::string esc;
+      for (char c : inner) esc += c == '"' ? std::string("\"\"") : std::string(1, c);
+      f.raw = lead + "\"" + esc + "\"" + trail;
+      f.offset = lead.size();
+      return f;
+    };
+    std::string file = std::string("h0") + delim + "h1" + delim + "h2" + delim + "h3\n";
+    std::vector<std::vector<GenField>> want;
+    for (int row = 0; row < 6000; ++row) {
+      std::vector<GenField> fields;
+      const bool any_quote = row % 5 == 0;
+      for (int k = 0; k < 4; ++k) {
+        // Mostly 12-20 bytes so the delimiters sweep the block edges.
+        const std::size_t len = row < 64 && k == 0 ? static_cast<std::size_t>(row % 40)
+                                                   : next() % 3 == 0 ? next() % 40 : 12 + next() % 9;
+        fields.push_back(make_field(len, any_quote && next() % 2 == 0));
+      }
+      std::string line;
+      for (int k = 0; k < 4; ++k) line += (k ? std::string(1, delim) : std::string()) + fields[static_cast<std::size_t>(k)].raw;
+      file += line + (row % 7 == 0 ? "\r\n" : "\n");
+      std::size_t pos = 0;
+      for (GenField& f : fields) {
+        f.offset += pos;
+        pos += f.raw.size() + 1;
+      }
+      want.push_back(std::move(fields));
+    }
+    const auto path = write_tmp("csv_split_blocks.csv", file);
+    for (const std::size_t chunk : {16u, 33u, 4096u, 65536u}) {
+      INFO("delimiter '" << delim << "' chunk " << chunk);
+      CsvReader csv(path, delim, chunk);
+      std::size_t r = 0;
+      int failures = 0;
+      while (csv.next_row()) {
+        REQUIRE(r < want.size());
+        REQUIRE(csv.field_count() == 4);
+        for (std::size_t k = 0; k < 4; ++k) {
+          const GenField& f = want[r][k];
+          const bool good = csv.field(k) == f.text && csv.column(k) == static_cast<long>(f.offset) + 1;
+          if (!good && ++failures <= 5) {
+            INFO("line " << csv.line() << " field " << k << " raw \"" << f.raw << "\" got \""
+                         << csv.field(k) << "\" at column " << csv.column(k) << ", want \""
+                         << f.text << "\" at " << f.offset + 1);
+            CHECK(good);
+          }
+        }
+        ++r;
+      }
+      CHECK(failures == 0);
+      CHECK(r == want.size());
+    }
+  }
+}
+
+TEST_CASE("csv: field count errors are unchanged by the block split", "[csv]") {
+  // Too many / too few fields with the extra delimiter at the block edges.
+  for (std::size_t at : {14u, 15u, 16u, 17u, 18u, 30u, 31u, 32u, 33u, 34u}) {
+    INFO("at " << at);
+    const std::string row(at, '1');
+    const auto p = write_tmp("csv_split_count.csv", "a,b\n" + row + ",2,3\n" + row + "\n");
+    CsvReader csv(p);
+    CHECK(input_error([&] { csv.next_row(); }) ==
+          "csv_split_count.csv:2:" + std::to_string(at + 4) +
+              ": expected 2 fields as in the header, got 3");
+    CHECK(input_error([&] { csv.next_row(); }) ==
+          "csv_split_count.csv:3:" + std::to_string(at + 1) +
+              ": expected 2 fields as in the header, got 1 (the row ends before column 'b')");
+  }
+}
+
 TEST_CASE("csv: a header of 10^5 fields is read in one pass (found by fuzzing)", "[csv]") {
   // Regression: header columns were computed per field from the line start,
   // quadratic in the line length (hours for a 1 MiB header of short fields).
