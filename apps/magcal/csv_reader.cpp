@@ -12,6 +12,10 @@
 #include <filesystem>
 #include <system_error>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace magcal::cli {
 
 namespace {
@@ -152,7 +156,8 @@ bool CsvReader::fill() {
     end_ -= begin_;
     begin_ = 0;
   }
-  if (buf_.size() < end_ + chunk_) buf_.resize(end_ + chunk_);
+  // + 16: split() loads 16 bytes at a time and may read past a line's end.
+  if (buf_.size() < end_ + chunk_ + 16) buf_.resize(end_ + chunk_ + 16);
   // read(2), not fread: a pipe (monitor reading a live log) delivers what it
   // has without waiting for a whole chunk.
   ssize_t n;
@@ -219,24 +224,60 @@ void CsvReader::split(std::string_view line) {
   const char* base = line.data();
   const std::size_t n = line.size();
   // Fast path: one pass over the line splitting at the delimiter; a quote sends
-  // the line to the general path below.
-  {
-    std::size_t start = 0;
-    bool quoted = false;
-    for (std::size_t i = 0; i <= n; ++i) {
-      const char c = i < n ? base[i] : delim_;
-      if (c == '"') {
-        quoted = true;
-        break;
-      }
-      if (c != delim_) continue;
-      std::size_t b = start, e = i;
+  // the line to the general path below (so does a '"' delimiter).
+  if (delim_ != '"') {
+    const auto add = [this, base](std::size_t b, std::size_t e) {
       while (b < e && is_blank(base[b])) ++b;
       while (e > b && is_blank(base[e - 1])) --e;
       fields_.push_back(Field{std::string_view(base + b, e - b), b});
-      start = i + 1;
+    };
+    std::size_t start = 0;
+    std::size_t i = 0;
+    bool quoted = false;
+#if defined(__SSE2__)
+    // 16 bytes at a time: bit k of dm/qm marks a delimiter/quote at i + k. The
+    // last load may run past the line into the rest of buf_ (masked off), never
+    // past the buffer: fill() keeps 16 bytes after the data, and a line not in
+    // buf_ (none today) is finished by the bytewise loop below.
+    const char* buf0 = buf_.data();
+    const char* readable_end =
+        base >= buf0 && base + n <= buf0 + buf_.size() ? buf0 + buf_.size() : base + n;
+    const __m128i vd = _mm_set1_epi8(delim_);
+    const __m128i vq = _mm_set1_epi8('"');
+    for (; i < n && readable_end - (base + i) >= 16; i += 16) {
+      const __m128i x = _mm_loadu_si128(reinterpret_cast<const __m128i*>(base + i));
+      unsigned dm = static_cast<unsigned>(_mm_movemask_epi8(_mm_cmpeq_epi8(x, vd)));
+      unsigned qm = static_cast<unsigned>(_mm_movemask_epi8(_mm_cmpeq_epi8(x, vq)));
+      if (n - i < 16) {
+        const unsigned keep = (1u << (n - i)) - 1u;
+        dm &= keep;
+        qm &= keep;
+      }
+      if (qm != 0) {
+        quoted = true;
+        break;
+      }
+      while (dm != 0) {
+        const std::size_t j = i + static_cast<std::size_t>(__builtin_ctz(dm));
+        add(start, j);
+        start = j + 1;
+        dm &= dm - 1;
+      }
     }
-    if (!quoted) return;
+#endif
+    for (; !quoted && i < n; ++i) {
+      const char c = base[i];
+      if (c == '"') {
+        quoted = true;
+      } else if (c == delim_) {
+        add(start, i);
+        start = i + 1;
+      }
+    }
+    if (!quoted) {
+      add(start, n);
+      return;
+    }
     fields_.clear();
   }
   // Quoted fields are unescaped into unquoted_, sized once so views stay valid.
