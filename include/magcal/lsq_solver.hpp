@@ -251,7 +251,7 @@ template <class Scalar, int P, int K> class IncrementalQR {
       ++rejected_;
       return;
     }
-    const Scalar sw = std::sqrt(weight);
+    const Scalar sw = weight == Scalar(1) ? Scalar(1) : std::sqrt(weight);  // the usual weight: no sqrt
     RowP r = sw * a;
     RowK t = sw * y;
     for (int j = 0; j < P; ++j) {
