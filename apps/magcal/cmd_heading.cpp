@@ -162,7 +162,8 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
       ++rows;
       const Sample<double>& s = ls.sample;
       const double D = deg_to_rad(ls.declination_deg);
-      const EulerAngles<double> e = euler_from_quaternion(s.q_nb);
+      const Eigen::Matrix3d R_nb = s.q_nb.normalized().toRotationMatrix();
+      const EulerAngles<double> e = euler_from_rotation(R_nb);  // = euler_from_quaternion(s.q_nb)
       const double pitch_deg = rad_to_deg(e.pitch_rad);
       const double roll_deg = rad_to_deg(e.roll_rad);
       const Eigen::Vector3d h_cal = cal.apply(s.mag_raw);
@@ -182,10 +183,15 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
         continue;
       }
       const double ref_deg = wrap_360_deg(rad_to_deg(e.heading_rad));
-      const double err_deg = rad_to_deg(heading_error(h_cal, s.q_nb, D));
-      const double raw_err_deg = rad_to_deg(heading_error(s.mag_raw, s.q_nb, D));
-      const double mag_deg = rad_to_deg(heading_from_field(h_cal, s.q_nb, D));
-      const double raw_deg = rad_to_deg(heading_from_field(s.mag_raw, s.q_nb, D));
+      // heading_from_field(h, q, D) = wrap_two_pi(atan2(R10, R00) + heading_error(h, q, D)),
+      // written out so that each heading error is computed once (same numbers).
+      const double err_rad = heading_error(h_cal, s.q_nb, D);
+      const double raw_err_rad = heading_error(s.mag_raw, s.q_nb, D);
+      const double psi_ref_rad = std::atan2(R_nb(1, 0), R_nb(0, 0));
+      const double err_deg = rad_to_deg(err_rad);
+      const double raw_err_deg = rad_to_deg(raw_err_rad);
+      const double mag_deg = rad_to_deg(wrap_two_pi(psi_ref_rad + err_rad));
+      const double raw_deg = rad_to_deg(wrap_two_pi(psi_ref_rad + raw_err_rad));
       const bool counted = !o.max_abs_pitch_deg || std::abs(pitch_deg) <= *o.max_abs_pitch_deg;
       if (counted) {
         cal_stats.add(err_deg);
