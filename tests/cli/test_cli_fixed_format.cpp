@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <limits>
 #include <random>
@@ -52,4 +53,47 @@ TEST_CASE("fixed format: append_fixed equals printf %.4f and %.6f", "[cli][fixed
   INFO(first_bad);
   CHECK(bad == 0);
   CHECK(ours(std::numeric_limits<double>::quiet_NaN(), 4) == printf_fixed(std::numeric_limits<double>::quiet_NaN(), 4));
+}
+
+TEST_CASE("fixed format: the exact integer path equals printf for 0-9 decimals at every magnitude",
+          "[cli][fixed_format]") {
+  std::mt19937_64 rng(29);
+  std::uniform_real_distribution<double> exponent(-14.0, 15.2), unit(0.0, 1.0);
+  std::uniform_int_distribution<int> shift(1, 60);
+  std::uniform_int_distribution<std::uint64_t> mantissa(0, (std::uint64_t(1) << 53) - 1);
+  std::vector<double> v;
+  for (int i = 0; i < 60000; ++i) {
+    const double x = std::pow(10.0, exponent(rng));
+    v.push_back(unit(rng) < 0.5 ? x : -x);
+    // Exact binary fractions: ties at some decimal for many of them.
+    v.push_back(std::ldexp(static_cast<double>(mantissa(rng) >> shift(rng)), -shift(rng)));
+    v.push_back(-std::ldexp(static_cast<double>(i), -(i % 20)));
+  }
+  // Around the path's limits: |v| near 1e15 and |v|·10^p near 2^64.
+  for (int p = 0; p <= 9; ++p) {
+    const double lim = std::ldexp(1.0, 64) / std::pow(10.0, p);
+    for (double x : {lim, std::nextafter(lim, 0.0), std::nextafter(lim, 1e300), 1e15, std::nextafter(1e15, 0.0)}) {
+      v.push_back(x);
+      v.push_back(-x);
+    }
+  }
+  std::size_t bad = 0, fast = 0;
+  std::string first_bad;
+  for (const double x : v)
+    for (int p = 0; p <= 9; ++p) {
+      std::string s;
+      if (magcal::cli::append_fixed_small(s, x, p)) ++fast;
+      const std::string ref = printf_fixed(x, p);
+      if (ours(x, p) != ref || (!s.empty() && s != ref)) {
+        if (bad++ == 0) first_bad = ref + " vs " + ours(x, p) + " (precision " + std::to_string(p) + ")";
+      }
+    }
+  INFO(first_bad);
+  CHECK(bad == 0);
+  CHECK(fast > v.size() * 10 * 8 / 10);  // most values take the integer path
+  std::string s;
+  CHECK_FALSE(magcal::cli::append_fixed_small(s, std::numeric_limits<double>::quiet_NaN(), 4));
+  CHECK_FALSE(magcal::cli::append_fixed_small(s, 1e15, 4));
+  CHECK_FALSE(magcal::cli::append_fixed_small(s, 0.5, 10));
+  CHECK(s.empty());
 }
