@@ -2,6 +2,7 @@
 
 #include "atomic_output.hpp"
 #include "errors.hpp"
+#include "fixed_format.hpp"
 #include "progress.hpp"
 
 #include <magcal/date.hpp>
@@ -214,11 +215,23 @@ std::string field_csv_header() {
 }
 
 std::string field_csv_row(const FieldPoint& p, const FieldValue& v) {
-  char buf[512];
-  std::snprintf(buf, sizeof buf, "%s,%s,%s,%s,%.4f,%.4f,%.4f,%.4f,%.4f,%.6f,%.6f", shortest(p.decimal_year).c_str(),
-                shortest(p.lat_deg).c_str(), shortest(p.lon_deg).c_str(), shortest(p.alt_m).c_str(), v.ned_nT.x(),
-                v.ned_nT.y(), v.ned_nT.z(), v.horizontal_nT, v.total_nT, v.declination_deg, v.inclination_deg);
-  return buf;
+  // The inputs shortest round-trip, the field "%.4f" and the angles "%.6f" (append_fixed
+  // is printf's text without printf, which was about half of `magcal field`'s CPU).
+  std::string row;
+  row.reserve(160);
+  for (const double x : {p.decimal_year, p.lat_deg, p.lon_deg, p.alt_m}) {
+    char buf[32];
+    row.append(buf, std::to_chars(buf, buf + sizeof buf, x).ptr);
+    row += ',';
+  }
+  for (const double x : {v.ned_nT.x(), v.ned_nT.y(), v.ned_nT.z(), v.horizontal_nT, v.total_nT}) {
+    append_fixed(row, x, 4);
+    row += ',';
+  }
+  append_fixed(row, v.declination_deg, 6);
+  row += ',';
+  append_fixed(row, v.inclination_deg, 6);
+  return row;
 }
 
 void setup_field(CLI::App& app) {
