@@ -70,30 +70,14 @@ void SampleSpool::end_writing() {
   if (writing_) {
     flush();
     writing_ = false;
+    std::vector<unsigned char>().swap(buf_);  // reading uses each Range's own buffer
   }
 }
 
 void SampleSpool::rewind() {
   end_writing();
-  if (::lseek(fd_, 0, SEEK_SET) != 0) fail("cannot seek", errno);
-  pos_ = end_ = 0;
-  read_ = 0;
-}
-
-void SampleSpool::fill() {
-  const std::uint64_t left = count_ - read_;
-  const std::size_t want =
-      static_cast<std::size_t>(std::min<std::uint64_t>(left, buffer_records)) * record_bytes;
-  std::size_t got = 0;
-  while (got < want) {
-    const ssize_t n = ::read(fd_, buf_.data() + got, want - got);
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) fail("cannot read back", errno);
-    if (n == 0) fail("shorter than written (" + std::to_string(read_) + " of " + std::to_string(count_) + " samples)", 0);
-    got += static_cast<std::size_t>(n);
-  }
-  pos_ = 0;
-  end_ = got;
+  reader_.reset();
+  reader_.emplace(range(0, count_));
 }
 
 SampleSpool::Range::Range(const SampleSpool& spool, std::uint64_t first, std::uint64_t count)

@@ -14,6 +14,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,7 +22,8 @@ namespace magcal::cli {
 
 /// Sequential spool of Sample<double> in an unlinked temporary file (see file comment).
 /// Use: add() every sample, then rewind() and next() until false; rewind() again
-/// for a further pass. Not thread-safe.
+/// for a further pass. Not thread-safe, except that different Range objects may
+/// be read at once on different threads.
 class SampleSpool {
  public:
   /// Bytes per record on disk (12 doubles: time, mag_raw, q_nb w x y z, field_ned, flags).
@@ -53,14 +55,7 @@ class SampleSpool {
 
   /// Reads the next sample after rewind(). @return false after the last one.
   /// @throws CliError(exit_io) on a read error or a short file.
-  bool next(Sample<double>& s) {
-    if (read_ == count_) return false;
-    if (pos_ == end_) fill();
-    decode(buf_.data() + pos_, s);
-    pos_ += record_bytes;
-    ++read_;
-    return true;
-  }
+  bool next(Sample<double>& s) { return reader_ && reader_->next(s); }
 
   /// Samples added.
   std::uint64_t size() const { return count_; }
@@ -98,14 +93,14 @@ class SampleSpool {
   static void encode(const Sample<double>& s, unsigned char* p);
   static void decode(const unsigned char* p, Sample<double>& s);
   void flush();
-  void fill();
   [[noreturn]] void fail(const std::string& what, int err) const;
 
   std::string what_;
   int fd_{-1};
-  std::vector<unsigned char> buf_;
-  std::size_t pos_{0}, end_{0};
-  std::uint64_t count_{0}, read_{0};
+  std::vector<unsigned char> buf_;  // the write buffer (freed by end_writing)
+  std::size_t pos_{0};
+  std::uint64_t count_{0};
+  std::optional<Range> reader_;  // next(): the whole spool, from rewind()
   bool writing_{true};
 };
 
