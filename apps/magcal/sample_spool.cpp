@@ -56,6 +56,7 @@ void SampleSpool::decode(const unsigned char* p, Sample<double>& s) {
 }
 
 void SampleSpool::flush() {
+  if (!writing_) fail("add() after the end of writing", 0);  // the write buffer is gone
   std::size_t done = 0;
   while (done < pos_) {
     const ssize_t n = ::write(fd_, buf_.data() + done, pos_ - done);

@@ -37,7 +37,8 @@ class SampleSpool {
   SampleSpool(const SampleSpool&) = delete;
   SampleSpool& operator=(const SampleSpool&) = delete;
 
-  /// Appends a sample (buffered). Precondition: no rewind() yet.
+  /// Appends a sample (buffered). Precondition: no end_writing() or rewind() yet
+  /// (else CliError(exit_io)).
   /// @throws CliError(exit_io) when the temporary file cannot be written (e.g. no space).
   void add(const Sample<double>& s) {
     if (buf_.size() - pos_ < record_bytes) flush();

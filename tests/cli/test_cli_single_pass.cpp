@@ -120,6 +120,8 @@ TEST_CASE("single pass: spool ranges read their samples bit for bit, also two at
   for (const Sample<double>& s : in) spool.add(s);
   CHECK_THROWS_AS(spool.range(0, 1), CliError);  // still writing
   spool.end_writing();
+  CHECK_THROWS_AS(spool.add(in[0]), CliError);  // writing has ended
+  CHECK(spool.size() == in.size());
   const auto read = [&](std::uint64_t first, std::uint64_t count, std::size_t& bad) {
     SampleSpool::Range r = spool.range(first, count);
     Sample<double> s;
