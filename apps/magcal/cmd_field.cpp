@@ -114,7 +114,9 @@ void run_batch(const FieldOptions& opt) {
   FieldPoint p{};
   if (to_stdout && std::filesystem::is_regular_file(opt.input)) {
     FieldPointReader check(opt.input);
-    while (check.next(p)) check_validity(field, opt.model, p.decimal_year, p.alt_m, validity_location(opt.input, p, field));
+    while (check.next(p))
+      if (!within_validity(field, p.decimal_year, p.alt_m))  // the location is built only here
+        check_validity(field, opt.model, p.decimal_year, p.alt_m, validity_location(opt.input, p, field));
   }
   std::unique_ptr<AtomicOutputFile> file;
   if (!to_stdout) file = std::make_unique<AtomicOutputFile>(opt.output);
@@ -128,9 +130,10 @@ void run_batch(const FieldOptions& opt) {
   while (reader.next(p)) {
     progress.add(reader.bytes_read() - reported);
     reported = reader.bytes_read();
-    const std::string where = validity_location(opt.input, p, field);
-    if (check_validity(field, opt.model, p.decimal_year, p.alt_m, where)) {
-      if (outside++ == 0) first_problem = where + validity_problem(field, p.decimal_year, p.alt_m);
+    if (!within_validity(field, p.decimal_year, p.alt_m)) {  // the location is built only here
+      const std::string where = validity_location(opt.input, p, field);
+      if (check_validity(field, opt.model, p.decimal_year, p.alt_m, where) && outside++ == 0)
+        first_problem = where + validity_problem(field, p.decimal_year, p.alt_m);
     }
     const FieldValue v = evaluate_or_throw(field, p.decimal_year, p.lat_deg, p.lon_deg, p.alt_m);
     out << field_csv_row(p, v) << '\n';
