@@ -33,6 +33,21 @@
 // plain fit of the clean walk without the disturbed slots (a perfect detector:
 // how far merely losing those 10 % of the samples moves the result).
 //
+// Third table (issue 13, "other places on earth"): the same sensor model and
+// noise at other sites (IGRF-14, 2025.5): Calgary again for comparison, the
+// equator (0°, 50° W: horizontal field ≈ 27 µT, inclination ≈ 0), 69.6° N
+// (Tromsø: H ≈ 11 µT, inclination ≈ 78°), the South Atlantic anomaly (30° S,
+// 40° W: F ≈ 23 µT), and Calgary with a constant +2° bias of the calibration
+// walk's reference heading (ReferenceErrors::heading_bias_deg; the validation
+// walk's reference has no bias, so a fit that absorbs the bias shows it). For
+// each site and calibration walk (dangling 70°/20°, hand-held 90°/20°, pocket
+// 70°/40°, tumble) and method (auto, affine, diagonal): calibration-only and
+// per-sample errors as in the first table, the per-sample floor (the TRUE
+// calibration applied to the noisy validation readings with the reference
+// attitude), and how many seeds pass quality.hpp's checks (check_quality with
+// the default QualityLimits on the calibration walk, with the fit's residual RMS
+// and predicted heading σ) with the check that failed most often.
+//
 // Usage: bench_accuracy [--seeds N] [--quick] [--markdown] [--threads N] [--auto-gate G]
 //   --quick: 3 seeds, 4 rows and 1 disturbance row (a smoke run); results do not
 //   depend on --threads.
@@ -43,8 +58,10 @@
 //   table (model kinds, errors, the "oracle" fit of the clean walk without the
 //   disturbed slots, fits with the kind fixed to the clean choice, noise σ, IRLS
 //   iterations, down-weighted and missed disturbed samples).
+//   --sites-only: only the third table (--quick: the dangling walk only).
 #include "magcal/calibration_fit.hpp"
 #include "magcal/heading.hpp"
+#include "magcal/quality.hpp"
 #include "magcal/reference_field.hpp"
 #include "magcal/simulate.hpp"
 
@@ -58,6 +75,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <map>
 #include <string>
 #include <thread>
 #include <vector>
@@ -290,6 +308,80 @@ DisturbedResult run_disturbed(const Row& row, std::uint64_t seed, const Eigen::V
   return r;
 }
 
+/// A place on earth for the third table, and the calibration walk's reference heading bias there.
+struct Site {
+  const char* name;
+  double lat_deg, lon_deg, alt_m;
+  double reference_heading_bias_deg;  ///< constant bias of the calibration walk's reference heading
+};
+
+constexpr int kSiteMethods = 3;  // auto, affine, diagonal
+const char* const kSiteMethodNames[kSiteMethods] = {"auto", "affine", "diagonal"};
+
+/// One (site, walk, seed): errors per validation sample of each method and of the
+/// true calibration (the per-sample floor), and each method's quality verdict.
+struct SiteSeedResult {
+  std::array<MethodErrors, kSiteMethods> m;
+  std::vector<float> floor_deg;  ///< true calibration, noisy reading, reference attitude
+  std::array<bool, kSiteMethods> passed{};
+  std::array<std::string, kSiteMethods> failed;  ///< names of the failed checks, comma separated
+};
+
+SiteSeedResult run_site(const Row& row, const Site& site, std::uint64_t seed, const Eigen::Vector3d& field_ned_uT) {
+  SimRng hrng = SimRng::stream(seed, 100);
+  SimConfig cal;
+  cal.trajectory = default_trajectory(row.scenario);
+  if (row.scenario != Scenario::tumble) {
+    cal.trajectory.heading_turn_deg = row.turn_deg;
+    cal.trajectory.swing_deg = row.swing_deg;
+  }
+  cal.trajectory.initial_heading_deg = hrng.uniform(0, 360);
+  cal.reference.heading_bias_deg = site.reference_heading_bias_deg;
+  const SimLog log = simulate(cal, field_ned_uT, seed);
+
+  SimConfig val;
+  val.trajectory = default_trajectory(Scenario::validation);
+  val.trajectory.initial_heading_deg = hrng.uniform(0, 360);
+  val.sensor = log.sensor;
+  const SimLog vlog = simulate(val, field_ned_uT, seed ^ 0x5A5A5A5A5A5A5A5AULL);
+
+  const std::vector<Sample<double>> samples = to_samples<double>(log);
+  CalibrationAccumulator<double> acc;
+  for (const Sample<double>& s : samples) acc.add(s);
+  FitOptions<double> opt;
+  opt.enforce_coverage = false;
+  SiteSeedResult r;
+  const double D = declination_of(field_ned_uT);
+  const Calibration<double> truth = vlog.truth_calibration();
+  r.floor_deg.reserve(vlog.samples.size());
+  for (const SimSample& s : vlog.samples)
+    r.floor_deg.push_back(static_cast<float>(std::abs(rad_to_deg(heading_error(truth.apply(s.mag_raw_uT), s.q_ref, D)))));
+  for (int i = 0; i < kSiteMethods; ++i) {
+    FitOptions<double> o = opt;
+    if (i > 0) o.kind = i == 1 ? FitKind::affine : FitKind::diagonal;
+    const FitResult<double> f = acc.solve(o);
+    MethodErrors& e = r.m[i];
+    e.ok = f.ok();
+    e.calib_only_deg.reserve(vlog.samples.size());
+    e.per_sample_deg.reserve(vlog.samples.size());
+    for (const SimSample& s : vlog.samples) {
+      const Eigen::Vector3d clean = f.calibration.apply(vlog.sensor.distort(s.field_body_uT));
+      e.calib_only_deg.push_back(static_cast<float>(std::abs(rad_to_deg(heading_error(clean, s.q_true, D)))));
+      const Eigen::Vector3d noisy = f.calibration.apply(s.mag_raw_uT);
+      e.per_sample_deg.push_back(static_cast<float>(std::abs(rad_to_deg(heading_error(noisy, s.q_ref, D)))));
+    }
+    FitSummary<double> fs;
+    fs.residual_rms_uT = std::sqrt(f.residual_rms_uT.squaredNorm() / 3.0);
+    if (f.has_covariance) fs.heading_sigma_deg = f.predicted_heading_sigma_deg;
+    const QualityReport q = check_quality(f.calibration, samples, fs);
+    r.passed[static_cast<std::size_t>(i)] = f.ok() && q.passed();
+    for (const QualityCheck& c : q.checks)
+      if (!c.passed) r.failed[static_cast<std::size_t>(i)] += (r.failed[static_cast<std::size_t>(i)].empty() ? "" : ",") + c.name;
+    if (!f.ok()) r.failed[static_cast<std::size_t>(i)] += (r.failed[static_cast<std::size_t>(i)].empty() ? "" : ",") + std::string("fit:") + to_string(f.status);
+  }
+  return r;
+}
+
 struct Stats {
   double mean{0}, rms{0}, p95{0};
 };
@@ -326,7 +418,7 @@ std::string fmt_row_label(const Row& r) {
 }
 
 int usage(const char* argv0) {
-  std::fprintf(stderr, "usage: %s [--seeds N] [--quick] [--markdown] [--threads N] [--auto-gate G] [--disturbed-only] [--row R] [--detail]\n", argv0);
+  std::fprintf(stderr, "usage: %s [--seeds N] [--quick] [--markdown] [--threads N] [--auto-gate G] [--disturbed-only] [--row R] [--detail] [--sites-only]\n", argv0);
   return 2;
 }
 
@@ -334,7 +426,7 @@ int usage(const char* argv0) {
 
 int main(int argc, char** argv) {
   int seeds = 20;
-  bool quick = false, markdown = false, seeds_given = false, disturbed_only = false, detail = false;
+  bool quick = false, markdown = false, seeds_given = false, disturbed_only = false, detail = false, sites_only = false;
   int only_row = -1;  // --row R: only disturbed row R (0-based)
   double gate = 0;  // > 0: print the prototype choice
   unsigned threads = std::max(1u, std::min(2u, std::thread::hardware_concurrency()));
@@ -342,6 +434,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--quick")) quick = true;
     else if (!std::strcmp(argv[i], "--markdown")) markdown = true;
     else if (!std::strcmp(argv[i], "--disturbed-only")) disturbed_only = true;
+    else if (!std::strcmp(argv[i], "--sites-only")) sites_only = true;
     else if (!std::strcmp(argv[i], "--detail")) detail = true;
     else if (!std::strcmp(argv[i], "--row") && i + 1 < argc) {
       only_row = std::atoi(argv[++i]);
@@ -364,16 +457,24 @@ int main(int argc, char** argv) {
 
   // Earth field: IGRF-14 at Calgary.
   Eigen::Vector3d field_ned_uT;
+  // Third table: the sites (IGRF-14, 2025.5) and their fields.
+  const std::vector<Site> sites = {{"Calgary", 51.05, -114.07, 1045.0, 0.0},
+                                   {"equator", 0.0, -50.0, 0.0, 0.0},
+                                   {"Tromso 69.6N", 69.6, 18.9, 0.0, 0.0},
+                                   {"South Atlantic", -30.0, -40.0, 0.0, 0.0},
+                                   {"Calgary, ref +2 deg", 51.05, -114.07, 1045.0, 2.0}};
+  std::vector<Eigen::Vector3d> site_fields;
   try {
     const ReferenceField model = ReferenceField::load("igrf14", {MAGCAL_SOURCE_DATA_DIR "/magnetic"});
     field_ned_uT = model.evaluate(2025.5, 51.05, -114.07, 1045.0).ned_nT / 1000.0;
+    for (const Site& st : sites) site_fields.push_back(model.evaluate(2025.5, st.lat_deg, st.lon_deg, st.alt_m).ned_nT / 1000.0);
   } catch (const ReferenceFieldError& e) {
     std::fprintf(stderr, "bench_accuracy: %s\n", e.what());
     return 1;
   }
 
   std::vector<Row> rows;
-  if (disturbed_only) {
+  if (disturbed_only || sites_only) {
   } else if (quick) {
     rows = {{Scenario::dangling, 70, 20}, {Scenario::handheld, 90, 20}, {Scenario::pocket, 70, 40},
             {Scenario::tumble, 0, 0}};
@@ -468,8 +569,8 @@ int main(int argc, char** argv) {
 
   // ---- disturbed calibration data (issue #5) ----
   std::vector<Row> drows;
-  drows.push_back({Scenario::dangling, 70, 20});
-  if (!quick) {
+  if (!sites_only) drows.push_back({Scenario::dangling, 70, 20});
+  if (!quick && !sites_only) {
     drows.push_back({Scenario::handheld, 90, 20});
     drows.push_back({Scenario::pocket, 70, 40});
     drows.push_back({Scenario::tumble, 0, 0});
@@ -478,6 +579,7 @@ int main(int argc, char** argv) {
     if (only_row >= static_cast<int>(drows.size())) return usage(argv[0]);
     drows = {drows[static_cast<std::size_t>(only_row)]};
   }
+  if (!drows.empty()) {
   std::printf("\n%sdisturbed calibration walk: 10%% of the samples (1 s bursts) with an extra 20 uT world-fixed field; "
               "calibration-only mean |heading error| (deg) on the validation walk, auto model choice, %d seeds/row\n",
               lead, seeds);
@@ -491,6 +593,7 @@ int main(int argc, char** argv) {
     std::printf("%-9s %5s %5s | %6s %6s %6s | %9s %9s | %9s %9s | %9s %9s | %6s %6s | %4s\n", "scenario", "turn", "swing",
                 "clean", "robust", "plain", "r.diff", "r.worst", "p.diff", "p.worst", "o.diff", "o.worst", "dist%", "down%",
                 "fail");
+  }
   }
   for (const Row& row : drows) {
     std::vector<DisturbedResult> res(static_cast<std::size_t>(seeds));
@@ -545,6 +648,91 @@ int main(int argc, char** argv) {
       }
     }
     std::fflush(stdout);
+  }
+  // ---- other sites and a biased reference heading (issue 13) ----
+  if (!disturbed_only) {
+    std::vector<Row> srows = {{Scenario::dangling, 70, 20}};
+    if (!quick) {
+      srows.push_back({Scenario::handheld, 90, 20});
+      srows.push_back({Scenario::pocket, 70, 40});
+      srows.push_back({Scenario::tumble, 0, 0});
+    }
+    std::printf("\n%sother sites (IGRF-14 2025.5) and a +2 deg reference heading bias on the calibration walk; %d seeds/row; "
+                "floor = true calibration, noisy reading, reference attitude; passed = seeds whose fit passes quality.hpp's "
+                "default checks on the calibration walk\n", lead, seeds);
+    for (std::size_t k = 0; k < sites.size(); ++k) {
+      const Eigen::Vector3d& f = site_fields[k];
+      std::printf("%s%s: %.2f N %.2f E, %.0f m: N %.2f E %.2f D %.2f uT (F %.2f, H %.2f, I %.2f deg, D %.2f deg)%s\n", lead,
+                  sites[k].name, sites[k].lat_deg, sites[k].lon_deg, sites[k].alt_m, f.x(), f.y(), f.z(), f.norm(),
+                  f.head<2>().norm(), rad_to_deg(inclination_of(f)), rad_to_deg(declination_of(f)),
+                  sites[k].reference_heading_bias_deg != 0 ? ", calibration reference heading biased" : "");
+    }
+    if (markdown) {
+      std::printf("\n| site | F µT | H µT | I° | scenario | turn° | swing° | method | calib mean | sample mean | sample p95 | floor mean | passed | most failed check | fail |\n");
+      std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    } else {
+      std::printf("%-20s %5s %5s %6s %-9s %5s %5s %-8s | %7s %7s %7s %7s | %6s %-28s %4s\n", "site", "F", "H", "I",
+                  "scenario", "turn", "swing", "method", "c.mean", "s.mean", "s.p95", "floor", "passed", "most failed check",
+                  "fail");
+    }
+    for (std::size_t k = 0; k < sites.size(); ++k) {
+      for (const Row& row : srows) {
+        std::vector<SiteSeedResult> res(static_cast<std::size_t>(seeds));
+        std::atomic<int> next{0};
+        auto worker = [&]() {
+          for (int j = next++; j < seeds; j = next++)
+            res[static_cast<std::size_t>(j)] =
+                run_site(row, sites[k], 1000u + static_cast<std::uint64_t>(j), site_fields[k]);
+        };
+        std::vector<std::thread> pool;
+        for (unsigned t = 1; t < threads; ++t) pool.emplace_back(worker);
+        worker();
+        for (std::thread& t : pool) t.join();
+        std::vector<const std::vector<float>*> fl;
+        for (const SiteSeedResult& r : res) fl.push_back(&r.floor_deg);
+        const Stats sf = stats(fl);
+        const Eigen::Vector3d& f = site_fields[k];
+        for (int m = 0; m < kSiteMethods; ++m) {
+          std::vector<const std::vector<float>*> c, sm;
+          int fails = 0, passed = 0;
+          std::map<std::string, int> failed;
+          for (const SiteSeedResult& r : res) {
+            c.push_back(&r.m[static_cast<std::size_t>(m)].calib_only_deg);
+            sm.push_back(&r.m[static_cast<std::size_t>(m)].per_sample_deg);
+            fails += r.m[static_cast<std::size_t>(m)].ok ? 0 : 1;
+            passed += r.passed[static_cast<std::size_t>(m)] ? 1 : 0;
+            const std::string& names = r.failed[static_cast<std::size_t>(m)];
+            for (std::size_t a = 0; a < names.size();) {
+              const std::size_t b = std::min(names.find(',', a), names.size());
+              ++failed[names.substr(a, b - a)];
+              a = b + 1;
+            }
+          }
+          std::string worst = "-";
+          int worst_n = 0;
+          for (const auto& kv : failed)
+            if (kv.second > worst_n) { worst = kv.first; worst_n = kv.second; }
+          char wb[96];
+          if (worst_n > 0) std::snprintf(wb, sizeof wb, "%s (%d)", worst.c_str(), worst_n);
+          else std::snprintf(wb, sizeof wb, "-");
+          const Stats sc = stats(c), ss = stats(sm);
+          char a[32] = "all", b[32] = "all";
+          if (row.scenario != Scenario::tumble) {
+            std::snprintf(a, sizeof a, "%.0f", row.turn_deg);
+            std::snprintf(b, sizeof b, "%.0f", row.swing_deg);
+          }
+          if (markdown)
+            std::printf("| %s | %.1f | %.1f | %.1f | %s | %s | %s | %s | %.2f | %.2f | %.2f | %.2f | %d/%d | %s | %d |\n",
+                        sites[k].name, f.norm(), f.head<2>().norm(), rad_to_deg(inclination_of(f)), to_string(row.scenario), a,
+                        b, kSiteMethodNames[m], sc.mean, ss.mean, ss.p95, sf.mean, passed, seeds, wb, fails);
+          else
+            std::printf("%-20s %5.1f %5.1f %6.1f %-9s %5s %5s %-8s | %7.2f %7.2f %7.2f %7.2f | %3d/%-2d %-28s %4d\n",
+                        sites[k].name, f.norm(), f.head<2>().norm(), rad_to_deg(inclination_of(f)), to_string(row.scenario), a,
+                        b, kSiteMethodNames[m], sc.mean, ss.mean, ss.p95, sf.mean, passed, seeds, wb, fails);
+        }
+        std::fflush(stdout);
+      }
+    }
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::fprintf(stderr, "bench_accuracy: %.1f s with %u thread(s)\n", secs, threads);
