@@ -580,20 +580,20 @@ int main(int argc, char** argv) {
     drows = {drows[static_cast<std::size_t>(only_row)]};
   }
   if (!drows.empty()) {
-  std::printf("\n%sdisturbed calibration walk: 10%% of the samples (1 s bursts) with an extra 20 uT world-fixed field; "
-              "calibration-only mean |heading error| (deg) on the validation walk, auto model choice, %d seeds/row\n",
-              lead, seeds);
-  std::printf("%sclean = plain fit on the clean walk; robust / plain = fit on the disturbed walk with / without "
-              "FitOptions::robust; oracle = plain fit on the clean walk without the disturbed slots; diff = per-seed |fit - clean|\n",
-              lead);
-  if (markdown) {
-    std::printf("\n| scenario | turn° | swing° | clean | robust | plain | robust diff mean | robust diff worst | plain diff mean | plain diff worst | oracle diff mean | oracle diff worst | disturbed samples | down-weighted | fail |\n");
-    std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
-  } else {
-    std::printf("%-9s %5s %5s | %6s %6s %6s | %9s %9s | %9s %9s | %9s %9s | %6s %6s | %4s\n", "scenario", "turn", "swing",
-                "clean", "robust", "plain", "r.diff", "r.worst", "p.diff", "p.worst", "o.diff", "o.worst", "dist%", "down%",
-                "fail");
-  }
+    std::printf("\n%sdisturbed calibration walk: 10%% of the samples (1 s bursts) with an extra 20 uT world-fixed field; "
+                "calibration-only mean |heading error| (deg) on the validation walk, auto model choice, %d seeds/row\n",
+                lead, seeds);
+    std::printf("%sclean = plain fit on the clean walk; robust / plain = fit on the disturbed walk with / without "
+                "FitOptions::robust; oracle = plain fit on the clean walk without the disturbed slots; diff = per-seed |fit - clean|\n",
+                lead);
+    if (markdown) {
+      std::printf("\n| scenario | turn° | swing° | clean | robust | plain | robust diff mean | robust diff worst | plain diff mean | plain diff worst | oracle diff mean | oracle diff worst | disturbed samples | down-weighted | fail |\n");
+      std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    } else {
+      std::printf("%-9s %5s %5s | %6s %6s %6s | %9s %9s | %9s %9s | %9s %9s | %6s %6s | %4s\n", "scenario", "turn", "swing",
+                  "clean", "robust", "plain", "r.diff", "r.worst", "p.diff", "p.worst", "o.diff", "o.worst", "dist%", "down%",
+                  "fail");
+    }
   }
   for (const Row& row : drows) {
     std::vector<DisturbedResult> res(static_cast<std::size_t>(seeds));
