@@ -26,6 +26,7 @@ TEMPLATE_TEST_CASE("zero-noise data recovers every reference-aided model", "[fit
     const SyntheticSensor sen = random_sensor(rng, k);
     const auto samples = make_walk<S>(noise_free(), sen, rng);
     FitOptions<S> o;
+    o.prior.enabled = false;  // the plain least-squares fits (the MAP fit: test_calibration_prior.cpp)
     o.kind = k;
     const FitResult<S> r = fit_calibration(samples, o);
     INFO(to_string(k) << ": " << r.reason);
@@ -51,6 +52,7 @@ TEMPLATE_TEST_CASE("reference-free sphere and ellipsoid recover a tumbled sensor
   WalkSpec w = noise_free(360, 80);
   const auto samples = make_walk<S>(w, sen, rng);
   FitOptions<S> o;
+  o.prior.enabled = false;  // the plain least-squares fits (the MAP fit: test_calibration_prior.cpp)
   o.kind = FitKind::ellipsoid;
   o.enforce_coverage = false;
   const FitResult<S> r = fit_calibration(samples, o);
@@ -87,6 +89,7 @@ TEMPLATE_TEST_CASE("streaming accumulator equals the batch fit", "[fit]", float,
   CalibrationAccumulator<S> acc;
   for (const auto& s : samples) acc.add(s);
   FitOptions<S> o;
+  o.prior.enabled = false;  // the plain least-squares fits (the MAP fit: test_calibration_prior.cpp)
   const FitResult<S> a = acc.solve(o);
   const FitResult<S> b = fit_calibration(samples, o);
   REQUIRE(a.status == b.status);
@@ -103,6 +106,7 @@ TEMPLATE_TEST_CASE("degenerate data give the right status and finite output", "[
   std::mt19937 rng(14);
   const SyntheticSensor sen = random_sensor(rng);
   FitOptions<S> o;
+  o.prior.enabled = false;  // the plain least-squares fits (the MAP fit: test_calibration_prior.cpp)
   // Constant attitude, noise free: all samples identical.
   WalkSpec w = noise_free(0, 0);
   const auto same = make_walk<S>(w, sen, rng);
@@ -148,6 +152,7 @@ TEMPLATE_TEST_CASE("samples near pitch ±90° do not break the fit", "[fit]", fl
   w.pitch_offset_deg = 80;  // swings through 90°
   const auto samples = make_walk<S>(w, sen, rng);
   FitOptions<S> o;
+  o.prior.enabled = false;  // the plain least-squares fits (the MAP fit: test_calibration_prior.cpp)
   o.kind = FitKind::affine;
   o.enforce_coverage = false;
   const FitResult<S> r = fit_calibration(samples, o);
@@ -165,6 +170,7 @@ TEMPLATE_TEST_CASE("Huber IRLS suppresses 10% outliers of 20 uT", "[fit]", float
   std::uniform_int_distribution<int> ax(0, 2);
   for (std::size_t i = 0; i < samples.size(); i += 10) samples[i].mag_raw(ax(rng)) += S(20);
   FitOptions<S> o;
+  o.prior.enabled = false;  // the plain least-squares fits (the MAP fit: test_calibration_prior.cpp)
   o.kind = FitKind::affine;
   const FitResult<S> plain = fit_calibration(samples, o);
   o.robust = true;
@@ -195,6 +201,7 @@ TEST_CASE("predicted heading uncertainty matches the Monte-Carlo spread", "[fit]
     w.n = 600;
     const auto samples = make_walk<double>(w, sen, rng);
     FitOptions<double> o;
+    o.prior.enabled = false;  // the plain least-squares fits (the MAP fit: test_calibration_prior.cpp)
     o.kind = FitKind::affine;
     const FitResult<double> r = fit_calibration(samples, o);
     REQUIRE(r.ok());
@@ -219,6 +226,7 @@ TEST_CASE("auto picks affine with good coverage and diagonal with poor coverage"
     std::mt19937 rng(200 + unsigned(seed));
     const SyntheticSensor sen = random_sensor(rng);
     FitOptions<double> o;
+    o.prior.enabled = false;  // the plain least-squares fits (the MAP fit: test_calibration_prior.cpp)
     o.enforce_coverage = false;
     WalkSpec good;
     good.heading0_deg = 60.0 * seed;
@@ -250,6 +258,7 @@ TEST_CASE("coverage by predicted uncertainty instead of angles", "[fit]") {
   w.turn_deg = 40;  // fails the 70° heading rule
   const auto samples = make_walk<double>(w, sen, rng);
   FitOptions<double> o;
+  o.prior.enabled = false;  // the plain least-squares fits (the MAP fit: test_calibration_prior.cpp)
   o.kind = FitKind::affine;
   const FitResult<double> by_angle = fit_calibration(samples, o);
   CHECK(by_angle.status == Status::insufficient_coverage);
@@ -281,6 +290,7 @@ TEST_CASE("accuracy on simulated dangling walks", "[.accuracy]") {
       w.heading0_deg = 360.0 * seed / seeds;
       const auto samples = make_walk<double>(w, sen, rng);
       FitOptions<double> o;
+      o.prior.enabled = false;  // the plain least-squares fits (the MAP fit: test_calibration_prior.cpp)
       o.enforce_coverage = false;
       const FitResult<double> ra = fit_calibration(samples, o);
       picked_affine += ra.kind == FitKind::affine;

@@ -37,10 +37,11 @@ inline Sensor make_sensor(const Vector3<double>& bias_uT = Vector3<double>(25, -
 // A hand-held calibration walk: headings 0–120°, pitch/roll ±20°, 50 Hz, 60 s,
 // with 0.3 µT magnetometer noise, 0.5° tilt noise and 1° heading noise on the
 // reference attitude (as in ANCHORS.md).
-template <class S> std::vector<Sample<S>> make_walk(const Sensor& sensor, unsigned seed = 7) {
+template <class S>
+std::vector<Sample<S>> make_walk(const Sensor& sensor, unsigned seed = 7,
+                                 const Vector3<double>& m = calgary<double>()) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> n01(0, 1);
-  const Vector3<double> m = calgary<double>();
   std::vector<Sample<S>> out;
   const int n = 3000;
   for (int i = 0; i < n; ++i) {
@@ -186,14 +187,14 @@ TEMPLATE_TEST_CASE("an implausible bias fails the bias check with its message", 
   using S = TestType;
   // The data really have 250 µT of hard iron and the calibration finds it: every
   // data check passes, only the plausibility limit does not.
-  const Sensor sensor = make_sensor(Vector3<double>(150, -200, 0));
+  const Sensor sensor = make_sensor(Vector3<double>(1800, -2400, 0));
   const QualityReport r = check_quality(right_calibration<S>(sensor), make_walk<S>(sensor), good_fit<S>());
   const QualityCheck* c = r.find("bias");
   REQUIRE(c);
   CHECK_FALSE(c->passed);
   CHECK(c->reason == QualityReason::bias_too_large);
-  CHECK(c->value == Approx(250).epsilon(1e-5));
-  CHECK(c->message == "hard-iron bias magnitude 250.0 µT > 200 µT allowed; check the magnetometer unit, move the "
+  CHECK(c->value == Approx(3000).epsilon(1e-5));
+  CHECK(c->message == "hard-iron bias magnitude 3000.0 µT > 2500 µT allowed; check the magnetometer unit, move the "
                       "sensor away from magnets or steel on the device, or raise --max-bias");
   CHECK(r.failed_count() == 1);
   // And a wrong bias (off by 20 µT on x) breaks the data checks too.
@@ -386,6 +387,8 @@ TEMPLATE_TEST_CASE("a stated reference heading sigma widens the heading limits i
                    double) {
   using S = TestType;
   QualityLimits<S> l;
+  l.max_heading_mean_deg = S(3);  // explicit limits (the defaults come from the error budget)
+  l.max_heading_p95_deg = S(5);
   CHECK(effective_heading_mean_limit_deg(l) == Approx(3.0));
   CHECK(effective_heading_p95_limit_deg(l) == Approx(5.0));
   l.reference_heading_sigma_deg = S(0.5);  // a better reference does not tighten them
@@ -413,7 +416,10 @@ TEMPLATE_TEST_CASE("a stated reference heading sigma widens the heading limits i
   }
   QualityAccumulator<S> acc(Calibration<S>::identity());
   for (const Sample<S>& s : v) acc.add(s);
-  const QualityReport nominal = evaluate_quality(acc, FitSummary<S>{}, QualityLimits<S>{});
+  QualityLimits<S> given;
+  given.max_heading_mean_deg = S(3);
+  given.max_heading_p95_deg = S(5);
+  const QualityReport nominal = evaluate_quality(acc, FitSummary<S>{}, given);
   REQUIRE(nominal.find("heading_mean_abs") != nullptr);
   CHECK_FALSE(nominal.find("heading_mean_abs")->passed);
   CHECK(nominal.find("heading_mean_abs")->limit == Approx(3.0));
@@ -471,4 +477,35 @@ TEMPLATE_TEST_CASE("QualityAccumulator::merge of two halves equals one pass over
     unmoved.add(s);
   }
   CHECK(std::abs(unmoved.stats().intensity_diff_uT - a.intensity_diff_uT) > 0.1);
+}
+
+TEMPLATE_TEST_CASE("heading limits from the error budget: right passes at every site, 4 deg off fails", "[quality]",
+                   float, double) {
+  using S = TestType;
+  // NED fields (µT): Calgary; Tromsø 69.6° N (H 10.9 µT, I 78°); the equator; the
+  // South Atlantic anomaly (F 22 µT).
+  const Vector3<double> sites[4] = {calgary<double>(), Vector3<double>(10.7, 1.8, 51.9),
+                                    Vector3<double>(27.0, -1.0, -8.0), Vector3<double>(17.0, -5.0, -13.0)};
+  const char* names[4] = {"Calgary", "Tromso", "equator", "South Atlantic"};
+  const Sensor sensor = make_sensor();
+  for (int k = 0; k < 4; ++k) {
+    const std::vector<Sample<S>> walk = make_walk<S>(sensor, 7, sites[k]);
+    const Calibration<S> right = right_calibration<S>(sensor);
+    Calibration<S> off = right;
+    off.soft_iron = (Eigen::AngleAxis<S>(deg_to_rad(S(4)), Vector3<S>::UnitZ()).toRotationMatrix() * right.soft_iron).eval();
+    QualityAccumulator<S> a(right), b(off);
+    for (const Sample<S>& s : walk) { a.add(s); b.add(s); }
+    const QualityReport ra = evaluate_quality(a, good_fit<S>());
+    const QualityReport rb = evaluate_quality(b, good_fit<S>());
+    const HeadingBudget hb = heading_budget(a.stats(), QualityLimits<S>{});
+    INFO(names[k] << ": per-sample sigma " << hb.per_sample_sigma_deg << ", mean limit " << hb.mean_limit_deg
+                  << ", p95 limit " << hb.p95_limit_deg << "; right mean " << a.stats().heading_mean_abs_deg
+                  << " p95 " << a.stats().heading_p95_deg << "; off mean " << b.stats().heading_mean_abs_deg);
+    CHECK(ra.find("heading_mean_abs")->passed);
+    CHECK(ra.find("heading_p95")->passed);
+    CHECK_FALSE(rb.find("heading_mean_abs")->passed);
+    // The field term is the along-field residual over H: large where H is small.
+    if (k == 1) CHECK(hb.field_sigma_deg > 1.5);
+    CHECK(ra.find("heading_mean_abs")->message.find("error budget") != std::string::npos);
+  }
 }

@@ -80,10 +80,11 @@ std::vector<Sample<double>> robust_set(SampleSpool& spool, long records) {
 /// samples are fed in two halves, each to its own accumulator, merged in order;
 /// the second half runs on another thread when `two_threads`. The split does not
 /// depend on `two_threads`, so neither do the statistics.
-QualityAccumulator<double> quality_pass(SampleSpool& spool, const Calibration<double>& cal, bool two_threads) {
+QualityAccumulator<double> quality_pass(SampleSpool& spool, const Calibration<double>& cal,
+                                        const Eigen::Vector3d& local_field_offset_ned_uT, bool two_threads) {
   spool.end_writing();
   const std::uint64_t n = spool.size(), half = n / 2;
-  QualityAccumulator<double> first(cal), second(cal);
+  QualityAccumulator<double> first(cal, local_field_offset_ned_uT), second(cal, local_field_offset_ned_uT);
   const auto feed = [&spool](QualityAccumulator<double>& q, std::uint64_t begin, std::uint64_t count) {
     SampleSpool::Range range = spool.range(begin, count);
     Sample<double> s;
@@ -114,6 +115,30 @@ QualityAccumulator<double> quality_pass(SampleSpool& spool, const Calibration<do
   return first;
 }
 
+/// The tilt envelope of a fit: ring tilts, the calibration-only σ up to the
+/// hand-held tilt, and the largest tilt up to which every ring is within the limit.
+struct Envelope {
+  std::vector<double> tilt_deg;
+  double core_sigma_deg{0};   ///< RMS over the attitudes with tilt ≤ core_tilt_deg
+  double core_tilt_deg{0};
+  double trusted_tilt_deg{-1};  ///< -1: not even level
+};
+
+Envelope envelope_of(const FitResult<double>& r, const EvaluationAttitudes<double>& ev, const QualityLimits<double>& l) {
+  Envelope e;
+  const std::vector<double>& s = r.heading_sigma_by_ring_deg;
+  bool trusted = true;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const double tilt = ev.ring_tilt_deg(static_cast<int>(i));
+    e.tilt_deg.push_back(tilt);
+    if (tilt <= l.heading_sigma_tilt_deg + 1e-6) e.core_tilt_deg = tilt;
+    trusted = trusted && s[i] <= l.max_heading_sigma_deg;
+    if (trusted) e.trusted_tilt_deg = tilt;
+  }
+  e.core_sigma_deg = heading_sigma_up_to_tilt_deg(r, ev, l.heading_sigma_tilt_deg);
+  return e;
+}
+
 void print_report(std::ostream& out, const CalibrateOptions& o, const ParamsDoc& doc, const FitResult<double>& r,
                   const LogSummary& summary, const QualityReport& checks, bool written) {
   out << "magcal calibrate: " << o.input << ": " << summary.records << " records ("
@@ -139,7 +164,24 @@ void print_report(std::ostream& out, const CalibrateOptions& o, const ParamsDoc&
   if (doc.residual_rms_uT)
     out << "  residual RMS (µT): " << fmt("%.3f", doc.residual_rms_uT->x()) << " "
         << fmt("%.3f", doc.residual_rms_uT->y()) << " " << fmt("%.3f", doc.residual_rms_uT->z()) << "\n";
-  if (doc.heading_std_deg) out << "  predicted heading uncertainty: " << fmt("%.2f", *doc.heading_std_deg) << "° (1σ)\n";
+  if (doc.envelope) {
+    const EnvelopeDoc& e = *doc.envelope;
+    out << "  heading uncertainty of the calibration itself (1σ, from the parameters):";
+    for (std::size_t i = 0; i < e.tilt_deg.size(); ++i)
+      out << (i ? ", " : " ") << fmt("%.2f", e.heading_std_deg[i]) << "° "
+          << (e.tilt_deg[i] == 0 ? std::string("level") : "at " + deg(e.tilt_deg[i]));
+    out << "\n    trusted (within " << fmt("%g", o.limits.max_heading_sigma_deg) << "°) for tilts up to "
+        << (e.trusted_tilt_deg >= 0 ? deg(e.trusted_tilt_deg) : std::string("none")) << "\n";
+    out << "  expected heading accuracy per sample: " << fmt("%.2f", e.expected_heading_accuracy_deg)
+        << "° (1σ: the calibration at tilts up to 20° with the reference and field noise of these data)\n";
+  }
+  if (doc.local_field_offset_ned_uT) {
+    const Eigen::Vector3d& d = *doc.local_field_offset_ned_uT;
+    out << "  local field: model + (" << fmt("%.2f", d.x()) << ", " << fmt("%.2f", d.y()) << ", " << fmt("%.2f", d.z())
+        << ") µT NED ± (" << fmt("%.2f", r.local_field_stddev_uT.x()) << ", " << fmt("%.2f", r.local_field_stddev_uT.y())
+        << ", " << fmt("%.2f", r.local_field_stddev_uT.z())
+        << "), estimated with the model as prior (an indoor/vehicle allowance; --no-local-field outdoors)\n";
+  }
   out << "checks:\n";
   for (const QualityCheck& c : checks.checks) {
     char line[160];
@@ -178,7 +220,8 @@ double LogMedian::median() const {
 }
 
 QualityReport coverage_checks(const CoverageReport<double>& c, const CoverageThresholds<double>& t,
-                              bool by_uncertainty) {
+                              bool by_uncertainty, double core_sigma_deg, double sigma_limit_deg,
+                              double core_tilt_deg) {
   QualityReport q;
   const double n = static_cast<double>(c.n_samples);
   q.add(make_external_check("coverage_samples", n, static_cast<double>(t.min_samples), CheckBound::minimum,
@@ -188,11 +231,20 @@ QualityReport coverage_checks(const CoverageReport<double>& c, const CoverageThr
                                                std::to_string(t.min_samples) +
                                                " required; record longer or lower --min-samples"));
   if (by_uncertainty) return q;
-  auto span = [&q](const char* name, const char* what, double v, double lim, const char* remedy, const char* opt) {
+  const bool rescued = core_sigma_deg >= 0 && core_sigma_deg <= sigma_limit_deg;
+  auto span = [&](const char* name, const char* what, double v, double lim, const char* remedy, const char* opt) {
     const bool ok = v >= lim;
     std::string msg = std::string(what) + " span " + deg(v) + (ok ? " ≥ " : " < ") + deg(lim) + " required";
-    if (!ok) msg += std::string("; ") + remedy + " or lower " + opt;
-    q.add(make_external_check(name, v, lim, CheckBound::minimum, "deg", std::string(name) + "_too_small", msg));
+    if (!ok && rescued) {
+      msg = std::string(what) + " span " + deg(v) + " < " + deg(lim) + " (the paper's rule), accepted: the predicted "
+            "heading uncertainty is " + fmt("%.2f", core_sigma_deg) + "° ≤ " + fmt("%g", sigma_limit_deg) +
+            "° at tilts up to " + deg(core_tilt_deg) + " (see the envelope)";
+    } else if (!ok) {
+      msg += std::string("; ") + remedy + " or lower " + opt;
+    }
+    QualityCheck ch = make_external_check(name, v, lim, CheckBound::minimum, "deg", std::string(name) + "_too_small", msg);
+    if (!ok && rescued) { ch.passed = true; ch.reason = QualityReason::ok; }
+    q.add(std::move(ch));
   };
   span("heading_span", "heading", c.heading_span_deg, t.min_heading_span_deg, "turn further",
        "--min-heading-span");
@@ -244,10 +296,36 @@ void setup_calibrate(CLI::App& app) {
   sub->add_flag("--robust", opt->robust,
                 "Huber re-weighting against outliers (keeps at most " + std::to_string(robust_max_samples) +
                     " samples in memory)");
+  CalibrationPrior<double>& pr = opt->prior;
+  sub->add_flag("!--no-prior", pr.enabled,
+                "plain least squares (the paper's method): no prior on the gains, cross terms and bias, and the "
+                "model field taken as exact");
+  sub->add_flag("!--no-local-field", pr.estimate_local_field,
+                "take the model field as the local field (outdoors, away from steel); default: estimate the local "
+                "field with the model as its prior");
+  sub->add_option("--local-field-sigma", opt->local_field_sigma_uT,
+                  "local-field allowance H,V (uT, 1 sigma, horizontal and down): the prior of the estimated local "
+                  "field and the widening of the intensity/inclination checks [default: 3,5, indoor and vehicle "
+                  "sites]")
+      ->expected(2)->delimiter(',')->check(CLI::Range(0.0, 1000.0));
+  sub->add_option("--prior-scale-sigma", pr.scale_sigma, "prior: gains 1 +- sigma")
+      ->check(CLI::Range(1e-6, 10.0))->capture_default_str();
+  sub->add_option("--prior-cross-sigma", pr.cross_sigma, "prior: cross terms 0 +- sigma")
+      ->check(CLI::Range(1e-6, 10.0))->capture_default_str();
+  sub->add_option("--prior-bias-sigma", pr.bias_sigma_uT, "prior: hard iron 0 +- sigma (uT)")
+      ->check(CLI::Range(1e-3, 1e6))->capture_default_str();
+  sub->add_option("--correlation-time", pr.correlation_time_s,
+                  "count at most one independent sample per this many seconds (0: as measured from the residuals' "
+                  "correlation); 1-2 s weighs the prior more when the reference's errors follow the motion")
+      ->check(CLI::Range(0.0, 3600.0))->capture_default_str();
   QualityLimits<double>& l = opt->limits;
   sub->add_option("--max-heading-sigma", l.max_heading_sigma_deg,
-                  "largest predicted heading uncertainty (deg, 1 sigma); also the coverage criterion of "
-                  "--coverage-by-uncertainty")
+                  "largest predicted heading uncertainty of the calibration (deg, 1 sigma) at tilts up to 20 deg; "
+                  "also the coverage criterion of --coverage-by-uncertainty and when a span is short")
+      ->check(CLI::Range(0.0, 180.0))->capture_default_str();
+  sub->add_option("--calibration-heading-error", l.calibration_heading_error_deg,
+                  "heading error (deg) a calibration may add to the per-sample noise in the heading-error limits "
+                  "derived from the error budget")
       ->check(CLI::Range(0.0, 180.0))->capture_default_str();
   sub->add_option("--reference-heading-sigma", l.reference_heading_sigma_deg,
                   "stated accuracy of the log's reference heading (deg, 1 sigma); above 1 it widens the "
@@ -257,11 +335,15 @@ void setup_calibrate(CLI::App& app) {
       ->check(CLI::Range(0.0, 1e6))->capture_default_str();
   sub->add_option("--max-scale", l.max_scale, "quality: largest scale factor")
       ->check(CLI::Range(0.0, 1e6))->capture_default_str();
-  sub->add_option("--max-bias", l.max_bias_uT, "quality: largest |bias| (uT)")
+  sub->add_option("--max-bias", l.max_bias_uT,
+                  "quality: largest |bias| (uT); default: half the range of the widest phone magnetometers")
       ->check(CLI::Range(0.0, 1e9))->capture_default_str();
-  sub->add_option("--max-heading-mean", l.max_heading_mean_deg, "quality: largest mean |heading error| (deg)")
+  sub->add_option("--max-heading-mean", l.max_heading_mean_deg,
+                  "quality: largest mean |heading error| (deg); 0: from the error budget (reference sigma, "
+                  "field noise over H, --calibration-heading-error)")
       ->check(CLI::Range(0.0, 180.0))->capture_default_str();
-  sub->add_option("--max-heading-p95", l.max_heading_p95_deg, "quality: largest p95 |heading error| (deg)")
+  sub->add_option("--max-heading-p95", l.max_heading_p95_deg,
+                  "quality: largest p95 |heading error| (deg); 0: from the error budget")
       ->check(CLI::Range(0.0, 180.0))->capture_default_str();
   sub->add_option("--max-intensity-diff", l.max_intensity_diff_uT,
                   "quality: largest |mean(|h| - F)| (uT)")
@@ -328,6 +410,17 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   fo.coverage_by_uncertainty = o.coverage_by_uncertainty;
   fo.max_predicted_heading_sigma_deg = o.limits.max_heading_sigma_deg;
   fo.robust = o.robust;
+  fo.prior = o.prior;
+  if (o.local_field_sigma_uT.size() == 2) {
+    fo.prior.local_horizontal_sigma_uT = o.local_field_sigma_uT[0];
+    fo.prior.local_vertical_sigma_uT = o.local_field_sigma_uT[1];
+  }
+  const bool local_field = fo.prior.enabled && fo.prior.estimate_local_field;
+  if (local_field && !(fo.prior.local_horizontal_sigma_uT > 0 && fo.prior.local_vertical_sigma_uT > 0))
+    throw CliError(exit_usage, "--local-field-sigma: both sigmas must be > 0 (use --no-local-field for none)");
+  QualityLimits<double> limits = o.limits;
+  limits.local_horizontal_sigma_uT = local_field ? fo.prior.local_horizontal_sigma_uT : 0.0;
+  limits.local_vertical_sigma_uT = local_field ? fo.prior.local_vertical_sigma_uT : 0.0;
 
   // Pass 1: the streaming fit and the unit check (only the models `fo` can choose);
   // every sample also goes to the spool, which the later passes read instead of the CSV.
@@ -360,8 +453,14 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   }
   const Calibration<double>& cal = r.calibration;
 
+  // The calibration's own heading σ where a hand-held device is used (tilts up to
+  // limits.heading_sigma_tilt_deg): the quality limit and the coverage rescue.
+  const Envelope env = envelope_of(r, fo.evaluation, limits);
+
   // Checks: coverage, the fit itself, then quality over every record (pass 3).
-  QualityReport checks = coverage_checks(r.coverage, o.coverage, o.coverage_by_uncertainty);
+  QualityReport checks = coverage_checks(r.coverage, o.coverage, o.coverage_by_uncertainty,
+                                         r.has_covariance ? env.core_sigma_deg : -1.0, limits.max_heading_sigma_deg,
+                                         env.core_tilt_deg);
   if (!r.ok()) {
     if (coverage_caused(r, o.coverage_by_uncertainty)) {
       if (o.coverage_by_uncertainty)
@@ -375,14 +474,15 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
                                          "; record a walk with more turning and tilting, or choose a simpler --fit"));
     }
   }
-  const QualityAccumulator<double> qacc = quality_pass(spool, cal, o.reader_thread);
+  const QualityAccumulator<double> qacc = quality_pass(spool, cal, r.local_field_offset_ned_uT, o.reader_thread);
   FitSummary<double> fs;
   if (r.ok() || coverage_caused(r, o.coverage_by_uncertainty)) {
     fs.residual_rms_uT = rms3(r.residual_rms_uT);
-    if (r.has_covariance) fs.heading_sigma_deg = r.predicted_heading_sigma_deg;
+    if (r.has_covariance) fs.heading_sigma_deg = env.core_sigma_deg;
   }
-  for (QualityCheck& c : evaluate_quality(qacc, fs, o.limits).checks) checks.add(std::move(c));
+  for (QualityCheck& c : evaluate_quality(qacc, fs, limits).checks) checks.add(std::move(c));
   const bool passed = checks.passed();
+  const HeadingBudget budget = heading_budget(qacc.stats(), limits);
 
   // The params document.
   ParamsDoc doc;
@@ -416,7 +516,14 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
     }
     doc.uncertainty = u;
     doc.heading_std_deg = r.predicted_heading_sigma_deg;
+    EnvelopeDoc e;
+    e.tilt_deg = env.tilt_deg;
+    e.heading_std_deg = r.heading_sigma_by_ring_deg;
+    e.trusted_tilt_deg = env.trusted_tilt_deg;
+    e.expected_heading_accuracy_deg = std::hypot(env.core_sigma_deg, budget.per_sample_sigma_deg);
+    doc.envelope = e;
   }
+  if (r.prior_used && local_field) doc.local_field_offset_ned_uT = r.local_field_offset_ned_uT;
   doc.auto_reason = r.auto_reason;
   doc.passed = passed;
   for (const QualityCheck& c : checks.checks) doc.checks.push_back(to_doc(c));
@@ -437,6 +544,9 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
     j["params_file"] = o.output;
     j["predicted_heading_sigma_deg"] = r.predicted_heading_sigma_deg;
     j["mag_noise_uT"] = r.mag_noise_uT;
+    j["prior_used"] = r.prior_used;
+    j["effective_samples"] = r.effective_samples;
+    j["data_sigma_uT"] = r.data_sigma_uT;
     j["condition"] = r.condition;
     nlohmann::ordered_json cands = nlohmann::ordered_json::array();
     for (const FitCandidate<double>& c : r.candidates)

@@ -19,6 +19,7 @@
 #include "log_options.hpp"
 #include "model_options.hpp"
 
+#include <magcal/calibration_prior.hpp>
 #include <magcal/coverage.hpp>
 #include <magcal/quality.hpp>
 
@@ -51,6 +52,8 @@ struct CalibrateOptions {
   CoverageThresholds<double> coverage{};
   bool coverage_by_uncertainty{false};
   bool robust{false};
+  CalibrationPrior<double> prior{};   ///< MAP priors and the local field (--no-prior, --local-field-sigma, ...)
+  std::vector<double> local_field_sigma_uT;  ///< --local-field-sigma H,V as given (empty: the prior's)
   QualityLimits<double> limits{};
   bool force{false};                  ///< write params even when rejected (passed: false)
   std::string report;                 ///< optional JSON report (written even when rejected)
@@ -81,9 +84,13 @@ class LogMedian {
 /// Coverage as uniform checks ("heading_span", "pitch_span", "roll_span",
 /// "coverage_samples"), each with the remedy, e.g. "heading span 41° < 70°
 /// required; turn further or lower --min-heading-span". With by_uncertainty the
-/// angle checks are left out (the predicted heading uncertainty decides).
+/// angle checks are left out (the predicted heading uncertainty decides). A span
+/// below the paper's threshold still passes when the fit's predicted heading σ at
+/// tilts up to core_tilt_deg (core_sigma_deg ≥ 0) is within sigma_limit_deg: the
+/// data determine the calibration where it is used, and the envelope says how far.
 QualityReport coverage_checks(const CoverageReport<double>& coverage, const CoverageThresholds<double>& t,
-                              bool by_uncertainty);
+                              bool by_uncertainty, double core_sigma_deg = -1, double sigma_limit_deg = 0,
+                              double core_tilt_deg = 0);
 
 /// Registers the calibrate subcommand.
 void setup_calibrate(CLI::App& app);

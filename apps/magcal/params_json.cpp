@@ -151,6 +151,20 @@ std::string params_to_json(const ParamsDoc& d) {
     j["uncertainty"] = o;
   }
   if (d.heading_std_deg) j["heading_std_deg"] = finite(*d.heading_std_deg, "heading_std_deg");
+  if (d.envelope) {
+    ojson o;
+    ojson t = ojson::array(), sd = ojson::array();
+    for (double v : d.envelope->tilt_deg) t.push_back(finite(v, "envelope.tilt_deg"));
+    for (double v : d.envelope->heading_std_deg) sd.push_back(finite(v, "envelope.heading_std_deg"));
+    o["tilt_deg"] = t;
+    o["heading_std_deg"] = sd;
+    o["trusted_tilt_deg"] = finite(d.envelope->trusted_tilt_deg, "envelope.trusted_tilt_deg");
+    o["expected_heading_accuracy_deg"] =
+        finite(d.envelope->expected_heading_accuracy_deg, "envelope.expected_heading_accuracy_deg");
+    j["envelope"] = o;
+  }
+  if (d.local_field_offset_ned_uT)
+    j["local_field_offset_ned_uT"] = vec(*d.local_field_offset_ned_uT, "local_field_offset_ned_uT");
   j["passed"] = d.passed;
   ojson checks = ojson::array();
   for (const CheckDoc& c : d.checks) {
@@ -276,6 +290,27 @@ ParamsDoc params_from_json(const std::string& text, const std::string& file) {
     d.uncertainty = u;
   }
   if (j.contains("heading_std_deg")) d.heading_std_deg = r.number(j["heading_std_deg"], "heading_std_deg");
+  if (j.contains("envelope")) {
+    const json& o = r.object(j["envelope"], "envelope");
+    EnvelopeDoc e;
+    const auto numbers = [&](const char* key, std::vector<double>& out) {
+      const std::string k = std::string("envelope.") + key;
+      const json& a = r.need(o, key, k);
+      if (!a.is_array()) r.fail("key '" + k + "' must be an array of numbers");
+      for (const json& item : a) out.push_back(r.number(item, k));
+    };
+    numbers("tilt_deg", e.tilt_deg);
+    numbers("heading_std_deg", e.heading_std_deg);
+    if (e.tilt_deg.size() != e.heading_std_deg.size())
+      r.fail("keys 'envelope.tilt_deg' and 'envelope.heading_std_deg' must have the same length");
+    e.trusted_tilt_deg = r.number(r.need(o, "trusted_tilt_deg", "envelope.trusted_tilt_deg"), "envelope.trusted_tilt_deg");
+    e.expected_heading_accuracy_deg =
+        r.number(r.need(o, "expected_heading_accuracy_deg", "envelope.expected_heading_accuracy_deg"),
+                 "envelope.expected_heading_accuracy_deg");
+    d.envelope = e;
+  }
+  if (j.contains("local_field_offset_ned_uT"))
+    d.local_field_offset_ned_uT = r.vec3(j["local_field_offset_ned_uT"], "local_field_offset_ned_uT");
   d.passed = r.boolean(r.need(j, "passed", "passed"), "passed");
   if (j.contains("checks")) {
     const json& a = j["checks"];

@@ -44,6 +44,19 @@ struct UncertaintyDoc {
   Eigen::Matrix3d soft_iron_std{Eigen::Matrix3d::Zero()};  ///< element-wise (dimensionless)
 };
 
+/// Where the calibration can be trusted: the predicted heading σ of the
+/// calibration itself on each tilt ring of the envelope of use, and the expected
+/// per-sample heading accuracy in use.
+struct EnvelopeDoc {
+  std::vector<double> tilt_deg;         ///< ring tilts (deg), ascending from 0
+  std::vector<double> heading_std_deg;  ///< calibration-only heading σ on each ring (deg, 1σ)
+  double trusted_tilt_deg{-1};          ///< largest ring tilt up to which every ring's σ is within the limit (deg); -1: not even level
+  /// Expected per-sample heading error in use (deg, 1σ): the calibration's σ up to
+  /// the hand-held tilt (±20°) combined with the per-sample noise of the
+  /// calibration data (reference and field, quality.hpp heading_budget()).
+  double expected_heading_accuracy_deg{0};
+};
+
 /// One quality check's outcome.
 struct CheckDoc {
   std::string name;     ///< e.g. "residual_rms"
@@ -70,7 +83,12 @@ struct ParamsDoc {
   std::optional<CoverageDoc> coverage;
   std::optional<Eigen::Vector3d> residual_rms_uT;  ///< per axis (µT)
   std::optional<UncertaintyDoc> uncertainty;
-  std::optional<double> heading_std_deg;           ///< predicted heading uncertainty (deg, 1σ)
+  /// Predicted heading uncertainty of the calibration itself (deg, 1σ) over the
+  /// envelope of use (tilts up to 60°); per tilt in envelope.
+  std::optional<double> heading_std_deg;
+  std::optional<EnvelopeDoc> envelope;
+  /// The fit's local field minus the model field (µT, NED), when it was estimated.
+  std::optional<Eigen::Vector3d> local_field_offset_ned_uT;
   bool passed{false};                              ///< all quality checks passed
   std::vector<CheckDoc> checks;
   std::string auto_reason;  ///< why --fit auto chose `fit` (empty otherwise)

@@ -39,6 +39,7 @@
 /// kept. The smallest score wins; auto_reason lists the scores.
 
 #include "magcal/calibration.hpp"
+#include "magcal/calibration_prior.hpp"
 #include "magcal/coverage.hpp"
 #include "magcal/heading.hpp"
 #include "magcal/lsq_solver.hpp"
@@ -83,6 +84,11 @@ template <class Scalar> struct FitOptions {
   /// differences of consecutive raw readings (var(Δ²h') = 6σ_n², valid when the
   /// sample rate is high compared with the motion).
   Scalar mag_noise_uT{-1};
+  /// Prior knowledge (calibration_prior.hpp): with prior.enabled (the default) the
+  /// reference-aided models are solved as MAP fits with the local field estimated;
+  /// the errors-in-variables correction is then not applied (the prior on the
+  /// gains already bounds their attenuation).
+  CalibrationPrior<Scalar> prior{};
 };
 
 /// One candidate considered by the automatic choice.
@@ -112,13 +118,27 @@ template <class Scalar> struct FitResult {
   int unknowns{0};      ///< number of unknowns of the model
   Scalar condition{0};  ///< worst condition number of the (equilibrated) sub-problems
   long n_samples{0};    ///< samples used (reference-aided: with reference heading)
-  /// Predicted RMS heading error (deg, 1σ) at the evaluation attitudes; 0 if !has_covariance.
+  /// Predicted RMS heading error (deg, 1σ) from the parameter uncertainty, over the
+  /// evaluation attitudes (the envelope of use, FitOptions::evaluation); 0 if !has_covariance.
   Scalar predicted_heading_sigma_deg{0};
+  /// The same on each tilt ring of the envelope (deg, 1σ; index r at
+  /// FitOptions::evaluation.ring_tilt_deg(r), 0 = level); empty if !has_covariance.
+  std::vector<Scalar> heading_sigma_by_ring_deg;
   CoverageReport<Scalar> coverage{};  ///< attitude coverage of the samples and its verdict
   RobustInfo robust{};  ///< what Huber re-weighting did (FitOptions::robust)
   std::vector<FitCandidate<Scalar>> candidates;  ///< auto only
   /// Raw-noise σ (µT) used for the errors-in-variables correction (0: none).
   Scalar mag_noise_uT{0};
+  /// The MAP fit with priors was used (FitOptions::prior.enabled, reference-aided model).
+  bool prior_used{false};
+  /// Estimated local field minus the model field, NED (µT); zero unless the local
+  /// field was estimated (CalibrationPrior::estimate_local_field).
+  Vector3<Scalar> local_field_offset_ned_uT{Vector3<Scalar>::Zero()};
+  Vector3<Scalar> local_field_stddev_uT{Vector3<Scalar>::Zero()};  ///< its posterior σ (µT)
+  /// σ of one data row (µT) the MAP fit weighted the data with: the residual σ
+  /// inflated by sqrt(N / N_eff) for correlated residuals.
+  Scalar data_sigma_uT{0};
+  Scalar effective_samples{0};  ///< N_eff, the independent samples the data count as
   bool ok() const { return status == Status::ok; }  ///< status is Status::ok
 };
 
@@ -135,6 +155,9 @@ template <class Scalar> struct ModelFit {
   int rank{0}, unknowns{0};
   Scalar condition{0};
   long n{0};
+  bool prior{false};  // a MAP fit (the fields below are set)
+  Vector3<Scalar> dF{Vector3<Scalar>::Zero()}, dF_std{Vector3<Scalar>::Zero()};
+  Scalar data_sigma{0}, neff{0};
 };
 
 template <class Scalar> bool finite_cal(const Calibration<Scalar>& c) {
@@ -155,16 +178,28 @@ using ModelSet = unsigned;
 /// The bit of model k in a ModelSet.
 constexpr ModelSet model_bit(FitKind k) { return ModelSet(1) << static_cast<unsigned>(k); }
 
+/// Not a model: the sums of the MAP fits with priors and the local field
+/// (FitOptions::prior), which solve bias, diagonal and affine.
+constexpr ModelSet prior_rows = ModelSet(1) << 8;
+
 /// Every model (the default of CalibrationAccumulator).
 constexpr ModelSet all_models = model_bit(FitKind::bias) | model_bit(FitKind::diagonal) | model_bit(FitKind::affine) |
-                                model_bit(FitKind::sphere) | model_bit(FitKind::ellipsoid);
+                                model_bit(FitKind::sphere) | model_bit(FitKind::ellipsoid) | prior_rows;
+
+/// Whether a model is fitted against the reference (bias, diagonal, affine).
+constexpr bool reference_aided(FitKind k) {
+  return k == FitKind::bias || k == FitKind::diagonal || k == FitKind::affine;
+}
 
 /// The models CalibrationAccumulator::solve(opt) reads: the automatic choice
 /// reads affine, diagonal and bias; a given kind reads that model; the estimate of
 /// the raw noise for the errors-in-variables correction (errors_in_variables with
-/// mag_noise_uT < 0) also reads the uncorrected affine and diagonal fits. An
+/// mag_noise_uT < 0) also reads the uncorrected affine and diagonal fits; with
+/// opt.prior.enabled a reference-aided or automatic fit reads only prior_rows. An
 /// accumulator restricted to this set gives the same solve(opt) as a full one.
 template <class Scalar> ModelSet models_needed(const FitOptions<Scalar>& opt) {
+  const bool map = opt.prior.enabled && (!opt.kind || reference_aided(*opt.kind));
+  if (map) return prior_rows;
   ModelSet m = opt.kind ? model_bit(*opt.kind)
                         : model_bit(FitKind::affine) | model_bit(FitKind::diagonal) | model_bit(FitKind::bias);
   if (opt.errors_in_variables && opt.mag_noise_uT < 0) m |= model_bit(FitKind::affine) | model_bit(FitKind::diagonal);
@@ -252,7 +287,15 @@ template <class Scalar> class CalibrationAccumulator {
       for (int i = 0; i < 3; ++i)
         diagonal_[i].add_row(Eigen::Matrix<Scalar, 2, 1>(u(i), Scalar(-1)), Eigen::Matrix<Scalar, 1, 1>(v(i)), weight);
     if (models_ & model_bit(FitKind::bias)) bias_.add_row(Eigen::Matrix<Scalar, 1, 1>(Scalar(1)), u - v, weight);
+    if (models_ & prior_rows) add_prior_rows(s, u, v, weight);
   }
+
+  /// MAP fit of a reference-aided model k (bias, diagonal, affine) with the prior
+  /// `p`: the data rows of prior_rows stacked with one prior row per unknown, the
+  /// data weighted by their residual σ inflated for correlation (calibration_prior.hpp).
+  /// Status invalid_input if prior_rows were not accumulated or p is invalid.
+  detail::ModelFit<Scalar> solve_map(FitKind k, const CalibrationPrior<Scalar>& p,
+                                     Scalar rank_tolerance = default_rank_tolerance<Scalar>()) const;
 
   /// Solves with options `opt` (opt.robust is ignored here; see fit_calibration).
   FitResult<Scalar> solve(const FitOptions<Scalar>& opt = FitOptions<Scalar>()) const;
@@ -298,12 +341,74 @@ template <class Scalar> class CalibrationAccumulator {
   detail::ModelFit<Scalar> from_affine_form(FitKind k, const Matrix3<Scalar>& M, const Vector3<Scalar>& c,
                                             const Eigen::Matrix<Scalar, 12, 12>& cov_phi) const;
 
+  // The MAP data rows: per body axis i, the residual of axis i is
+  //   m_iᵀu − c̃_i − B(i,:)·g − v_i, with u, v normalised (see the file comment), B = R_b←NED
+  // and g = δF/s0, i.e. the row [uᵀ, −1, −B(i,:)] against v_i (7 unknowns: row i of M,
+  // c̃_i, g). The three axes' QRs stacked give the square-root information of the 15
+  // unknowns (M row-major, c̃, g). The differenced rows (sample minus previous one)
+  // give Σ(Δr)² for the residuals' lag-1 autocorrelation.
+  void add_prior_rows(const Sample<Scalar>& s, const Vector3<Scalar>& u, const Vector3<Scalar>& v, Scalar weight) {
+    const Matrix3<Scalar> B = s.q_nb.normalized().conjugate().toRotationMatrix();
+    for (int i = 0; i < 3; ++i) {
+      Eigen::Matrix<Scalar, 7, 1> a;
+      a << u, Scalar(-1), -B.row(i).transpose();
+      local_[i].add_row(a, Eigen::Matrix<Scalar, 1, 1>(v(i)), weight);
+    }
+    const Scalar dt = s.time_s - prev_map_t_;
+    if (have_prev_map_ && dt > Scalar(0) && dt < Scalar(1)) {
+      const Matrix3<Scalar> dB = B - prev_map_B_;
+      const Vector3<Scalar> du = u - prev_map_u_, dv = v - prev_map_v_;
+      for (int i = 0; i < 3; ++i) {
+        Eigen::Matrix<Scalar, 7, 1> a;
+        a << du, Scalar(0), -dB.row(i).transpose();
+        dlocal_[i].add_row(a, Eigen::Matrix<Scalar, 1, 1>(dv(i)), weight);
+      }
+      map_duration_s_ += dt;
+    }
+    // Differences over about kCorrelationLag_s (one row pair per lag): the residuals'
+    // correlation at that lag tells motion-following errors from white noise.
+    const Scalar dl = s.time_s - lag_t_;
+    if (!have_lag_ || !(dl >= Scalar(0)) || dl > Scalar(3) * kCorrelationLag_s) {
+      have_lag_ = true;
+      lag_t_ = s.time_s;
+      lag_B_ = B;
+      lag_u_ = u;
+      lag_v_ = v;
+    } else if (dl >= kCorrelationLag_s) {
+      const Matrix3<Scalar> dB = B - lag_B_;
+      const Vector3<Scalar> du = u - lag_u_, dv = v - lag_v_;
+      for (int i = 0; i < 3; ++i) {
+        Eigen::Matrix<Scalar, 7, 1> a;
+        a << du, Scalar(0), -dB.row(i).transpose();
+        llocal_[i].add_row(a, Eigen::Matrix<Scalar, 1, 1>(dv(i)), weight);
+      }
+      lag_t_ = s.time_s;
+      lag_B_ = B;
+      lag_u_ = u;
+      lag_v_ = v;
+    }
+    have_prev_map_ = true;
+    prev_map_t_ = s.time_s;
+    prev_map_B_ = B;
+    prev_map_u_ = u;
+    prev_map_v_ = v;
+  }
+
   ModelSet models_{all_models};
   IncrementalQR<Scalar, 4, 3> affine_;
   IncrementalQR<Scalar, 2, 1> diagonal_[3];
   IncrementalQR<Scalar, 1, 3> bias_;
   IncrementalQR<Scalar, 4, 1> sphere_;
   IncrementalQR<Scalar, 9, 1> ellipsoid_;
+  // MAP data rows, their differences to the previous sample and over ~kCorrelationLag_s.
+  IncrementalQR<Scalar, 7, 1> local_[3], dlocal_[3], llocal_[3];
+  static constexpr Scalar kCorrelationLag_s = Scalar(1);
+  bool have_prev_map_{false}, have_lag_{false};
+  Scalar prev_map_t_{0}, map_duration_s_{0}, lag_t_{0};
+  Matrix3<Scalar> lag_B_{Matrix3<Scalar>::Identity()};
+  Vector3<Scalar> lag_u_{Vector3<Scalar>::Zero()}, lag_v_{Vector3<Scalar>::Zero()};
+  Matrix3<Scalar> prev_map_B_{Matrix3<Scalar>::Identity()};
+  Vector3<Scalar> prev_map_u_{Vector3<Scalar>::Zero()}, prev_map_v_{Vector3<Scalar>::Zero()};
   CoverageAccumulator<Scalar> coverage_;
   Vector3<Scalar> o_{Vector3<Scalar>::Zero()};
   Scalar s0_{1};
@@ -534,16 +639,197 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_model(FitKind k, 
 }
 
 template <class Scalar>
+detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, const CalibrationPrior<Scalar>& p,
+                                                                   Scalar tol) const {
+  detail::ModelFit<Scalar> f;
+  f.n = n_ref_;
+  const auto fail = [&](Status st, const std::string& why) {
+    detail::ModelFit<Scalar> r;
+    r.status = st;
+    r.reason = std::string(to_string(k)) + ": " + why;
+    r.n = n_ref_;
+    return r;
+  };
+  if (!(models_ & prior_rows) || !reference_aided(k))
+    return fail(Status::invalid_input, "MAP rows not accumulated (CalibrationAccumulator built without prior_rows)");
+  if (!p.valid()) return fail(Status::invalid_input, "invalid prior (every sigma must be finite and > 0)");
+  // Unknowns θ = (M row-major 0–8, c̃ 9–11, g = δF/s0 12–14). Unknowns not in the
+  // model are held at their prior mean (diagonal: cross terms 0; bias: M = I).
+  constexpr int NP = 15;
+  bool free[NP];
+  for (int j = 0; j < NP; ++j) {
+    const bool diag = j < 9 && j % 4 == 0;
+    free[j] = j < 9 ? (k == FitKind::affine || (k == FitKind::diagonal && diag)) : j < 12 ? true : p.estimate_local_field;
+  }
+  int nfree = 0;
+  for (bool b : free) nfree += b ? 1 : 0;
+  if (n_ref_ * 3 < nfree) return fail(Status::too_few_samples, std::to_string(n_ref_) + " samples with reference heading");
+  if (!(mean_field_norm() > 0)) return fail(Status::invalid_input, "model field is zero");
+  Eigen::Matrix<Scalar, NP, 1> mu = Eigen::Matrix<Scalar, NP, 1>::Zero();
+  mu(0) = mu(4) = mu(8) = Scalar(1);
+  mu.template segment<3>(9) = -o_ / s0_;  // c̃ = M (bias − o)/s0 with bias 0, M = I
+  const int cols[3][7] = {{0, 1, 2, 9, 12, 13, 14}, {3, 4, 5, 10, 12, 13, 14}, {6, 7, 8, 11, 12, 13, 14}};
+  // Row r of axis i's QR as a row over θ.
+  const auto data_row = [&](const IncrementalQR<Scalar, 7, 1>& q, int i, int r, Eigen::Matrix<Scalar, NP, 1>& a) {
+    a.setZero();
+    for (int c = 0; c < 7; ++c) a(cols[i][c]) = q.r()(r, c);
+  };
+  // Σr² at θ from the QRs: Σ_i |R_i θ_i − z_i|² + rss_i (the same for the differenced rows).
+  const auto sum_sq = [&](const IncrementalQR<Scalar, 7, 1>& q, int i, const Eigen::Matrix<Scalar, NP, 1>& th) {
+    Eigen::Matrix<Scalar, 7, 1> ti;
+    for (int c = 0; c < 7; ++c) ti(c) = th(cols[i][c]);
+    return (q.r() * ti - q.qty()).squaredNorm() + q.rss()(0);
+  };
+  const auto sum_sq3 = [&](const IncrementalQR<Scalar, 7, 1>* q, const Eigen::Matrix<Scalar, NP, 1>& th) {
+    return sum_sq(q[0], 0, th) + sum_sq(q[1], 1, th) + sum_sq(q[2], 2, th);
+  };
+  // Prior row j over θ (a, y): diagonal gains, cross terms, c̃ (the bias), g.
+  const auto prior_row = [&](int j, Eigen::Matrix<Scalar, NP, 1>& a, Scalar& y) {
+    a.setZero();
+    Scalar sd;
+    if (j < 9) sd = j % 4 == 0 ? p.scale_sigma : p.cross_sigma;
+    else if (j < 12) sd = p.bias_sigma_uT / s0_;
+    else sd = (j < 14 ? p.local_horizontal_sigma_uT : p.local_vertical_sigma_uT) / s0_;
+    a(j) = Scalar(1) / sd;
+    y = mu(j) / sd;
+  };
+  Eigen::Matrix<Scalar, NP, 1> theta = mu;
+  LsqSolution<Scalar, NP, 1> sol;
+  Scalar neff = Scalar(n_ref_), sig_row = std::max(p.min_data_sigma_uT, Scalar(1)) / s0_;  // first guess: 1 µT
+  const Scalar wmean = local_[0].rows() > 0 ? local_[0].weight_sum() / Scalar(local_[0].rows()) : Scalar(1);
+  // The stacked system at data-row σ `sig`, with the unknowns in `fr` free.
+  // With the local field free, the mean gain is fixed: tr M = 3, i.e. M_zz = 3 −
+  // M_xx − M_yy is eliminated from every row. An overall gain and the local field's
+  // intensity cannot be told apart, and the data are homogeneous in (M, c̃, F + δF):
+  // left free, least squares would shrink the gains and the field together. The
+  // factory trim sets the mean gain; the local intensity goes to δF.
+  const auto eliminate = [](Eigen::Matrix<Scalar, NP, 1>& a, Scalar& y) {
+    y -= Scalar(3) * a(8);
+    a(0) -= a(8);
+    a(4) -= a(8);
+    a(8) = 0;
+  };
+  const auto solve_at = [&](Scalar sig, const bool* fr, bool tr3) {
+    IncrementalQR<Scalar, NP, 1> q;
+    Eigen::Matrix<Scalar, NP, 1> a;
+    for (int i = 0; i < 3; ++i)
+      for (int r = 0; r < 7; ++r) {
+        data_row(local_[i], i, r, a);
+        Scalar y = local_[i].qty()(r, 0);
+        for (int j = 0; j < NP; ++j)
+          if (!fr[j]) { y -= a(j) * mu(j); a(j) = 0; }
+        if (tr3) eliminate(a, y);
+        q.add_row(a / sig, Eigen::Matrix<Scalar, 1, 1>(y / sig));
+      }
+    for (int j = 0; j < NP; ++j) {
+      Scalar y = mu(j);  // a held unknown: one unit row pins it to its prior mean
+      if (fr[j]) prior_row(j, a, y);
+      else { a.setZero(); a(j) = 1; }
+      if (tr3 && j != 8) eliminate(a, y);
+      else if (tr3) {  // the prior of M_zz, on 3 − M_xx − M_yy; a unit row keeps column 8 determined
+        const Scalar w = Scalar(1) / p.scale_sigma;
+        Eigen::Matrix<Scalar, NP, 1> b = Eigen::Matrix<Scalar, NP, 1>::Zero();
+        b(0) = b(4) = -w;
+        q.add_row(b, Eigen::Matrix<Scalar, 1, 1>((mu(8) - Scalar(3)) * w));
+        a.setZero();
+        a(8) = 1;
+        y = mu(8);
+      }
+      q.add_row(a, Eigen::Matrix<Scalar, 1, 1>(y));
+    }
+    return q.solve(tol);
+  };
+  // Phase 1, the local field held at the model: the data-row σ from the residuals
+  // and their correlation. It is measured there because with the field free the
+  // data alone are homogeneous in (M, c̃, F + δF): scaling all three down shrinks
+  // the residual, and a σ re-estimated from it would let the fit collapse.
+  bool phase1[NP];
+  for (int j = 0; j < NP; ++j) phase1[j] = free[j] && j < 12;
+  for (int it = 0; it < 5; ++it) {
+    sol = solve_at(sig_row, phase1, false);
+    if (!sol.ok()) return fail(sol.status, sol.reason);
+    theta = sol.x.col(0);
+    // Residual σ per row and the residuals' lag-1 autocorrelation at this θ.
+    const Scalar rows = Scalar(3 * local_[0].rows());
+    const Scalar s2 = sum_sq3(local_, theta) / (wmean * std::max(Scalar(1), rows - Scalar(nfree)));
+    Scalar rho = 0;
+    if (dlocal_[0].rows() > 10 && s2 > 0) {
+      const Scalar d2 = sum_sq3(dlocal_, theta) / (wmean * Scalar(3 * dlocal_[0].rows()));
+      rho = std::min(Scalar(0.999), std::max(Scalar(0), Scalar(1) - d2 / (Scalar(2) * s2)));
+    }
+    neff = Scalar(n_ref_) * (Scalar(1) - rho) / (Scalar(1) + rho);
+    // The residuals' correlation at the 1 s lag, ρ_L: errors that follow the motion
+    // (time lag, misalignment, field gradients along the path) stay correlated for
+    // seconds, white noise does not. Model: a white part plus a slow part of
+    // variance fraction `slow` (ρ_L less its 2σ sampling noise, ≈ 1/√(3 n_L) each)
+    // and correlation time T = −L/ln ρ_L; the variance of a mean over the log is then
+    // s²·((1 − slow)/N + slow·2T/duration), i.e. N_eff = 1 / ((1 − slow)/N + slow·2T/duration).
+    if (llocal_[0].rows() >= 5 && s2 > 0 && map_duration_s_ > 0) {
+      const Scalar dL = sum_sq3(llocal_, theta) / (wmean * Scalar(3 * llocal_[0].rows()));
+      const Scalar rhoL = std::min(Scalar(0.999), Scalar(1) - dL / (Scalar(2) * s2));
+      const Scalar slow = rhoL - Scalar(2) / std::sqrt(Scalar(3 * llocal_[0].rows()));
+      if (slow > 0) {
+        const Scalar T = -kCorrelationLag_s / std::log(rhoL);
+        neff = std::min(neff, Scalar(1) / ((Scalar(1) - slow) / Scalar(n_ref_) + slow * Scalar(2) * T / map_duration_s_));
+      }
+    }
+    if (p.correlation_time_s > 0 && map_duration_s_ > 0) neff = std::min(neff, map_duration_s_ / p.correlation_time_s);
+    neff = std::max(std::min(Scalar(n_ref_), Scalar(10)), neff);
+    const Scalar next = std::max(p.min_data_sigma_uT / s0_, std::sqrt(s2)) * std::sqrt(Scalar(n_ref_) / neff);
+    const bool settled = std::abs(next - sig_row) <= Scalar(0.01) * sig_row;
+    sig_row = next;
+    if (settled) break;
+  }
+  // Phase 2: the local field free, at that σ.
+  const bool tr3 = free[12] && free[0] && free[4] && free[8];
+  sol = solve_at(sig_row, free, tr3);
+  if (!sol.ok()) return fail(sol.status, sol.reason);
+  theta = sol.x.col(0);
+  if (tr3) {  // back to M_zz and its covariance: θ_8 = 3 − θ_0 − θ_4
+    theta(8) = Scalar(3) - theta(0) - theta(4);
+    Eigen::Matrix<Scalar, NP, NP> J = Eigen::Matrix<Scalar, NP, NP>::Identity();
+    J(8, 8) = 0;
+    J(8, 0) = J(8, 4) = Scalar(-1);
+    sol.cov_unit = (J * sol.cov_unit * J.transpose()).eval();
+  }
+  Eigen::Matrix<Scalar, 12, 12> cov_phi = sol.cov_unit.template topLeftCorner<12, 12>();
+  for (int j = 0; j < 12; ++j)
+    if (!free[j]) { cov_phi.row(j).setZero(); cov_phi.col(j).setZero(); }
+  Matrix3<Scalar> M;
+  for (int i = 0; i < 3; ++i)
+    for (int c = 0; c < 3; ++c) M(i, c) = theta(3 * i + c);
+  f = from_affine_form(k, M, theta.template segment<3>(9), cov_phi);
+  f.n = n_ref_;
+  if (f.status != Status::ok) return f;
+  for (int i = 0; i < 3; ++i) {
+    const Scalar rss = sum_sq(local_[i], i, theta);
+    f.rms(i) = local_[i].weight_sum() > 0 ? std::sqrt(rss / local_[i].weight_sum()) * s0_ : Scalar(0);
+  }
+  f.prior = true;
+  if (p.estimate_local_field) {
+    f.dF = theta.template tail<3>() * s0_;
+    f.dF_std = sol.cov_unit.template bottomRightCorner<3, 3>().diagonal().cwiseMax(Scalar(0)).cwiseSqrt() * s0_;
+  }
+  f.data_sigma = sig_row * s0_;
+  f.neff = neff;
+  f.rank = sol.rank;
+  f.condition = std::isfinite(sol.condition) ? sol.condition : std::numeric_limits<Scalar>::max();
+  f.unknowns = nfree;
+  return f;
+}
+
+template <class Scalar>
 FitResult<Scalar> CalibrationAccumulator<Scalar>::solve(const FitOptions<Scalar>& opt) const {
   constexpr Scalar kBiasSignificance = Scalar(3);
   FitResult<Scalar> r;
   r.coverage = coverage_.report(opt.coverage);
-  const Vector3<Scalar> F = mean_field_ned();
+  Vector3<Scalar> F = mean_field_ned();
   const EvaluationAttitudes<Scalar>& ev = opt.evaluation;
   const Scalar r2d2 = rad_to_deg(Scalar(1)) * rad_to_deg(Scalar(1));
   detail::ModelFit<Scalar> chosen;
   Scalar eiv = 0;
-  if (opt.errors_in_variables) {
+  const bool map = opt.prior.enabled && (!opt.kind || reference_aided(*opt.kind));
+  if (opt.errors_in_variables && !map) {
     // One σ for all axes (the mean variance): the per-axis estimates differ only by noise.
     if (opt.mag_noise_uT >= 0) {
       eiv = opt.mag_noise_uT;
@@ -556,8 +842,11 @@ FitResult<Scalar> CalibrationAccumulator<Scalar>::solve(const FitOptions<Scalar>
     }
   }
   r.mag_noise_uT = eiv;
+  const auto fit_of = [&](FitKind k) {
+    return map ? solve_map(k, opt.prior, opt.rank_tolerance) : solve_model(k, opt.rank_tolerance, eiv);
+  };
   if (opt.kind) {
-    chosen = solve_model(*opt.kind, opt.rank_tolerance, eiv);
+    chosen = fit_of(*opt.kind);
     r.kind = *opt.kind;
   } else {
     // Candidates from the richest down; the reference is the richest that is ok.
@@ -565,7 +854,7 @@ FitResult<Scalar> CalibrationAccumulator<Scalar>::solve(const FitOptions<Scalar>
     detail::ModelFit<Scalar> fits[3];
     int ref = -1;
     for (int i = 0; i < 3; ++i) {
-      fits[i] = solve_model(order[i], opt.rank_tolerance, eiv);
+      fits[i] = fit_of(order[i]);
       if (ref < 0 && fits[i].status == Status::ok) ref = i;
     }
     if (ref < 0) {
@@ -628,6 +917,17 @@ FitResult<Scalar> CalibrationAccumulator<Scalar>::solve(const FitOptions<Scalar>
       }
     }
   }
+  if (map && chosen.status == Status::ok) {
+    // The heading uncertainty is evaluated in the field the sensor sees (model + δF).
+    F += chosen.dF;
+    r.prior_used = true;
+    r.local_field_offset_ned_uT = chosen.dF;
+    r.local_field_stddev_uT = chosen.dF_std;
+    r.data_sigma_uT = chosen.data_sigma;
+    r.effective_samples = chosen.neff;
+    const Vector3<Scalar> sn = estimated_mag_noise_uT(&chosen.cal);
+    r.mag_noise_uT = std::sqrt(sn.cwiseAbs2().mean());
+  }
   r.calibration = chosen.cal;
   r.residual_rms_uT = chosen.rms;
   r.covariance = chosen.cov;
@@ -637,8 +937,11 @@ FitResult<Scalar> CalibrationAccumulator<Scalar>::solve(const FitOptions<Scalar>
   r.unknowns = chosen.unknowns;
   r.condition = chosen.condition;
   r.n_samples = chosen.n;
-  if (chosen.has_cov && chosen.status == Status::ok)
+  if (chosen.has_cov && chosen.status == Status::ok) {
     r.predicted_heading_sigma_deg = predicted_heading_sigma_deg(chosen.cal, chosen.cov, F, ev);
+    r.heading_sigma_by_ring_deg.resize(static_cast<std::size_t>(ev.rings()));
+    predicted_heading_sigma_by_ring_deg(chosen.cal, chosen.cov, F, ev, r.heading_sigma_by_ring_deg.data());
+  }
   if (chosen.status != Status::ok) {
     r.status = chosen.status;
     r.reason = chosen.reason;
@@ -664,6 +967,23 @@ FitResult<Scalar> CalibrationAccumulator<Scalar>::solve(const FitOptions<Scalar>
     }
   }
   return r;
+}
+
+/// The calibration's own heading σ (deg, 1σ) where it is used hand-held: the RMS
+/// of FitResult::heading_sigma_by_ring_deg over the evaluation attitudes with tilt
+/// up to max_tilt_deg (level counts once per heading, each other ring four times).
+/// predicted_heading_sigma_deg when the fit has no per-ring figures.
+template <class Scalar>
+Scalar heading_sigma_up_to_tilt_deg(const FitResult<Scalar>& r, const EvaluationAttitudes<Scalar>& ev,
+                                    Scalar max_tilt_deg) {
+  Scalar sum = 0, count = 0;
+  for (std::size_t i = 0; i < r.heading_sigma_by_ring_deg.size(); ++i) {
+    if (ev.ring_tilt_deg(static_cast<int>(i)) > max_tilt_deg + Scalar(1e-6)) break;
+    const Scalar w = i == 0 ? Scalar(1) : Scalar(4), s = r.heading_sigma_by_ring_deg[i];
+    sum += w * s * s;
+    count += w;
+  }
+  return count > 0 ? std::sqrt(sum / count) : r.predicted_heading_sigma_deg;
 }
 
 namespace detail {

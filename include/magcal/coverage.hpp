@@ -15,6 +15,7 @@
 #include "magcal/heading.hpp"
 #include "magcal/status.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -254,21 +255,39 @@ template <class Scalar> class CoverageAccumulator {
 
 // ---- heading uncertainty from the parameter covariance -------------------------
 
-/// The attitudes at which heading errors are evaluated ("standard evaluation
-/// attitudes"): `headings` equally spaced headings from 0°, each level and tilted
-/// by ±tilt_deg in pitch and ±tilt_deg in roll (5 tilts per heading; 40 by default).
-/// This is the use domain of a hand-held or vehicle compass, not the calibration walk.
+/// The attitudes at which heading errors are evaluated: the envelope of *use* of a
+/// hand-held phone or a vehicle compass, not the calibration walk. `headings`
+/// equally spaced headings from 0°, each level and on `tilt_rings` rings of tilt
+/// max_tilt_deg·r/tilt_rings (r = 1 … tilt_rings), each ring pitched up, down and
+/// rolled left, right: 8 × (1 + 4·3) = 104 attitudes by default, tilts 0, 20, 40, 60°.
+/// Why 60°: a phone held for texting or navigation stays within ±30°, one at the ear
+/// or in a swinging hand reaches ±60° and more; vehicles stay far inside it.
 template <class Scalar> struct EvaluationAttitudes {
-  int headings{8};      ///< number of equally spaced headings (from 0°)
-  Scalar tilt_deg{10};  ///< pitch and roll tilt of the tilted attitudes (deg)
-  int count() const { return headings * 5; }  ///< number of attitudes: headings × 5
+  int headings{8};            ///< number of equally spaced headings (from 0°)
+  Scalar max_tilt_deg{60};    ///< largest pitch and roll of the envelope (deg)
+  int tilt_rings{3};          ///< rings of tilt between level and max_tilt_deg
+  int per_heading() const { return 1 + 4 * std::max(0, tilt_rings); }  ///< attitudes per heading
+  int count() const { return headings * per_heading(); }  ///< number of attitudes
+  int rings() const { return 1 + std::max(0, tilt_rings); }  ///< tilt rings including level (ring 0)
+  /// Tilt of ring r (deg; ring 0 is level).
+  Scalar ring_tilt_deg(int r) const { return tilt_rings > 0 ? max_tilt_deg * Scalar(r) / Scalar(tilt_rings) : Scalar(0); }
+  /// The ring of attitude j.
+  int ring_of(int j) const {
+    const int t = j % per_heading();
+    return t == 0 ? 0 : 1 + (t - 1) / 4;
+  }
   /// Attitude j (0 ≤ j < count()), body→NED.
   Quaternion<Scalar> attitude(int j) const {
-    static const int tp[5][2] = {{0, 0}, {1, 0}, {-1, 0}, {0, 1}, {0, -1}};
-    const int h = j / 5, t = j % 5;
+    static const int tp[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+    const int h = j / per_heading(), t = j % per_heading();
     const Scalar hd = Scalar(360) * Scalar(h) / Scalar(headings);
-    return quaternion_from_euler(EulerAngles<Scalar>{deg_to_rad(hd), deg_to_rad(Scalar(tp[t][0]) * tilt_deg),
-                                                     deg_to_rad(Scalar(tp[t][1]) * tilt_deg)});
+    Scalar pitch = 0, roll = 0;
+    if (t > 0) {
+      const Scalar tilt = ring_tilt_deg(ring_of(j));
+      pitch = Scalar(tp[(t - 1) % 4][0]) * tilt;
+      roll = Scalar(tp[(t - 1) % 4][1]) * tilt;
+    }
+    return quaternion_from_euler(EulerAngles<Scalar>{deg_to_rad(hd), deg_to_rad(pitch), deg_to_rad(roll)});
   }
 };
 
@@ -313,6 +332,27 @@ Scalar predicted_heading_variance(const Calibration<Scalar>& cal, const Calibrat
     sum += v;
   }
   return n ? sum / Scalar(n) : Scalar(0);
+}
+
+/// Predicted RMS heading error (degrees, 1σ) on each tilt ring of the evaluation
+/// attitudes (ring 0 level, ring r at ev.ring_tilt_deg(r)); writes ev.rings()
+/// values to sigma_out (caller-owned) from the parameter covariance.
+template <class Scalar>
+void predicted_heading_sigma_by_ring_deg(const Calibration<Scalar>& cal, const CalibrationCovariance<Scalar>& cov,
+                                         const Vector3<Scalar>& field_ned, const EvaluationAttitudes<Scalar>& ev,
+                                         Scalar* sigma_out) {
+  const int nr = ev.rings();
+  for (int r = 0; r < nr; ++r) sigma_out[r] = 0;
+  int counts[16] = {0};
+  for (int j = 0; j < ev.count(); ++j) {
+    const int r = ev.ring_of(j);
+    if (r >= 16) continue;
+    const Eigen::Matrix<Scalar, 12, 1> g = heading_gradient(cal, ev.attitude(j), field_ned);
+    sigma_out[r] += std::max(Scalar(0), Scalar(g.dot(cov * g)));
+    ++counts[r];
+  }
+  for (int r = 0; r < nr && r < 16; ++r)
+    sigma_out[r] = counts[r] ? rad_to_deg(std::sqrt(sigma_out[r] / Scalar(counts[r]))) : Scalar(0);
 }
 
 /// Predicted RMS heading error (degrees) at the evaluation attitudes from the

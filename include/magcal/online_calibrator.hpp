@@ -202,10 +202,15 @@ template <class Scalar> class OnlineCalibrator {
   /// @param config settings, as for the other constructor
   /// @param initial the calibration (calibrated = soft_iron·(raw − bias))
   /// @param initial_heading_sigma_deg its predicted heading σ (°) if known, ≤ 0 if not
+  /// @param local_field_offset_ned_uT the local field it was fitted to, minus the
+  ///        model (µT, NED; FitResult::local_field_offset_ned_uT): the monitor
+  ///        compares the calibrated field with model + offset
   OnlineCalibrator(const OnlineConfig<Scalar>& config, const Calibration<Scalar>& initial,
-                   Scalar initial_heading_sigma_deg = Scalar(0))
+                   Scalar initial_heading_sigma_deg = Scalar(0),
+                   const Vector3<Scalar>& local_field_offset_ned_uT = Vector3<Scalar>::Zero())
       : OnlineCalibrator(config) {
     cal_ = initial;
+    if (local_field_offset_ned_uT.allFinite()) offset_ = local_field_offset_ned_uT;
     has_cal_ = true;
     cal_sigma_deg_ = initial_heading_sigma_deg > 0 ? initial_heading_sigma_deg : Scalar(0);
     state_ = OnlineState::monitoring;
@@ -346,8 +351,12 @@ template <class Scalar> class OnlineCalibrator {
     const CoverageThresholds<Scalar>& th = cfg_.fit.coverage;
     if (!cfg_.fit.enforce_coverage) return acc_.reference_samples() >= th.min_samples;
     if (cfg_.fit.coverage_by_uncertainty) return acc_.reference_samples() >= th.min_samples;
-    return acc_.reference_samples() >= th.min_samples && c.heading_span_deg() >= th.min_heading_span_deg &&
-           c.pitch_span_deg() >= th.min_pitch_span_deg && c.roll_span_deg() >= th.min_roll_span_deg;
+    if (acc_.reference_samples() < th.min_samples) return false;
+    // The paper's spans, or — with the prior, whose uncertainty is honest where the
+    // data are thin — the heading span alone: the candidate's predicted heading σ
+    // (checked in attempt()) then decides.
+    if (c.heading_span_deg() < th.min_heading_span_deg) return false;
+    return cfg_.fit.prior.enabled || (c.pitch_span_deg() >= th.min_pitch_span_deg && c.roll_span_deg() >= th.min_roll_span_deg);
   }
 
   static Scalar rms_of(const Vector3<Scalar>& v) { return std::sqrt(v.squaredNorm() / Scalar(3)); }
@@ -359,21 +368,26 @@ template <class Scalar> class OnlineCalibrator {
     new_since_solve_ = 0;
     const FitResult<Scalar> fit = acc_.solve(cfg_.fit);
     OnlineEvent<Scalar>& ev = next_event(OnlineEventKind::rejected, t);
+    // The calibration's own σ where it is used hand-held (quality.hpp heading_sigma).
+    const Scalar core_sigma = heading_sigma_up_to_tilt_deg(fit, cfg_.fit.evaluation, cfg_.limits.heading_sigma_tilt_deg);
+    // A span below the paper's rule is no refusal when that σ is within its limit.
+    const bool usable = fit.ok() || (fit.status == Status::insufficient_coverage && fit.has_covariance &&
+                                     cfg_.fit.prior.enabled && core_sigma <= cfg_.limits.max_heading_sigma_deg);
     ev.calibration = fit.calibration;
-    ev.has_calibration = fit.ok();
-    ev.heading_sigma_deg = fit.predicted_heading_sigma_deg;
+    ev.has_calibration = usable;
+    ev.heading_sigma_deg = core_sigma;
     ev.residual_rms_uT = rms_of(fit.residual_rms_uT);
     ev.samples = fit.n_samples;
-    if (!fit.ok()) {
+    if (!usable) {
       set_reason(ev, "candidate not usable (%s): %s", to_string(fit.status), fit.reason.c_str());
       drop_if_refining();
       return;
     }
-    QualityAccumulator<Scalar> qa(fit.calibration);
+    QualityAccumulator<Scalar> qa(fit.calibration, fit.local_field_offset_ned_uT);
     for (const Sample<Scalar>& s : store_) qa.add(s);
     FitSummary<Scalar> summary;
     summary.residual_rms_uT = ev.residual_rms_uT;
-    if (fit.has_covariance) summary.heading_sigma_deg = fit.predicted_heading_sigma_deg;
+    if (fit.has_covariance) summary.heading_sigma_deg = core_sigma;
     const QualityReport rep = evaluate_quality(qa, summary, cfg_.limits);
     if (!rep.passed()) {
       std::string why;
@@ -390,7 +404,7 @@ template <class Scalar> class OnlineCalibrator {
     if (!has_cal_) {
       why_better = "first calibration";
     } else {
-      QualityAccumulator<Scalar> qc(cal_);
+      QualityAccumulator<Scalar> qc(cal_, offset_);
       for (const Sample<Scalar>& s : store_) qc.add(s);
       const QualityReport cur_rep = evaluate_quality(qc, FitSummary<Scalar>{}, cfg_.limits);
       const QualityStats cur = qc.stats();
@@ -398,10 +412,9 @@ template <class Scalar> class OnlineCalibrator {
         std::snprintf(buf, sizeof buf, "the current calibration fails %zu check(s) on the recent samples",
                       cur_rep.failed_count());
         why_better = buf;
-      } else if (cal_sigma_deg_ > 0 && fit.has_covariance &&
-                 fit.predicted_heading_sigma_deg <= cfg_.improvement_ratio * cal_sigma_deg_) {
+      } else if (cal_sigma_deg_ > 0 && fit.has_covariance && core_sigma <= cfg_.improvement_ratio * cal_sigma_deg_) {
         std::snprintf(buf, sizeof buf, "predicted heading sigma %.2f deg <= %.2f x %.2f deg of the current one",
-                      double(fit.predicted_heading_sigma_deg), double(cfg_.improvement_ratio), double(cal_sigma_deg_));
+                      double(core_sigma), double(cfg_.improvement_ratio), double(cal_sigma_deg_));
         why_better = buf;
       } else if (!(cal_sigma_deg_ > 0) && cand.heading_mean_abs_deg < cur.heading_mean_abs_deg) {
         std::snprintf(buf, sizeof buf, "mean heading error %.2f deg < %.2f deg of the current one",
@@ -411,7 +424,7 @@ template <class Scalar> class OnlineCalibrator {
         set_reason(ev,
                    "%s candidate passed its checks but is not better than the current calibration "
                    "(predicted heading sigma %.2f deg vs %.2f deg; mean heading error %.2f deg vs %.2f deg)",
-                   to_string(fit.kind), double(fit.predicted_heading_sigma_deg), double(cal_sigma_deg_),
+                   to_string(fit.kind), double(core_sigma), double(cal_sigma_deg_),
                    cand.heading_mean_abs_deg, cur.heading_mean_abs_deg);
         drop_if_refining();
         return;
@@ -422,12 +435,13 @@ template <class Scalar> class OnlineCalibrator {
               : before == OnlineState::recalibrating ? OnlineEventKind::recalibrated
                                                      : OnlineEventKind::refined;
     cal_ = fit.calibration;
-    cal_sigma_deg_ = fit.has_covariance ? fit.predicted_heading_sigma_deg : Scalar(0);
+    offset_ = fit.local_field_offset_ned_uT;
+    cal_sigma_deg_ = fit.has_covariance ? core_sigma : Scalar(0);
     has_cal_ = true;
     set_reason(ev,
                "%s calibration accepted (%s): %ld samples, predicted heading sigma %.2f deg, residual RMS %.2f uT, "
                "mean heading error %.2f deg, p95 %.2f deg; all %zu quality checks passed",
-               to_string(fit.kind), why_better, fit.n_samples, double(fit.predicted_heading_sigma_deg),
+               to_string(fit.kind), why_better, fit.n_samples, double(core_sigma),
                double(ev.residual_rms_uT), cand.heading_mean_abs_deg, cand.heading_p95_deg, rep.checks.size());
     if (before != OnlineState::monitoring && before != OnlineState::disturbed) {
       // collecting or recalibrating: a fresh calibration, a fresh monitor.
@@ -450,7 +464,7 @@ template <class Scalar> class OnlineCalibrator {
     m.time_s = s.time_s;
     m.field_body_uT = cal_.apply(s.mag_raw);
     m.q_nb = s.q_nb;
-    m.field_ned_uT = s.field_ned;
+    m.field_ned_uT = s.field_ned + offset_;  // the local field the calibration was fitted to
     m.heading_valid = s.has_reference_heading;
     const MonitorEvents<Scalar> me = monitor_.update(m);
     for (const MonitorEvent<Scalar>& e : me) on_monitor_event(e, s.time_s);
@@ -534,6 +548,7 @@ template <class Scalar> class OnlineCalibrator {
   std::vector<Sample<Scalar>> store_;
   std::uint64_t stored_seen_{0}, rng_{0x243F6A8885A308D3ull};
   Calibration<Scalar> cal_{Calibration<Scalar>::identity()};
+  Vector3<Scalar> offset_{Vector3<Scalar>::Zero()};  // the calibration's local field minus the model (µT, NED)
   bool has_cal_{false};
   Scalar cal_sigma_deg_{0};
   OnlineState state_{OnlineState::collecting};

@@ -198,21 +198,46 @@ inline QualityCheck make_external_check(std::string name, double value, double l
 template <class Scalar> struct QualityLimits {
   Scalar min_scale{Scalar(0.5)};             ///< smallest allowed scale factor γ (--min-scale)
   Scalar max_scale{Scalar(2)};               ///< largest allowed scale factor γ (--max-scale)
-  Scalar max_bias_uT{Scalar(200)};           ///< largest |bias| (µT) (--max-bias)
-  Scalar max_heading_mean_deg{Scalar(3)};    ///< mean |heading error| (°) (--max-heading-mean)
-  Scalar max_heading_p95_deg{Scalar(5)};     ///< p95 |heading error| (°) (--max-heading-p95)
-  Scalar max_intensity_diff_uT{Scalar(5)};   ///< |mean(|h| − F)| (µT) (--max-intensity-diff)
-  Scalar max_inclination_diff_deg{Scalar(5)};  ///< |mean(I − I_model)| (°) (--max-inclination-diff)
-  Scalar max_horizontal_diff_uT{Scalar(5)};  ///< RMS north/east difference (µT) (--max-horizontal-diff)
-  Scalar max_vertical_diff_uT{Scalar(10)};   ///< RMS down difference (µT) (--max-vertical-diff)
+  /// Largest |bias| (µT) (--max-bias). 2500 µT: half the range of the widest common
+  /// phone magnetometers (±4900 µT); phones carry 300–550 µT and more, and an offset
+  /// beyond half the range leaves too little headroom before the sensor saturates.
+  Scalar max_bias_uT{Scalar(2500)};
+  /// Mean |heading error| limit (°) (--max-heading-mean); 0: from the error budget
+  /// (heading_budget(): per-sample σ of the reference and of the field, plus
+  /// calibration_heading_error_deg).
+  Scalar max_heading_mean_deg{Scalar(0)};
+  Scalar max_heading_p95_deg{Scalar(0)};     ///< p95 |heading error| limit (°) (--max-heading-p95); 0: from the budget
+  /// Heading error a calibration may add to the per-sample noise (°) in the budget
+  /// limits (--calibration-heading-error): a calibration wrong by more fails.
+  Scalar calibration_heading_error_deg{Scalar(2)};
+  /// |mean(|h| − F)| (µT) allowed outdoors (--max-intensity-diff); widened by the
+  /// local-field allowance below.
+  Scalar max_intensity_diff_uT{Scalar(5)};
+  Scalar max_inclination_diff_deg{Scalar(5)};  ///< |mean(I − I_model)| (°) outdoors (--max-inclination-diff), widened likewise
+  /// Local-field allowance (µT, 1σ, horizontal and down) of indoor and vehicle
+  /// sites (calibration_prior.hpp; --local-field-sigma): the intensity and
+  /// inclination limits become hypot(outdoor limit, 3σ of the allowance's
+  /// intensity / inclination). 0: outdoors, the plain limits.
+  Scalar local_horizontal_sigma_uT{Scalar(3)};
+  Scalar local_vertical_sigma_uT{Scalar(5)};  ///< the allowance's down σ (µT)
+  /// RMS north/east difference (µT) between the calibrated field and the local
+  /// field (model + the fit's local-field offset) (--max-horizontal-diff).
+  Scalar max_horizontal_diff_uT{Scalar(5)};
+  Scalar max_vertical_diff_uT{Scalar(10)};   ///< RMS down difference (µT), same field (--max-vertical-diff)
   Scalar max_residual_rms_uT{Scalar(3)};     ///< fit residual RMS (µT) (--max-residual-rms)
-  Scalar max_heading_sigma_deg{Scalar(2)};   ///< predicted heading uncertainty (°) (--max-heading-sigma)
-  /// Stated 1σ accuracy of the reference heading (°). The two heading limits above
-  /// are meant for a reference of nominal_reference_heading_sigma_deg (1°); a larger
-  /// value widens them (effective_heading_mean_limit_deg, effective_heading_p95_limit_deg);
-  /// a smaller one leaves them as they are. NaN or ≤ 0 counts as the nominal 1°.
+  /// Predicted heading uncertainty of the calibration itself (°, 1σ) at tilts up
+  /// to heading_sigma_tilt_deg (--max-heading-sigma).
+  Scalar max_heading_sigma_deg{Scalar(2)};
+  /// Tilt (°) up to which a calibration must be trustworthy: the hand-held core of
+  /// the envelope of use (texting, navigating: within ±20°).
+  Scalar heading_sigma_tilt_deg{Scalar(20)};
+  /// Stated 1σ accuracy of the reference heading (°) (--reference-heading-sigma):
+  /// a term of the heading budget; with explicit heading limits, a value above
+  /// nominal_reference_heading_sigma_deg widens them
+  /// (effective_heading_mean_limit_deg, effective_heading_p95_limit_deg). NaN or ≤ 0
+  /// counts as the nominal 1°.
   Scalar reference_heading_sigma_deg{Scalar(1)};
-  /// The reference heading σ (°) the default heading limits were derived for.
+  /// The reference heading σ (°) explicit heading limits are meant for.
   static constexpr double nominal_reference_heading_sigma_deg = 1.0;
   std::size_t min_samples{1};                ///< fewest valid samples for the data checks
 };
@@ -330,8 +355,15 @@ struct QualityStats {
   double heading_max_abs_deg{0};   ///< largest |heading error|
   double intensity_diff_uT{0};     ///< mean(|h_cal| − |h_model|)
   double inclination_diff_deg{0};  ///< mean(I(h_cal in NED) − I_model)
-  double horizontal_diff_rms_uT{0};  ///< RMS |(N, E) of R_b^l·h_cal − h_model| (heading samples)
-  double vertical_diff_rms_uT{0};    ///< RMS (D of R_b^l·h_cal − h_model) (all samples)
+  double horizontal_diff_rms_uT{0};  ///< RMS |(N, E) of R_b^l·h_cal − h_local| (heading samples; h_local = model + offset)
+  double vertical_diff_rms_uT{0};    ///< RMS (D of R_b^l·h_cal − h_local) (all samples)
+  /// σ (µT) of the calibrated field's horizontal component *along* the local
+  /// horizontal field, about its mean (heading samples): the field error that
+  /// does not turn the heading. Sensor noise, tilt noise × the vertical field and
+  /// local-field variations enter it as they enter the cross component, so it
+  /// predicts the heading noise these cause (heading_budget()).
+  double along_field_sigma_uT{0};
+  Vector3<double> model_field_ned_uT{Vector3<double>::Zero()};  ///< mean model field (µT, NED)
 };
 
 /// Streaming accumulator of the data checks: feed each calibration sample once.
@@ -340,7 +372,14 @@ struct QualityStats {
 template <class Scalar> class QualityAccumulator {
  public:
   /// @param calibration the calibration under test (copied)
-  explicit QualityAccumulator(const Calibration<Scalar>& calibration) : cal_(calibration) {}
+  /// @param local_field_offset_ned_uT the fit's local-field estimate minus the model
+  ///        (µT, NED; FitResult::local_field_offset_ned_uT): the horizontal and
+  ///        vertical differences are taken against model + offset
+  explicit QualityAccumulator(const Calibration<Scalar>& calibration,
+                              const Vector3<Scalar>& local_field_offset_ned_uT = Vector3<Scalar>::Zero())
+      : cal_(calibration), offset_(local_field_offset_ned_uT.template cast<double>()) {
+    if (!offset_.allFinite()) offset_.setZero();
+  }
 
   /// Adds one calibration sample: applies the calibration to mag_raw (µT, body),
   /// rotates it into NED with q_nb and compares with field_ned (µT). Samples with a
@@ -371,9 +410,17 @@ template <class Scalar> class QualityAccumulator {
     ++n_;
     sum_intensity_ += h_ned.norm() - model_norm_;
     sum_inclination_deg_ += rad_to_deg(inclination_of(h_ned) - model_inclination_rad_);
-    const Vector3<double> d = h_ned - m_ned;
+    const Vector3<double> d = h_ned - m_ned - offset_;
     sum_vertical_sq_ += d.z() * d.z();
+    sum_model_ += m_ned;
     if (s.has_reference_heading) {
+      const Vector3<double> l = m_ned + offset_;
+      const double hl = std::hypot(l.x(), l.y());
+      if (hl > 0) {
+        const double along = (d.x() * l.x() + d.y() * l.y()) / hl;
+        sum_along_ += along;
+        sum_along_sq_ += along * along;
+      }
       const double err_deg =
           rad_to_deg(static_cast<double>(heading_error_of_ned(h_ned_s, model_declination_rad_)));
       ++n_heading_;
@@ -402,6 +449,9 @@ template <class Scalar> class QualityAccumulator {
     sum_heading_ += later.sum_heading_;
     sum_abs_heading_ += later.sum_abs_heading_;
     sum_horizontal_sq_ += later.sum_horizontal_sq_;
+    sum_along_ += later.sum_along_;
+    sum_along_sq_ += later.sum_along_sq_;
+    sum_model_ += later.sum_model_;
     hist_.merge(later.hist_);
   }
 
@@ -416,6 +466,7 @@ template <class Scalar> class QualityAccumulator {
       st.intensity_diff_uT = sum_intensity_ / n;
       st.inclination_diff_deg = sum_inclination_deg_ / n;
       st.vertical_diff_rms_uT = std::sqrt(sum_vertical_sq_ / n);
+      st.model_field_ned_uT = sum_model_ / n;
     }
     if (n_heading_ > 0) {
       const double n = static_cast<double>(n_heading_);
@@ -424,6 +475,8 @@ template <class Scalar> class QualityAccumulator {
       st.heading_p95_deg = hist_.percentile(0.95);
       st.heading_max_abs_deg = hist_.max();
       st.horizontal_diff_rms_uT = std::sqrt(sum_horizontal_sq_ / n);
+      const double ma = sum_along_ / n;
+      st.along_field_sigma_uT = std::sqrt(std::max(0.0, sum_along_sq_ / n - ma * ma));
     }
     return st;
   }
@@ -438,8 +491,58 @@ template <class Scalar> class QualityAccumulator {
   std::size_t n_{0}, n_heading_{0}, rejected_{0};
   double sum_intensity_{0}, sum_inclination_deg_{0}, sum_vertical_sq_{0};
   double sum_heading_{0}, sum_abs_heading_{0}, sum_horizontal_sq_{0};
+  double sum_along_{0}, sum_along_sq_{0};
+  Vector3<double> offset_{Vector3<double>::Zero()}, sum_model_{Vector3<double>::Zero()};
   HeadingErrorHistogram hist_;
 };
+
+/// The heading-error budget of the data checks (degrees): what a correct
+/// calibration's per-sample heading error is expected to be, from the data and
+/// the site, and the limits derived from it.
+struct HeadingBudget {
+  double reference_sigma_deg{0};  ///< the stated reference heading σ
+  /// The field's part: along_field_sigma_uT / H, the heading noise that sensor
+  /// noise, tilt noise × tan(inclination) and local-field variations cause.
+  double field_sigma_deg{0};
+  double per_sample_sigma_deg{0};  ///< hypot of the two: σ_ψ of one sample
+  double calibration_allowance_deg{0};  ///< QualityLimits::calibration_heading_error_deg
+  /// mean |e| limit: sqrt((2/π)·σ_ψ² + T²) (the mean |e| of a normal error of σ_ψ
+  /// is √(2/π)·σ_ψ; a calibration error T adds to it about in quadrature).
+  double mean_limit_deg{0};
+  /// p95 |e| limit: 1.96·σ_ψ + T (the p95 of |N(b, σ)| is ≤ b + 1.96σ).
+  double p95_limit_deg{0};
+};
+
+/// The heading budget of `st` under `limits` (a reference σ NaN or ≤ 0 counts as 1°).
+template <class Scalar> HeadingBudget heading_budget(const QualityStats& st, const QualityLimits<Scalar>& limits) {
+  HeadingBudget b;
+  const double ref = static_cast<double>(limits.reference_heading_sigma_deg);
+  b.reference_sigma_deg = std::isfinite(ref) && ref > 0 ? ref : QualityLimits<Scalar>::nominal_reference_heading_sigma_deg;
+  const Vector3<double>& m = st.model_field_ned_uT;
+  const double H = std::hypot(m.x(), m.y());
+  b.field_sigma_deg = H > 0 ? rad_to_deg(std::atan(st.along_field_sigma_uT / H)) : 0.0;
+  b.per_sample_sigma_deg = std::hypot(b.reference_sigma_deg, b.field_sigma_deg);
+  const double T = static_cast<double>(limits.calibration_heading_error_deg);
+  b.calibration_allowance_deg = std::isfinite(T) && T > 0 ? T : 0.0;
+  const double s = b.per_sample_sigma_deg;
+  b.mean_limit_deg = std::sqrt((2.0 / 3.14159265358979323846) * s * s + b.calibration_allowance_deg * b.calibration_allowance_deg);
+  b.p95_limit_deg = 1.96 * s + b.calibration_allowance_deg;
+  return b;
+}
+
+/// The local-field allowance's 1σ in intensity (µT) and inclination (°) for the
+/// model field m (NED, µT): σ_F² = (σ_h·H/F)² + (σ_d·Z/F)², σ_I = sqrt((σ_h·Z/F)² + (σ_d·H/F)²)/F.
+template <class Scalar>
+void local_field_allowance(const Vector3<double>& m, const QualityLimits<Scalar>& l, double& sigma_F_uT,
+                           double& sigma_I_deg) {
+  const double F = m.norm(), H = std::hypot(m.x(), m.y()), Z = std::abs(m.z());
+  const double sh = std::max(0.0, static_cast<double>(l.local_horizontal_sigma_uT));
+  const double sd = std::max(0.0, static_cast<double>(l.local_vertical_sigma_uT));
+  sigma_F_uT = sigma_I_deg = 0;
+  if (!(F > 0) || !std::isfinite(sh) || !std::isfinite(sd)) return;
+  sigma_F_uT = std::hypot(sh * H / F, sd * Z / F);
+  sigma_I_deg = rad_to_deg(std::hypot(sh * Z / F, sd * H / F) / F);
+}
 
 namespace detail {
 
@@ -572,8 +675,11 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
   const char* no_samples = "not evaluated: no valid calibration samples";
   const char* no_heading = "not evaluated: no sample has a reference heading; the heading checks need one";
   if (have && have_heading) {
-    const double mean_limit = effective_heading_mean_limit_deg(limits);
-    const double p95_limit = effective_heading_p95_limit_deg(limits);
+    // Explicit limits as given (widened for a worse reference); else the budget.
+    const HeadingBudget hb = heading_budget(st, limits);
+    const bool mean_given = limits.max_heading_mean_deg > 0, p95_given = limits.max_heading_p95_deg > 0;
+    const double mean_limit = mean_given ? effective_heading_mean_limit_deg(limits) : hb.mean_limit_deg;
+    const double p95_limit = p95_given ? effective_heading_p95_limit_deg(limits) : hb.p95_limit_deg;
     r.checks.push_back(make_check("heading_mean_abs", st.heading_mean_abs_deg, mean_limit,
                                   CheckBound::maximum, "deg", "°", QualityReason::heading_mean_too_large,
                                   "calibrated heading mean error", "%.1f",
@@ -585,12 +691,19 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
                                   "calibrated heading p95 error", "%.1f",
                                   "recalibrate away from steel structures, state a noisier reference with "
                                   "--reference-heading-sigma, or raise --max-heading-p95"));
-    if (detail::excess_reference_variance_deg2(limits) > 0) {
+    const std::string budget = detail::format(
+        " (error budget: per-sample sigma %.2f° = reference %.2f° (+) field %.2f° [along-field residual %.2f uT "
+        "over H %.1f uT], plus %.1f° allowed for the calibration)",
+        hb.per_sample_sigma_deg, hb.reference_sigma_deg, hb.field_sigma_deg, st.along_field_sigma_uT,
+        std::hypot(st.model_field_ned_uT.x(), st.model_field_ned_uT.y()), hb.calibration_allowance_deg);
+    if (!mean_given) r.checks[r.checks.size() - 2].message += budget;
+    if (!p95_given) r.checks[r.checks.size() - 1].message += budget;
+    if (detail::excess_reference_variance_deg2(limits) > 0 && (mean_given || p95_given)) {
       const std::string note = detail::format(" (limits %g° and %g° widened for a reference heading sigma of %g°)",
                                               L(limits.max_heading_mean_deg), L(limits.max_heading_p95_deg),
                                               L(limits.reference_heading_sigma_deg));
-      r.checks[r.checks.size() - 2].message += note;
-      r.checks[r.checks.size() - 1].message += note;
+      if (mean_given) r.checks[r.checks.size() - 2].message += note;
+      if (p95_given) r.checks[r.checks.size() - 1].message += note;
     }
   } else {
     const QualityReason why = have ? QualityReason::no_reference_heading : QualityReason::too_few_samples;
@@ -599,17 +712,29 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
     r.checks.push_back(missing_check("heading_p95", L(limits.max_heading_p95_deg), "deg", why, msg));
   }
   if (have) {
-    r.checks.push_back(make_check("intensity_diff", std::abs(st.intensity_diff_uT), L(limits.max_intensity_diff_uT),
+    double sF = 0, sI = 0;
+    local_field_allowance(st.model_field_ned_uT, limits, sF, sI);
+    const double il = std::hypot(L(limits.max_intensity_diff_uT), 3 * sF);
+    const double nl = std::hypot(L(limits.max_inclination_diff_deg), 3 * sI);
+    r.checks.push_back(make_check("intensity_diff", std::abs(st.intensity_diff_uT), il,
                                   CheckBound::maximum, "uT", " µT", QualityReason::intensity_mismatch,
                                   "calibrated field intensity differs from the model by", "%.1f",
                                   "check the model date and location and the magnetometer unit, recalibrate "
-                                  "away from steel structures, or raise --max-intensity-diff"));
-    r.checks.push_back(make_check("inclination_diff", std::abs(st.inclination_diff_deg),
-                                  L(limits.max_inclination_diff_deg), CheckBound::maximum, "deg", "°",
-                                  QualityReason::inclination_mismatch,
+                                  "away from steel structures, or raise --max-intensity-diff or --local-field-sigma"));
+    r.checks.push_back(make_check("inclination_diff", std::abs(st.inclination_diff_deg), nl,
+                                  CheckBound::maximum, "deg", "°", QualityReason::inclination_mismatch,
                                   "calibrated field inclination differs from the model by", "%.1f",
                                   "check pitch/roll (axis mapping, accelerometer alignment), recalibrate away "
-                                  "from steel structures, or raise --max-inclination-diff"));
+                                  "from steel structures, or raise --max-inclination-diff or --local-field-sigma"));
+    if (sF > 0) {
+      const std::string note = detail::format(
+          " (limits %g µT and %g° widened for a local field allowance of %g µT horizontal, %g µT down: 3 sigma "
+          "%.1f µT in intensity, %.1f° in inclination)",
+          L(limits.max_intensity_diff_uT), L(limits.max_inclination_diff_deg), L(limits.local_horizontal_sigma_uT),
+          L(limits.local_vertical_sigma_uT), 3 * sF, 3 * sI);
+      r.checks[r.checks.size() - 2].message += note;
+      r.checks[r.checks.size() - 1].message += note;
+    }
   } else {
     r.checks.push_back(missing_check("intensity_diff", L(limits.max_intensity_diff_uT), "uT",
                                      QualityReason::too_few_samples, no_samples));

@@ -1,0 +1,66 @@
+#pragma once
+/// @file calibration_prior.hpp
+/// @brief Prior knowledge for the reference-aided fits (a MAP / ridge formulation):
+/// what a real magnetometer and a real site are before any data is seen.
+///
+/// The fit solves soft_iron·(raw − bias) = R_b←NED·(F_model + δF) in least squares
+/// with one extra row per unknown, (θ_j − μ_j)/σ_j, stacked into the same QR
+/// (calibration_fit.hpp). Directions the walk does not observe (the z scale and
+/// the cross terms under 5–15° of tilt, the z bias against the vertical field)
+/// then stay at the prior with the prior's uncertainty instead of being invented.
+/// δF is the local field's departure from the model (NED, µT), estimated with the
+/// model as its prior: indoors and in vehicles the model is off by several µT, and
+/// a fit that trusts the model absorbs that anomaly into the soft iron.
+///
+/// Defaults and why (design rationale and the measurements: docs/design/priors.md):
+/// - scale_sigma 0.05: factory-trimmed consumer magnetometers (AK8963, BMM150,
+///   LIS3MDL, the iPhone's) are specified to a few % sensitivity; the phones'
+///   affine fits with the local field estimated give diagonal soft iron within
+///   0.9–1.1 (docs/design/priors.md).
+/// - cross_sigma 0.03: 1.7° of axis misalignment / non-orthogonality plus the
+///   device's induced soft iron.
+/// - bias_sigma_uT 1000: hard iron is unknown; phones carry 300–550 µT and the
+///   sensors' ranges are ±1200–4900 µT, so the prior is only a weak regulariser.
+/// - local field ± 3 µT horizontal, ± 5 µT down: indoor and vehicle anomalies of
+///   several µT (the Inria hall's field is 35–46 µT against the model's 47 µT), far
+///   above the global models' own error (WMM: ≈ 0.1 µT); the vertical is the less
+///   certain (steel floors, reinforced concrete).
+/// The data rows are weighted by the residual σ of the fit, inflated by the
+/// residuals' correlation in time (an effective sample count from their
+/// correlation at one sample and at 1 s), so that errors that follow the motion do
+/// not count as thousands of independent observations against the prior.
+
+#include <cmath>
+
+namespace magcal {
+
+/// Prior of the reference-aided calibration fits. Frames: body (frames.hpp) for
+/// the soft iron and bias, NED for the local-field offset. Units: µT, dimensionless.
+template <class Scalar> struct CalibrationPrior {
+  /// false: plain least squares (the paper's method; no prior rows, model field fixed).
+  bool enabled{true};
+  Scalar scale_sigma{Scalar(0.05)};      ///< soft_iron diagonal: 1 ± σ (dimensionless)
+  Scalar cross_sigma{Scalar(0.03)};      ///< soft_iron off-diagonal: 0 ± σ (dimensionless)
+  Scalar bias_sigma_uT{Scalar(1000)};    ///< hard iron: 0 ± σ (µT), each axis
+  /// true: the local field F_model + δF is estimated, δF with the prior below.
+  bool estimate_local_field{true};
+  Scalar local_horizontal_sigma_uT{Scalar(3)};  ///< δF north and east: 0 ± σ (µT)
+  Scalar local_vertical_sigma_uT{Scalar(5)};    ///< δF down: 0 ± σ (µT)
+  /// Floor of the data rows' σ (µT): the residual σ is never taken below it (a
+  /// noise-free simulation would otherwise weigh the data infinitely).
+  Scalar min_data_sigma_uT{Scalar(0.05)};
+  /// At most one independent sample per this much time (s), on top of the count
+  /// measured from the residuals' correlation (≤ 0: only the measured count). A
+  /// value of 1–2 s weighs the prior more where the reference's errors are biases
+  /// that follow the motion (docs/design/priors.md has the trade-off measured).
+  Scalar correlation_time_s{Scalar(0)};
+
+  /// True when every σ is finite and positive (an invalid prior is refused by the fit).
+  bool valid() const {
+    const auto pos = [](Scalar v) { return std::isfinite(v) && v > Scalar(0); };
+    return pos(scale_sigma) && pos(cross_sigma) && pos(bias_sigma_uT) && pos(local_horizontal_sigma_uT) &&
+           pos(local_vertical_sigma_uT) && pos(min_data_sigma_uT);
+  }
+};
+
+}  // namespace magcal

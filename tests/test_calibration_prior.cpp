@@ -1,0 +1,171 @@
+// The MAP fit (calibration_prior.hpp, CalibrationAccumulator::solve_map): little
+// tilt does not invent the unobservable directions, the local field is estimated,
+// the uncertainty grows where the data say nothing, and real phones calibrate.
+#include "magcal/calibration_fit.hpp"
+#include "synthetic_walk.hpp"
+#include "test_support.hpp"
+
+#include <fstream>
+#include <sstream>
+
+using namespace magcal;
+using namespace magcal::test;
+
+namespace {
+// A phone held for texting: a 90° turn, ±6° of tilt, 400 µT of hard iron.
+WalkSpec texting() {
+  WalkSpec w;
+  w.turn_deg = 90;
+  w.swing_deg = 6;
+  w.n = 3000;  // 60 s at 50 Hz
+  return w;
+}
+SyntheticSensor phone(std::mt19937& rng) {
+  SyntheticSensor s = random_sensor(rng, FitKind::affine);
+  s.b = Vector3<double>(-70, 60, -410);
+  return s;
+}
+}  // namespace
+
+TEMPLATE_TEST_CASE("MAP fit from little tilt keeps the z gain at its prior", "[prior]", float, double) {
+  using S = TestType;
+  std::mt19937 rng(11);
+  const SyntheticSensor sen = phone(rng);
+  const auto walk = make_walk<S>(texting(), sen, rng);
+  FitOptions<S> o;
+  o.enforce_coverage = false;
+  o.kind = FitKind::affine;
+  const FitResult<S> map = fit_calibration(walk, o);
+  REQUIRE(map.ok());
+  CHECK(map.prior_used);
+  // z gain within 3 prior σ of 1; the true one is within 0.85–1.15.
+  CHECK(std::abs(double(map.calibration.soft_iron(2, 2)) - 1.0) < 0.15 + 3 * 0.05);
+  // The uncertainty says where the data are thin: far larger at 60° than level.
+  REQUIRE(map.heading_sigma_by_ring_deg.size() == 4);
+  CHECK(map.heading_sigma_by_ring_deg[3] > 3 * map.heading_sigma_by_ring_deg[0]);
+  // Near level (the texting envelope) the calibration is good.
+  CHECK(validation_heading_error_deg(map.calibration, sen) < 3.0);
+  // Plain least squares of the same data: the affine fit is not determined.
+  o.prior.enabled = false;
+  const FitResult<S> plain = fit_calibration(walk, o);
+  if (plain.ok()) CHECK(plain.predicted_heading_sigma_deg > map.predicted_heading_sigma_deg);
+}
+
+TEST_CASE("MAP fit estimates a local field anomaly instead of bending the soft iron", "[prior]") {
+  std::mt19937 rng(5);
+  double e_local = 0, e_fixed = 0, err_dF = 0;
+  const int seeds = 5;
+  const Vector3<double> model = calgary_field_ned();
+  const Vector3<double> dF(-2.0, 1.0, -6.0);  // an indoor anomaly: weaker, shallower field
+  for (int k = 0; k < seeds; ++k) {
+    const SyntheticSensor sen = random_sensor(rng, FitKind::affine);
+    WalkSpec w;
+    w.n = 3000;
+    std::vector<Sample<double>> walk = make_walk<double>(w, sen, rng, model + dF);
+    for (auto& s : walk) s.field_ned = model;  // the fit only knows the model
+    FitOptions<double> o;
+    o.kind = FitKind::affine;
+    const FitResult<double> local = fit_calibration(walk, o);
+    o.prior.estimate_local_field = false;
+    const FitResult<double> fixed = fit_calibration(walk, o);
+    REQUIRE(local.ok());
+    REQUIRE(fixed.ok());
+    // Evaluated in the anomalous field at other attitudes.
+    e_local += validation_heading_error_deg(local.calibration, sen, model + dF);
+    e_fixed += validation_heading_error_deg(fixed.calibration, sen, model + dF);
+    err_dF = std::max(err_dF, (local.local_field_offset_ned_uT - dF).norm());
+  }
+  INFO("local " << e_local / seeds << " fixed " << e_fixed / seeds << " worst dF error " << err_dF);
+  CHECK(e_local < 0.5 * e_fixed);
+  CHECK(e_local / seeds < 0.5);
+  // An intensity anomaly and a uniform gain cannot be told apart, so δF is only
+  // recovered up to that; its direction part must still be close.
+  CHECK(err_dF < 4.0);
+}
+
+TEST_CASE("MAP fit data weight: correlated residuals count once per correlation time", "[prior]") {
+  std::mt19937 rng(3);
+  const SyntheticSensor sen = random_sensor(rng, FitKind::affine);
+  WalkSpec w;
+  w.n = 3000;  // 60 s
+  const auto walk = make_walk<double>(w, sen, rng);
+  FitOptions<double> o;
+  o.kind = FitKind::affine;
+  const FitResult<double> r = fit_calibration(walk, o);
+  REQUIRE(r.ok());
+  CHECK(r.effective_samples <= 60.0 / o.prior.correlation_time_s + 1e-9);
+  CHECK(r.effective_samples >= 10);
+  CHECK(r.data_sigma_uT > r.residual_rms_uT.maxCoeff());
+  o.prior.correlation_time_s = 0;  // white residuals: the AR(1) count is about N
+  const FitResult<double> w2 = fit_calibration(walk, o);
+  CHECK(w2.effective_samples > 1000);
+}
+
+TEST_CASE("an invalid prior is refused, not used", "[prior]") {
+  std::mt19937 rng(1);
+  const SyntheticSensor sen = random_sensor(rng, FitKind::affine);
+  const auto walk = make_walk<double>(WalkSpec{}, sen, rng);
+  FitOptions<double> o;
+  o.kind = FitKind::affine;
+  o.prior.scale_sigma = 0;
+  const FitResult<double> r = fit_calibration(walk, o);
+  CHECK(r.status == Status::invalid_input);
+  CHECK(r.reason.find("invalid prior") != std::string::npos);
+  CHECK(detail::finite_cal(r.calibration));
+}
+
+namespace {
+// An Inria recording (time_s, mag_x..z µT, qw..qz body→NED) with the hall's model field.
+std::vector<Sample<double>> inria(const std::string& name) {
+  std::ifstream f(test::shared_dir() / "data/real/inria-phones" / (name + ".csv"));
+  std::vector<Sample<double>> out;
+  std::string line;
+  std::getline(f, line);
+  while (std::getline(f, line)) {
+    std::stringstream ss(line);
+    std::string c;
+    double v[8];
+    for (double& x : v) {
+      std::getline(ss, c, ',');
+      x = std::stod(c);
+    }
+    Sample<double> s;
+    s.time_s = v[0];
+    s.mag_raw = Vector3<double>(v[1], v[2], v[3]);
+    s.q_nb = Quaternion<double>(v[4], v[5], v[6], v[7]);
+    s.field_ned = Vector3<double>(22.76, 0.59, 41.20);  // trials.json model_field (WMM2015; IGRF agrees to 0.02 µT)
+    out.push_back(s);
+  }
+  return out;
+}
+double mean_heading_error_deg(const std::vector<Sample<double>>& e, const Calibration<double>& c) {
+  double sum = 0;
+  const double D = deg_to_rad(1.50);
+  for (const auto& s : e) sum += std::abs(heading_error(c.apply(s.mag_raw), s.q_nb, D));
+  return rad_to_deg(sum / double(e.size()));
+}
+}  // namespace
+
+TEST_CASE("real phone: a texting calibration holds on the phone's AR recording", "[prior][real]") {
+  MAGCAL_REQUIRE_SHARED();
+  const auto cal = inria("Thibaud_Nexus5_NoDist_Texting");
+  const auto eval = inria("Thibaud_Nexus5_NoDist_AR");
+  REQUIRE(cal.size() > 1000);
+  FitOptions<double> o;
+  o.enforce_coverage = false;
+  const FitResult<double> map = fit_calibration(cal, o);
+  REQUIRE(map.ok());
+  o.prior.enabled = false;
+  o.kind = FitKind::affine;
+  const FitResult<double> plain = fit_calibration(cal, o);
+  const double e_map = mean_heading_error_deg(eval, map.calibration);
+  const double e_plain = plain.ok() ? mean_heading_error_deg(eval, plain.calibration) : 180.0;
+  INFO("MAP " << e_map << " deg, plain affine " << e_plain << " deg");
+  // The phone OS's own calibration gives 5.5° on this AR recording (issue 13), the
+  // oracle (an affine fit on the AR recording itself) 2.9°: the MAP fit must beat
+  // the OS; the plain fit is tens of degrees off.
+  CHECK(e_map < 5.5);
+  CHECK(e_plain > 2 * e_map);
+  // A hall field of ≈ 38 µT against the model's 47 µT: the anomaly is estimated.
+  CHECK(map.local_field_offset_ned_uT.norm() > 3.0);
+}
