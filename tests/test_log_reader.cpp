@@ -212,26 +212,56 @@ TEST_CASE("log: magnetometer unit conversion", "[log]") {
   CHECK_FALSE(parse_mag_unit("T", u));
 }
 
-TEST_CASE("log: unit hints from the model field", "[log]") {
-  CHECK(unit_hint(50.0, 48.0) == "");
-  CHECK(unit_hint(120.0, 48.0) == "");  // hard iron can be large
-  CHECK(unit_hint(48213.0, 48.2) ==
-        "the median magnetometer magnitude is 48213.0 uT but the model field is 48.2 uT (1e+03x): "
-        "the log looks like nT; use --mag-unit nT");
-  CHECK(unit_hint(482.0, 48.2) ==
-        "the median magnetometer magnitude is 482.0 uT but the model field is 48.2 uT (10x): the "
-        "log looks like mG; use --mag-unit mG");
-  CHECK(unit_hint(0.482, 48.2) ==
-        "the median magnetometer magnitude is 0.5 uT but the model field is 48.2 uT (0.01x): the "
-        "log looks like G; use --mag-unit G");
-  // Already converted with the wrong unit: nT given for a log in uT.
-  CHECK(unit_hint(0.0482, 48.2, MagUnit::nT) ==
-        "the median magnetometer magnitude is 0.0 uT but the model field is 48.2 uT (0.001x): the "
-        "log looks like uT; use --mag-unit uT");
-  CHECK(unit_hint(5000.0, 48.2) ==
-        "the median magnetometer magnitude is 5000.0 uT but the model field is 48.2 uT (104x): no "
-        "unit explains it (--mag-unit is uT); check the magnetometer columns and their scale");
-  CHECK(unit_hint(0.0, 48.0) == "");
+TEST_CASE("log: unit check messages name the unit, never overrule an explicit --mag-unit", "[log]") {
+  UnitCheckResult<double> r;
+  r.verdict = UnitVerdict::inconsistent;
+  r.evidence = UnitEvidence::field_change;
+  r.ratio = 998.0;
+  r.pairs = 42;
+  r.model_field_uT = 48.2;
+  r.match = 0;  // factors for uT: nT, mG, G in that order (apply_unit_check)
+  std::optional<MagUnit> u;
+  CHECK(unit_check_message(r, MagUnit::uT, u) ==
+        "the magnetometer readings change 998x as much as the model field (48.2 uT) turned by the reference "
+        "attitude (median over 42 pairs of samples; --mag-unit uT): the log looks like nT; use --mag-unit nT");
+  CHECK(u == MagUnit::nT);
+  r.match = 0;  // read as nT, the candidates are uT, mG, G: a log in uT read as nT
+  r.ratio = 0.001;
+  CHECK(unit_check_message(r, MagUnit::nT, u).find("the log looks like uT; use --mag-unit uT") != std::string::npos);
+  CHECK(u == MagUnit::uT);
+  r.match = -1;
+  r.ratio = 3.5;
+  CHECK(unit_check_message(r, MagUnit::uT, u).find("no unit explains it") != std::string::npos);
+  CHECK_FALSE(u.has_value());
+  r.verdict = UnitVerdict::consistent;
+  CHECK(unit_check_message(r, MagUnit::uT, u).empty());
+  r.verdict = UnitVerdict::undetermined;
+  CHECK(unit_check_message(r, MagUnit::uT, u).empty());
+
+  // A turning walk with 500 uT of hard iron, written in mG.
+  UnitCheck<double> check;
+  const Eigen::Vector3d field(22.8, 0.6, 41.2), hard_iron(-300.0, 250.0, -320.0);
+  for (int i = 0; i < 2000; ++i) {
+    const double yaw = 0.01 * i, roll = 0.3 * std::sin(0.037 * i);
+    Sample<double> s;
+    s.q_nb = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX());
+    s.field_ned = field;
+    s.mag_raw = 10.0 * (s.field_body() + hard_iron);
+    check.add(s);
+  }
+  LogOptions opts;
+  CHECK_THROWS_WITH(apply_unit_check("walk.csv", check, opts),
+                    Catch::Contains("the log looks like mG; use --mag-unit mG"));
+  opts.mag_unit_given = true;  // --mag-unit uT given: a warning, no refusal
+  CHECK_NOTHROW(apply_unit_check("walk.csv", check, opts));
+  CLI::App app;
+  LogOptions parsed;
+  add_log_options(app, parsed);
+  app.parse("--mag-unit uT", false);
+  CHECK(parsed.mag_unit_given);
+  CHECK(parsed.mag_unit == MagUnit::uT);
+  LogOptions defaults;
+  CHECK_FALSE(defaults.mag_unit_given);
 }
 
 TEST_CASE("log: --columns maps other header names", "[log]") {

@@ -332,7 +332,8 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   // Pass 1: the streaming fit and the unit check (only the models `fo` can choose);
   // every sample also goes to the spool, which the later passes read instead of the CSV.
   CalibrationAccumulator<double> acc(models_needed(fo));
-  LogMedian mag_norm;
+  UnitCheck<double> units;
+  MountingCheck<double> mounting;
   LogSummary summary;
   LogRecord first;
   SampleSpool spool(o.input);
@@ -342,13 +343,15 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
     while (reader.next(ls)) {
       if (reader.summary().records == 1) first = ls.record;
       acc.add(ls.sample);
-      mag_norm.add(ls.sample.mag_raw.norm());
+      units.add(ls.sample);
+      mounting.add(ls.sample);
       spool.add(ls.sample);
     }
     summary = reader.summary();
   }
-  const std::string hint = unit_hint(mag_norm.median(), acc.mean_field_norm(), o.log.mag_unit);
-  if (!hint.empty()) throw InputError(o.input, 0, 0, hint);
+  apply_unit_check(o.input, units, o.log);
+  if (const std::string m = mounting_message(mounting.evaluate()); !m.empty())
+    std::cerr << "magcal: warning: " << o.input << ": " << m << "\n";
 
   // Solve.
   FitResult<double> r;

@@ -158,9 +158,11 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
         block.clear();
       }
     };
+    UnitCheck<double> units;
     while (reader.next(ls)) {
       ++rows;
       const Sample<double>& s = ls.sample;
+      units.add(s);
       const double D = deg_to_rad(ls.declination_deg);
       const Eigen::Matrix3d R_nb = s.q_nb.normalized().toRotationMatrix();
       const EulerAngles<double> e = euler_from_rotation(R_nb);  // = euler_from_quaternion(s.q_nb)
@@ -210,6 +212,7 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
       end_row(counted ? "1\n" : "0\n");
     }
     out.write(block.data(), static_cast<std::streamsize>(block.size()));
+    apply_unit_check(o.input, units, o.log);  // before any output is committed
     std::unique_ptr<AtomicOutputFile> plot;
     if (!o.plot.empty()) (plot = std::make_unique<AtomicOutputFile>(o.plot))->write(plot_svg);
     if (o.summary.empty()) {

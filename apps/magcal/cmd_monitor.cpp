@@ -135,6 +135,8 @@ void run_monitor(const MonitorOptions& o) {
   double last_year = 0, last_alt = 0;
   LogRecord rec;
   Sample<double> s;
+  UnitCheck<double> units;  // decided once there is enough rotation (unit_check.hpp)
+  bool units_done = false;
   char line[160];
   while (reader.next(rec)) {
     const FieldValue& fv = field.evaluate(rec.decimal_year, rec.lat_deg, rec.lon_deg, rec.alt_m);
@@ -158,6 +160,13 @@ void run_monitor(const MonitorOptions& o) {
     s.q_nb = rec.q_nb;
     s.field_ned = fv.ned_nT * 1e-3;
     s.has_reference_heading = rec.has_heading;
+    if (!units_done) {
+      units.add(s);
+      if (units.samples() % 256 == 0 && units.evaluate().verdict != UnitVerdict::undetermined) {
+        apply_unit_check(reader.file(), units, o.log_options);  // refuses before more events on a wrong unit
+        units_done = true;
+      }
+    }
     for (const OnlineEvent<double>& e : oc->update(s)) {
       ev_out << event_json_line(e) << "\n";
       ++n_events;
@@ -180,6 +189,7 @@ void run_monitor(const MonitorOptions& o) {
       trace->write(line);
     }
   }
+  if (!units_done) apply_unit_check(reader.file(), units, o.log_options);
   events.commit();
   if (trace) trace->commit();
   progress.bar().finish();

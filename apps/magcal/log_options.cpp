@@ -109,7 +109,7 @@ void add_log_options(CLI::App& app, LogOptions& opts) {
           "KEY=NAME,..."));
   app.add_option_function<std::string>(
          "--mag-unit",
-         [&opts](const std::string& v) { parse_mag_unit(v, opts.mag_unit); },
+         [&opts](const std::string& v) { opts.mag_unit_given = parse_mag_unit(v, opts.mag_unit); },
          "Unit of the magnetometer columns (default uT; 1 nT = 1e-3 uT, 1 mG = 0.1 uT, 1 G = 100 uT)")
       ->check(CLI::IsMember({"uT", "nT", "mG", "G"}, CLI::ignore_case));
   app.add_option_function<double>(

@@ -40,6 +40,7 @@ bool parse_date_option(const std::string& text, double& decimal_year_out);
 struct LogOptions {
   std::map<std::string, std::string> columns;  ///< canonical key → header name (--columns)
   MagUnit mag_unit{MagUnit::uT};               ///< --mag-unit
+  bool mag_unit_given{false};                  ///< --mag-unit was on the command line (never overruled)
   std::optional<double> lat_deg;               ///< --lat: constant latitude (deg, WGS84)
   std::optional<double> lon_deg;               ///< --lon: constant longitude (deg)
   std::optional<double> alt_m;                 ///< --alt: constant height above the ellipsoid (m)

@@ -1,5 +1,7 @@
 #include "log_reader.hpp"
 
+#include "errors.hpp"
+
 #include "magcal/date.hpp"
 #include "magcal/frames.hpp"
 
@@ -8,6 +10,8 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <optional>
+#include <vector>
 
 namespace magcal::cli {
 
@@ -355,33 +359,57 @@ LogWarningHandler stderr_warnings() {
   };
 }
 
-std::string unit_hint(double median_norm_uT, double model_total_uT, MagUnit used) {
-  if (!(median_norm_uT > 0.0) || !(model_total_uT > 0.0) || !std::isfinite(median_norm_uT) ||
-      !std::isfinite(model_total_uT))
-    return std::string();
-  const auto plausible = [](double ratio) { return ratio >= 1.0 / 3.0 && ratio <= 3.0; };
-  const double ratio = median_norm_uT / model_total_uT;
-  if (plausible(ratio)) return std::string();
-  const double raw = median_norm_uT / micro_tesla_per(used);  // in the log's own numbers
-  MagUnit best = used;
-  double best_err = 1e300;
-  for (MagUnit u : {MagUnit::uT, MagUnit::nT, MagUnit::mG, MagUnit::G}) {
-    const double err = std::abs(std::log(raw * micro_tesla_per(u) / model_total_uT));
-    if (err < best_err) {
-      best_err = err;
-      best = u;
-    }
-  }
-  char buf[200];
-  std::snprintf(buf, sizeof buf,
-                "the median magnetometer magnitude is %.1f uT but the model field is %.1f uT "
-                "(%.3gx)",
-                median_norm_uT, model_total_uT, ratio);
+std::string unit_check_message(const UnitCheckResult<double>& r, MagUnit used,
+                               std::optional<MagUnit>& suggested) {
+  suggested.reset();
+  if (r.verdict != UnitVerdict::inconsistent) return std::string();
+  const MagUnit units[] = {MagUnit::uT, MagUnit::nT, MagUnit::mG, MagUnit::G};
+  // r.match indexes the factors given to evaluate(): see apply_unit_check.
+  std::vector<MagUnit> others;
+  for (MagUnit u : units)
+    if (u != used) others.push_back(u);
+  if (r.match >= 0 && static_cast<std::size_t>(r.match) < others.size()) suggested = others[static_cast<std::size_t>(r.match)];
+  char buf[320];
+  if (r.evidence == UnitEvidence::field_change)
+    std::snprintf(buf, sizeof buf,
+                  "the magnetometer readings change %.3gx as much as the model field (%.1f uT) turned by the "
+                  "reference attitude (median over %ld pairs of samples; --mag-unit %s)",
+                  r.ratio, r.model_field_uT, r.pairs, to_string(used));
+  else
+    std::snprintf(buf, sizeof buf,
+                  "the magnetometer readings lie on a sphere of radius %.4g uT about their centre, %.3gx the "
+                  "model field %.1f uT (--mag-unit %s)",
+                  r.sphere_radius_uT, r.ratio, r.model_field_uT, to_string(used));
   std::string s = buf;
-  if (best != used && plausible(raw * micro_tesla_per(best) / model_total_uT))
-    return s + ": the log looks like " + to_string(best) + "; use --mag-unit " + to_string(best);
-  return s + ": no unit explains it (--mag-unit is " + to_string(used) +
-         "); check the magnetometer columns and their scale";
+  if (suggested) return s + ": the log looks like " + to_string(*suggested) + "; use --mag-unit " + to_string(*suggested);
+  return s + ": no unit explains it; check the magnetometer columns and their scale";
+}
+
+void apply_unit_check(const std::string& file, const UnitCheck<double>& check, const LogOptions& opts) {
+  // Candidate mistakes as ratio factors: data in unit u read as `used` give
+  // ratio µT-per-used / µT-per-u (mG read as uT: 10).
+  std::vector<double> factors;
+  for (MagUnit u : {MagUnit::uT, MagUnit::nT, MagUnit::mG, MagUnit::G})
+    if (u != opts.mag_unit) factors.push_back(micro_tesla_per(opts.mag_unit) / micro_tesla_per(u));
+  std::optional<MagUnit> suggested;
+  const std::string msg = unit_check_message(check.evaluate(factors), opts.mag_unit, suggested);
+  if (msg.empty()) return;
+  if (suggested && !opts.mag_unit_given) throw InputError(file, 0, 0, msg);
+  std::fprintf(stderr, "magcal: warning: %s: %s%s\n", file.c_str(), msg.c_str(),
+               suggested ? " (kept: --mag-unit was given explicitly)" : "");
+}
+
+std::string mounting_message(const MountingResult<double>& r) {
+  const AxisRotation* rot = r.named();
+  if (!rot) return std::string();
+  char buf[400];
+  std::snprintf(buf, sizeof buf,
+                "the readings fit the model field if the sensor is mounted %s (residual RMS %.2f uT against "
+                "%.2f uT as mounted, |F| %.1f uT; fit %s); check its orientation, or rotate the axes with "
+                "magcal import --axis-map %s",
+                rot->name, r.rms_uT, r.identity_rms_uT, r.model_field_uT,
+                r.fit == MountingFit::with_bias ? "with bias" : "without bias", axis_map_text(*rot).c_str());
+  return buf;
 }
 
 }  // namespace magcal::cli

@@ -5,11 +5,15 @@
 #include "csv_reader.hpp"
 #include "log_options.hpp"
 
+#include "magcal/mounting.hpp"
+#include "magcal/unit_check.hpp"
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 
 namespace magcal::cli {
@@ -92,15 +96,23 @@ class LogReader {
   LogSummary summary_;
 };
 
-/// Suggests a --mag-unit when the median magnetometer magnitude does not match
-/// the model field: `median_norm_uT` is the median |mag| read with unit `used`
-/// (already converted to µT), `model_total_uT` the model's total intensity.
-/// @return "" when the ratio is plausible (within 3× either way, since hard iron
-///   can be large); else a sentence naming the unit that explains the data, e.g.
-///   "the median magnetometer magnitude is 48213.0 uT but the model field is
-///   48.2 uT (1000x): the log looks like nT; use --mag-unit nT", or one saying
-///   that no unit explains it.
-std::string unit_hint(double median_norm_uT, double model_total_uT, MagUnit used = MagUnit::uT);
+/// The unit check of calibrate, heading and monitor (magcal/unit_check.hpp):
+/// judges `check` for a log read with unit `opts.mag_unit`. When the readings'
+/// field changes match another unit (mG, nT, G), throws InputError(file, 0, 0,
+/// "... the log looks like mG; use --mag-unit mG"), unless the unit was given
+/// explicitly (opts.mag_unit_given): then, and when no unit explains the ratio,
+/// it prints a warning instead. Says nothing when the check is consistent or
+/// undetermined (too little rotation).
+void apply_unit_check(const std::string& file, const UnitCheck<double>& check, const LogOptions& opts);
+
+/// The unit-check sentence for `r` (read with unit `used`), "" when there is
+/// nothing to say; `suggested` is set to the unit that explains the data, if any.
+std::string unit_check_message(const UnitCheckResult<double>& r, MagUnit used, std::optional<MagUnit>& suggested);
+
+/// The mounting diagnosis (magcal/mounting.hpp) as a sentence, "" when no
+/// rotation fits clearly better than the identity, e.g. "the readings fit the
+/// model if the sensor is mounted ROLL_180 (...); check its orientation ...".
+std::string mounting_message(const MountingResult<double>& r);
 
 /// Levenshtein distance between a and b, ignoring ASCII case (for suggestions).
 std::size_t edit_distance(const std::string& a, const std::string& b);

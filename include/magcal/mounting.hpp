@@ -45,8 +45,10 @@
 #include "magcal/lsq_solver.hpp"
 #include "magcal/sample.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <utility>
 #include <string>
 
 namespace magcal {
@@ -119,13 +121,13 @@ inline std::string axis_map_text(const AxisRotation& r) {
 
 /// Thresholds of the mounting diagnosis (file comment).
 template <class Scalar> struct MountingConfig {
-  Scalar max_fit_rms{0.15};       ///< the named rotation: RMS ≤ this × |F|
-  Scalar min_identity_rms{0.2};   ///< the identity: RMS ≥ this × |F|
-  Scalar min_improvement{3};      ///< RMS(NONE) ≥ this × RMS(R*)
-  Scalar min_separation{1.5};     ///< second best RMS ≥ this × RMS(R*)
-  Scalar min_scale{0.5};          ///< scale s of R*: at least
-  Scalar max_scale{2};            ///< … at most
-  Scalar max_contradiction{1.5};  ///< without-bias R*: RMS_bias(R*) ≤ this × RMS_bias(NONE)
+  Scalar max_fit_rms{Scalar(0.15)};       ///< the named rotation: RMS ≤ this × |F|
+  Scalar min_identity_rms{Scalar(0.2)};   ///< the identity: RMS ≥ this × |F|
+  Scalar min_improvement{Scalar(3)};      ///< RMS(NONE) ≥ this × RMS(R*)
+  Scalar min_separation{Scalar(1.5)};     ///< second best RMS ≥ this × RMS(R*)
+  Scalar min_scale{Scalar(0.5)};          ///< scale s of R*: at least
+  Scalar max_scale{Scalar(2)};            ///< … at most
+  Scalar max_contradiction{Scalar(1.5)};  ///< without-bias R*: RMS_bias(R*) ≤ this × RMS_bias(NONE)
   long min_samples{10};           ///< fewer samples (with reference heading): undetermined
 };
 
@@ -135,9 +137,9 @@ enum class MountingFit { none, with_bias, without_bias };
 /// Scores of one candidate rotation.
 template <class Scalar> struct MountingScore {
   Scalar rms_bias_uT{0};     ///< residual RMS per axis, fit h ≈ s·Rm·x − b (µT)
-  Scalar scale_bias{0};      ///< its s
+  Scalar scale_bias{Scalar(0)};      ///< its s
   Scalar rms_nobias_uT{0};   ///< residual RMS per axis, fit h ≈ s·Rm·x (µT)
-  Scalar scale_nobias{0};    ///< its s
+  Scalar scale_nobias{Scalar(0)};    ///< its s
 };
 
 /// Result of MountingCheck::evaluate().
@@ -240,7 +242,7 @@ template <class Scalar> class MountingCheck {
 
  private:
   long n_{0};
-  Scalar fsum_{0};
+  Scalar fsum_{Scalar(0)};
   Vector3<Scalar> mx_{Vector3<Scalar>::Zero()}, mh_{Vector3<Scalar>::Zero()};
   Matrix3<Scalar> C_{Matrix3<Scalar>::Zero()};  // Σ (x − x̄)(h − h̄)ᵀ
   Scalar sxx_{0}, shh_{0};

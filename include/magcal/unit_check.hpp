@@ -37,9 +37,11 @@
 #include "magcal/lsq_solver.hpp"
 #include "magcal/sample.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 namespace magcal {
@@ -70,13 +72,13 @@ inline const char* to_string(UnitVerdict v) {
 
 /// Thresholds of UnitCheck (the file comment derives them).
 template <class Scalar> struct UnitCheckConfig {
-  Scalar pair_min_change{0.3};     ///< a pair needs |Δh| ≥ this × |F| (≈ 17° of rotation)
+  Scalar pair_min_change{Scalar(0.3)};     ///< a pair needs |Δh| ≥ this × |F| (≈ 17° of rotation)
   long min_pairs{10};              ///< fewest pairs for the field-change evidence
-  Scalar band_low{0.5};            ///< field-change ratio band of a correct unit: low end
-  Scalar band_high{2.0};           ///< … high end
-  Scalar sphere_band_low{0.25};    ///< sphere ratio band of a correct unit: low end
-  Scalar sphere_band_high{10.0};   ///< … high end
-  Scalar sphere_max_rel_sigma{0.05};  ///< largest σ_r / r for the sphere to count
+  Scalar band_low{Scalar(0.5)};            ///< field-change ratio band of a correct unit: low end
+  Scalar band_high{Scalar(2.0)};           ///< … high end
+  Scalar sphere_band_low{Scalar(0.25)};    ///< sphere ratio band of a correct unit: low end
+  Scalar sphere_band_high{Scalar(10.0)};   ///< … high end
+  Scalar sphere_max_rel_sigma{Scalar(0.05)};  ///< largest σ_r / r for the sphere to count
   long sphere_min_samples{50};     ///< fewest samples for the sphere to count
 };
 
@@ -85,7 +87,7 @@ template <class Scalar> struct UnitCheckResult {
   UnitVerdict verdict{UnitVerdict::undetermined};
   UnitEvidence evidence{UnitEvidence::none};
   /// Measured magnitude ratio (readings / model, 1 for a correct unit); 0 if none.
-  Scalar ratio{0};
+  Scalar ratio{Scalar(0)};
   /// Index into the candidate factors of the one whose band contains the ratio,
   /// −1 if none (or if consistent/undetermined).
   int match{-1};
@@ -93,7 +95,7 @@ template <class Scalar> struct UnitCheckResult {
   long samples{0};               ///< samples added
   Scalar model_field_uT{0};      ///< mean model |F| (µT)
   Scalar sphere_radius_uT{0};    ///< fitted radius (unit of the readings; 0 if the fit failed)
-  Scalar sphere_rel_sigma{0};    ///< σ_r / r of the fit (∞ if it failed)
+  Scalar sphere_rel_sigma{Scalar(0)};    ///< σ_r / r of the fit (∞ if it failed)
 };
 
 /// Streaming unit check: add() every sample (O(1) memory, no allocation), then
@@ -211,7 +213,7 @@ template <class Scalar> class UnitCheck {
   IncrementalQR<Scalar, 4, 1> sphere_;
   Vector3<Scalar> o_{Vector3<Scalar>::Zero()};
   Scalar s0_{1};
-  Scalar fsum_{0};
+  Scalar fsum_{Scalar(0)};
   long n_{0}, pairs_{0};
   bool have_anchor_{false};
   Vector3<Scalar> anchor_raw_{Vector3<Scalar>::Zero()}, anchor_h_{Vector3<Scalar>::Zero()};
