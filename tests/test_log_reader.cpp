@@ -2,6 +2,7 @@
 #include "log_reader.hpp"
 #include "magcal/date.hpp"
 #include "magcal/frames.hpp"
+#include "magcal/unit_check.hpp"
 
 #include <CLI/CLI.hpp>
 

@@ -11,6 +11,8 @@
 
 #include <magcal/calibration_fit.hpp>
 #include <magcal/heading.hpp>
+#include <magcal/mounting.hpp>
+#include <magcal/unit_check.hpp>
 
 #include <nlohmann/json.hpp>
 

@@ -12,6 +12,7 @@
 #include <magcal/calibration.hpp>
 #include <magcal/frames.hpp>
 #include <magcal/heading.hpp>
+#include <magcal/unit_check.hpp>
 
 #include <nlohmann/json.hpp>
 

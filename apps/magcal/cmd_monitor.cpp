@@ -9,6 +9,7 @@
 
 #include <magcal/field_cache.hpp>
 #include <magcal/heading.hpp>
+#include <magcal/unit_check.hpp>
 
 #include <nlohmann/json.hpp>
 

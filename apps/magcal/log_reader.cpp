@@ -3,6 +3,8 @@
 #include "errors.hpp"
 
 #include "magcal/date.hpp"
+#include "magcal/mounting.hpp"
+#include "magcal/unit_check.hpp"
 #include "magcal/frames.hpp"
 
 #include <algorithm>
@@ -369,17 +371,19 @@ std::string unit_check_message(const UnitCheckResult<double>& r, MagUnit used,
   for (MagUnit u : units)
     if (u != used) others.push_back(u);
   if (r.match >= 0 && static_cast<std::size_t>(r.match) < others.size()) suggested = others[static_cast<std::size_t>(r.match)];
+  char ratio[32];
+  std::snprintf(ratio, sizeof ratio, r.ratio >= 100.0 ? "%.0f" : "%.3g", r.ratio);  // "1030x", not "1.03e+03x"
   char buf[320];
   if (r.evidence == UnitEvidence::field_change)
     std::snprintf(buf, sizeof buf,
-                  "the magnetometer readings change %.3gx as much as the model field (%.1f uT) turned by the "
+                  "the magnetometer readings change %sx as much as the model field (%.1f uT) turned by the "
                   "reference attitude (median over %ld pairs of samples; --mag-unit %s)",
-                  r.ratio, r.model_field_uT, r.pairs, to_string(used));
+                  ratio, r.model_field_uT, r.pairs, to_string(used));
   else
     std::snprintf(buf, sizeof buf,
-                  "the magnetometer readings lie on a sphere of radius %.4g uT about their centre, %.3gx the "
+                  "the magnetometer readings lie on a sphere of radius %.4g uT about their centre, %sx the "
                   "model field %.1f uT (--mag-unit %s)",
-                  r.sphere_radius_uT, r.ratio, r.model_field_uT, to_string(used));
+                  r.sphere_radius_uT, ratio, r.model_field_uT, to_string(used));
   std::string s = buf;
   if (suggested) return s + ": the log looks like " + to_string(*suggested) + "; use --mag-unit " + to_string(*suggested);
   return s + ": no unit explains it; check the magnetometer columns and their scale";

@@ -5,9 +5,6 @@
 #include "csv_reader.hpp"
 #include "log_options.hpp"
 
-#include "magcal/mounting.hpp"
-#include "magcal/unit_check.hpp"
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -15,6 +12,12 @@
 #include <memory>
 #include <optional>
 #include <string>
+
+namespace magcal {
+template <class Scalar> class UnitCheck;         // magcal/unit_check.hpp
+template <class Scalar> struct UnitCheckResult;  // magcal/unit_check.hpp
+template <class Scalar> struct MountingResult;   // magcal/mounting.hpp
+}  // namespace magcal
 
 namespace magcal::cli {
 

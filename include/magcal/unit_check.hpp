@@ -16,8 +16,11 @@
 ///     time offsets between the magnetometer and the reference.
 ///  2. Sphere fit (no reference heading, or too few pairs): |h' − c|² = r², linear
 ///     in (c, r² − |c|²) as the sphere model of calibration_fit.hpp, ρ = r/|F|.
-///     Used only when r is determined: σ_r/r ≤ 5 % from the fit covariance and at
-///     least 50 samples. On real phones the sphere is much less reliable than (1):
+///     Used only when r is determined: σ_r/r ≤ 5 % from the fit covariance, a
+///     radial residual RMS ≤ 25 % of r (soft iron of ±20 % leaves ≤ ~10 %; a static
+///     log's noise cloud fits a "sphere" of radius √3·σ with a formally small σ_r
+///     but a radial residual comparable to r: the shared PX4 log, static, gave r =
+///     1.2 µT, which read as a log in G) and at least 50 samples. On real phones the sphere is much less reliable than (1):
 ///     partial coverage and soft iron give r/|F| = 0.52–0.89 on the 24 undisturbed
 ///     Inria recordings and magnets 1.0–5.5 on the 18 disturbed ones.
 ///  3. Otherwise the result is undetermined: say nothing rather than a false hint.
@@ -79,6 +82,7 @@ template <class Scalar> struct UnitCheckConfig {
   Scalar sphere_band_low{Scalar(0.25)};    ///< sphere ratio band of a correct unit: low end
   Scalar sphere_band_high{Scalar(10.0)};   ///< … high end
   Scalar sphere_max_rel_sigma{Scalar(0.05)};  ///< largest σ_r / r for the sphere to count
+  Scalar sphere_max_rel_residual{Scalar(0.25)};  ///< largest radial residual RMS / r for the sphere to count
   long sphere_min_samples{50};     ///< fewest samples for the sphere to count
 };
 
@@ -96,6 +100,7 @@ template <class Scalar> struct UnitCheckResult {
   Scalar model_field_uT{0};      ///< mean model |F| (µT)
   Scalar sphere_radius_uT{0};    ///< fitted radius (unit of the readings; 0 if the fit failed)
   Scalar sphere_rel_sigma{Scalar(0)};    ///< σ_r / r of the fit (∞ if it failed)
+  Scalar sphere_rel_residual{Scalar(0)};  ///< radial residual RMS / r of the fit (∞ if it failed)
 };
 
 /// Streaming unit check: add() every sample (O(1) memory, no allocation), then
@@ -154,7 +159,7 @@ template <class Scalar> class UnitCheck {
     r.samples = n_;
     r.pairs = pairs_;
     r.model_field_uT = n_ > 0 ? fsum_ / Scalar(n_) : Scalar(0);
-    r.sphere_rel_sigma = std::numeric_limits<Scalar>::infinity();
+    r.sphere_rel_sigma = r.sphere_rel_residual = std::numeric_limits<Scalar>::infinity();
     if (n_ >= 5) {
       const auto s = sphere_.solve();
       if (s.ok()) {
@@ -166,6 +171,8 @@ template <class Scalar> class UnitCheck {
           const Scalar var_r2 = g.dot(s.covariance(0) * g);
           r.sphere_radius_uT = rad * s0_;
           r.sphere_rel_sigma = std::sqrt(std::max(var_r2, Scalar(0))) / (2 * r2);
+          // Algebraic residual e ≈ 2·r·δ (δ the radial residual), as in calibration_fit.hpp.
+          r.sphere_rel_residual = s.residual_rms(0) / (2 * r2);
         }
       }
     }
@@ -184,7 +191,7 @@ template <class Scalar> class UnitCheck {
       r.evidence = UnitEvidence::field_change;
       judge(median_ratio(), cfg_.band_low, cfg_.band_high);
     } else if (n_ >= cfg_.sphere_min_samples && r.sphere_rel_sigma <= cfg_.sphere_max_rel_sigma &&
-               r.model_field_uT > 0) {
+               r.sphere_rel_residual <= cfg_.sphere_max_rel_residual && r.model_field_uT > 0) {
       r.evidence = UnitEvidence::sphere;
       judge(r.sphere_radius_uT / r.model_field_uT, cfg_.sphere_band_low, cfg_.sphere_band_high);
     }
