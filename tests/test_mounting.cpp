@@ -40,9 +40,9 @@ TEST_CASE("axis_rotations: 24 distinct proper rotations, ArduPilot's convention"
     FAIL("no rotation " << n);
     return Matrix3<double>(Matrix3<double>::Zero());
   };
-  CHECK(find("ROLL_180") * v == Vector3<double>(1, -2, -3));
-  CHECK(find("YAW_90") * v == Vector3<double>(-2, 1, 3));
-  CHECK(find("PITCH_90") * v == Vector3<double>(3, 2, -1));
+  CHECK((find("ROLL_180") * v).isApprox(Vector3<double>(1, -2, -3)));
+  CHECK((find("YAW_90") * v).isApprox(Vector3<double>(-2, 1, 3)));
+  CHECK((find("PITCH_90") * v).isApprox(Vector3<double>(3, 2, -1)));
   CHECK(axis_map_text(rots[4]) == "x=x,y=-y,z=-z");
 }
 
