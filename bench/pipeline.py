@@ -86,7 +86,7 @@ def main():
     ap.add_argument("--keep", action="store_true", help="keep the generated files")
     a = ap.parse_args()
 
-    magcal = os.path.join(a.build, "apps", "magcal", "magcal")
+    magcal = os.path.join(a.build, "bin", "magcal")
     parse_only = os.path.join(a.build, "bench", "bench_parse_only")
     for b in (magcal, parse_only):
         if not os.access(b, os.X_OK):

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Configures and builds magcal into build/ (or $MAGCAL_BUILD_DIR). Extra
 # arguments go to the configure step, e.g. -DMAGCAL_SANITIZE=ON.
+# MAGCAL_TARGETS="magcal_cli ..." builds only those targets (default: all).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build="${MAGCAL_BUILD_DIR:-build}"
@@ -10,4 +11,5 @@ if [ ! -f "$build/CMakeCache.txt" ]; then
 elif (($#)); then
   cmake -S . -B "$build" "$@"
 fi
-cmake --build "$build" -j "${MAGCAL_JOBS:-2}"
+targets=(); for t in ${MAGCAL_TARGETS:-}; do targets+=(--target "$t"); done
+cmake --build "$build" -j "${MAGCAL_JOBS:-2}" "${targets[@]}"

@@ -3,7 +3,7 @@
 docs/params.schema.json with a real JSON Schema validator (python3-jsonschema).
 
 Run by ctest (test params_schema_valid, tests/CMakeLists.txt):
-    validate_params_schema.py --cli build/apps/magcal/magcal \
+    validate_params_schema.py --cli build/bin/magcal \
         --schema docs/params.schema.json --work build/tests/tmp/params_schema
 
 Cases (all on logs simulated by `magcal simulate`, so nothing is hard-coded):

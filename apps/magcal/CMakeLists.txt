@@ -17,6 +17,10 @@ target_compile_definitions(magcal_app PUBLIC
   MAGCAL_RELATIVE_DATA_DIR="${MAGCAL_INSTALL_DATADIR}")
 
 add_executable(magcal_cli main.cpp)
-set_target_properties(magcal_cli PROPERTIES OUTPUT_NAME magcal)
+# build/bin/magcal: a path the README and the quick start can name. The
+# project's (not the top level's) binary dir: under add_subdirectory it stays
+# inside magcal's own build tree.
+set_target_properties(magcal_cli PROPERTIES OUTPUT_NAME magcal
+                      RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bin")
 target_link_libraries(magcal_cli PRIVATE magcal_app magcal_warnings)
 install(TARGETS magcal_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
