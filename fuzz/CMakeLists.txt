@@ -13,7 +13,7 @@ set(MAGCAL_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=
 
 # The readers, instrumented for coverage (-fsanitize=fuzzer on objects links no main).
 add_library(magcal_fuzz_io STATIC
-  "${MAGCAL_APP_DIR}/csv_reader.cpp" "${MAGCAL_APP_DIR}/log_reader.cpp"
+  "${MAGCAL_APP_DIR}/csv_reader.cpp" "${MAGCAL_APP_DIR}/log_reader.cpp" "${MAGCAL_APP_DIR}/export_hint.cpp"
   "${MAGCAL_APP_DIR}/log_options.cpp" "${MAGCAL_APP_DIR}/params_json.cpp"
   "${MAGCAL_APP_DIR}/atomic_output.cpp" "${MAGCAL_APP_DIR}/progress.cpp")
 target_include_directories(magcal_fuzz_io PUBLIC "${MAGCAL_APP_DIR}")

@@ -1,6 +1,7 @@
 #include "batch.hpp"
 
 #include "errors.hpp"
+#include "export_hint.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -45,8 +46,10 @@ std::vector<BatchItem> expand_batch_inputs(const std::vector<std::string>& input
   for (const std::string& in : inputs) {
     std::error_code ec;
     const fs::file_status st = fs::status(in, ec);
-    if (ec || !fs::exists(st)) throw CliError(exit_usage, "input " + in + " does not exist");
+    if (ec || !fs::exists(st)) throw InputError(in, 0, 0, "no such file or directory");
     if (fs::is_directory(st)) {
+      const std::string hint = px4_directory_hint(in);
+      if (!hint.empty()) throw InputError(in, 0, 0, hint);
       std::vector<std::string> files;
       for (const fs::directory_entry& e : fs::directory_iterator(in, ec)) {
         std::error_code ec2;

@@ -29,9 +29,10 @@ struct BatchItem {
 
 /// Expands the command line's inputs: a directory becomes its regular files ending
 /// in ".csv" (not recursive), sorted by name; a file stays as given.
-/// @throws CliError(exit_usage) for an input that does not exist, an empty
-///   directory (no .csv files), or two inputs with the same stem (they would
-///   write the same output), naming both.
+/// @throws InputError for an input that does not exist, or a directory that
+///   holds a PX4 ulog2csv export (the message names the `magcal import` command);
+///   CliError(exit_usage) for an empty directory (no .csv files), or two inputs
+///   with the same stem (they would write the same output), naming both.
 std::vector<BatchItem> expand_batch_inputs(const std::vector<std::string>& inputs);
 
 /// True if the inputs make a batch: more than one, or a directory.

@@ -1,5 +1,6 @@
 #include "csv_reader.hpp"
 
+#include "export_hint.hpp"
 #include "progress.hpp"
 
 #include <cerrno>
@@ -101,8 +102,10 @@ CsvReader::CsvReader(const std::string& path, char delimiter, std::size_t chunk_
       delim_(delimiter),
       chunk_(chunk_bytes < 16 ? 16 : chunk_bytes) {
   std::error_code ec;
-  if (std::filesystem::is_directory(path_, ec))
-    throw InputError(name_, 0, 0, "is a directory, expected a CSV file");
+  if (std::filesystem::is_directory(path_, ec)) {
+    const std::string hint = px4_directory_hint(path_);  // a ulog2csv folder: say how to convert it
+    throw InputError(name_, 0, 0, hint.empty() ? std::string("is a directory, expected a CSV file") : hint);
+  }
   if (path_ == "-") {
     fd_ = STDIN_FILENO;
     if (name_ == "-") name_ = "<stdin>";

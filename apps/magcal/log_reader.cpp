@@ -1,5 +1,7 @@
 #include "log_reader.hpp"
 
+#include "export_hint.hpp"
+
 #include "magcal/date.hpp"
 #include "magcal/frames.hpp"
 
@@ -123,6 +125,14 @@ LogReader::LogReader(const std::string& path, const LogOptions& opts, LogWarning
         throw InputError(m.csv.file(), hl, m.csv.header_column(static_cast<std::size_t>(m.idx[a])),
                          "column '" + m.name[a] + "' would be read as both '" + keys[a] +
                              "' and '" + keys[b] + "': check --columns");
+
+  // An export `magcal import` converts (a PX4 ulog2csv topic) lacks the time
+  // and magnetometer columns: one error that says how to convert it, before the
+  // warnings about absent columns and instead of one "missing column" per column.
+  if (!(has(k_time) && has(k_mx) && has(k_my) && has(k_mz))) {
+    const std::string hint = px4_export_hint(m.csv.file(), header);
+    if (!hint.empty()) throw InputError(m.csv.file(), hl, 0, hint);
+  }
 
   std::vector<std::string> missing;
   const auto miss = [&](int k, const std::string& alternative) {

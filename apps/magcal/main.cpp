@@ -16,13 +16,15 @@ int main(int argc, char** argv) {
                "earth-field models (WMM2025, IGRF-14)."};
   app.set_version_flag("--version", std::string("magcal ") + MAGCAL_VERSION);
   app.require_subcommand(1);
-  setup_commands(app);  // every subcommand (commands.cpp)
+  setup_commands(app);  // every subcommand, their --version, the deferred file checks (commands.cpp)
 
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? exit_ok : exit_usage;
+    // --help and --version (CLI11's "success" errors): its own output, to stdout.
+    if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) return app.exit(e);
+    std::cerr << "magcal: error: " << parse_error_message(app, e) << "\n" << parse_error_hint(app) << "\n";
+    return exit_usage;
   } catch (const InputError& e) {
     std::cerr << "magcal: error: " << e.located() << "\n";
     return exit_input;
