@@ -47,6 +47,7 @@ ParamsDoc full_doc() {
   d.checks.push_back(CheckDoc{"residual_rms", 0.33, 2.0, true, "ok", "residual 0.33 uT <= 2 uT"});
   d.checks.push_back(CheckDoc{"heading_span", 350, 180, true, "ok", "heading span 350 deg"});
   d.auto_reason = "pitch and roll span too small for affine";
+  d.time_offset = TimeOffsetDoc{"auto", -0.027, true, -0.0272, 0.0004, true, 2, ""};
   return d;
 }
 

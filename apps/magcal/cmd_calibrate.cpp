@@ -8,6 +8,7 @@
 #include "plot_reports.hpp"
 #include "progress.hpp"
 #include "sample_spool.hpp"
+#include "time_offset_option.hpp"
 
 #include <magcal/calibration_fit.hpp>
 #include <magcal/heading.hpp>
@@ -139,6 +140,7 @@ void print_report(std::ostream& out, const CalibrateOptions& o, const ParamsDoc&
   if (doc.residual_rms_uT)
     out << "  residual RMS (µT): " << fmt("%.3f", doc.residual_rms_uT->x()) << " "
         << fmt("%.3f", doc.residual_rms_uT->y()) << " " << fmt("%.3f", doc.residual_rms_uT->z()) << "\n";
+  if (doc.time_offset) out << time_offset_line(*doc.time_offset) << "\n";
   if (doc.heading_std_deg) out << "  predicted heading uncertainty: " << fmt("%.2f", *doc.heading_std_deg) << "° (1σ)\n";
   out << "checks:\n";
   for (const QualityCheck& c : checks.checks) {
@@ -283,6 +285,7 @@ void setup_calibrate(CLI::App& app) {
   sub->add_option("--plot", opt->plot,
                   "also write an SVG figure: attitude coverage, residuals, calibrated field vs model (written "
                   "even when rejected); batch: a directory, one NAME.calibration.svg per log");
+  add_time_offset_option(*sub, opt->time_offset);
   sub->add_flag("-q,--quiet", opt->quiet, "no progress bar and no report on stdout (errors and warnings only)");
   sub->callback([opt]() { run_calibrate_inputs(*opt); });
 }
@@ -329,6 +332,9 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   fo.max_predicted_heading_sigma_deg = o.limits.max_heading_sigma_deg;
   fo.robust = o.robust;
 
+  // --time-offset (time_offset_option.hpp): the offset pass 1 applies (auto: from a pre-pass).
+  TimeOffsetRun toff = plan_time_offset(o.time_offset, o.input, o.log, model, o.model);
+
   // Pass 1: the streaming fit and the unit check (only the models `fo` can choose);
   // every sample also goes to the spool, which the later passes read instead of the CSV.
   CalibrationAccumulator<double> acc(models_needed(fo));
@@ -338,15 +344,20 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   SampleSpool spool(o.input);
   {
     LogSampleReader reader(o.input, o.log, model, o.model, true, o.reader_thread);
+    reader.set_time_offset(toff.applied_s);
     LogSample ls;
+    bool have_first = false;
     while (reader.next(ls)) {
-      if (reader.summary().records == 1) first = ls.record;
+      if (!have_first) first = ls.record;
+      have_first = true;
       acc.add(ls.sample);
       mag_norm.add(ls.sample.mag_raw.norm());
       spool.add(ls.sample);
     }
     summary = reader.summary();
+    toff.rows_dropped = reader.time_offset_dropped();
   }
+  finish_time_offset(toff, spool);
   const std::string hint = unit_hint(mag_norm.median(), acc.mean_field_norm(), o.log.mag_unit);
   if (!hint.empty()) throw InputError(o.input, 0, 0, hint);
 
@@ -418,6 +429,7 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
     doc.heading_std_deg = r.predicted_heading_sigma_deg;
   }
   doc.auto_reason = r.auto_reason;
+  doc.time_offset = time_offset_doc(toff);
   doc.passed = passed;
   for (const QualityCheck& c : checks.checks) doc.checks.push_back(to_doc(c));
 

@@ -57,6 +57,7 @@ struct CalibrateOptions {
   std::string plot;                   ///< optional SVG figure (written even when rejected)
   bool quiet{false};                  ///< no progress bar, no report on stdout
   bool progress{true};                ///< progress bar on a terminal (off for the logs of a batch)
+  std::string time_offset;            ///< --time-offset: "" (estimate, report), "auto", or seconds
 };
 
 /// Median of positive values in O(1) memory: log-spaced bins of 0.25 % relative

@@ -125,7 +125,34 @@ const LogSummary& LogSampleReader::summary() const {
 
 bool LogSampleReader::next_record(LogRecord& r) { return prefetch_ ? prefetch_->next(r) : reader_.next(r); }
 
+void LogSampleReader::set_time_offset(double offset_s) {
+  shift_ = offset_s != 0.0 ? std::make_unique<AttitudeShifter<double, LogSample>>(offset_s) : nullptr;
+}
+
 bool LogSampleReader::next(LogSample& out) {
+  if (!shift_) return next_unshifted(out);
+  Eigen::Quaterniond q;
+  bool heading = true;
+  for (;;) {
+    if (shift_->pop(out, q, heading)) {
+      out.record.q_nb = q;
+      out.record.has_heading = heading;
+      out.sample.q_nb = q;
+      out.sample.has_reference_heading = heading;
+      return true;
+    }
+    if (shift_input_done_) return false;
+    LogSample in;
+    if (next_unshifted(in)) {
+      shift_->push(in, in.record.time_s, in.sample.q_nb, in.sample.has_reference_heading);
+    } else {
+      shift_->finish();
+      shift_input_done_ = true;
+    }
+  }
+}
+
+bool LogSampleReader::next_unshifted(LogSample& out) {
   if (!next_record(out.record)) return false;
   const LogRecord& r = out.record;
   // The validity depends only on date and height: check when either changed.

@@ -10,6 +10,7 @@
 #include <magcal/field_cache.hpp>
 #include <magcal/reference_field.hpp>
 #include <magcal/sample.hpp>
+#include <magcal/time_offset.hpp>
 
 #include <cstddef>
 #include <memory>
@@ -57,7 +58,19 @@ class LogSampleReader {
   LogSampleReader& operator=(const LogSampleReader&) = delete;
   /// Reads the next row. @return false at the end.
   /// @throws InputError for a bad row, CliError(exit_model) for a date/height outside the model.
+  /// With a time offset, a bad row's error may come up to |offset| × rate rows early.
   bool next(LogSample& out);
+  /// Pairs each magnetometer row at time_s with the attitude slerped between the
+  /// rows that bracket time_s + offset_s (time_offset.hpp, AttitudeShifter: the
+  /// reading reflects the attitude at time_s + offset_s). Rows whose shifted time
+  /// lies outside the log, or whose bracketing rows are more than
+  /// TimeOffsetOptions::max_interval_s apart, are dropped (time_offset_dropped()).
+  /// Precondition: before the first next(); 0 leaves the rows as they are.
+  void set_time_offset(double offset_s);
+  /// Rows dropped by the time offset so far (ends and gaps).
+  long time_offset_dropped() const {
+    return shift_ ? shift_->dropped_at_ends() + shift_->dropped_in_gaps() : 0;
+  }
   /// The reader's counters. `records` counts the rows next() returned; with a
   /// reader thread the other counters may run up to two batches ahead until the end.
   const LogSummary& summary() const;
@@ -67,12 +80,15 @@ class LogSampleReader {
  private:
   struct Prefetch;
   bool next_record(LogRecord& r);
+  bool next_unshifted(LogSample& out);
 
   LogReader reader_;
   std::unique_ptr<Prefetch> prefetch_;
   CachedReferenceField field_;
   ModelOptions model_opts_;
   ReferenceField model_;
+  std::unique_ptr<AttitudeShifter<double, LogSample>> shift_;
+  bool shift_input_done_{false};
   bool have_last_{false};
   bool warned_{false};
   double last_year_{0}, last_alt_{0};

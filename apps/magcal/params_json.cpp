@@ -165,6 +165,19 @@ std::string params_to_json(const ParamsDoc& d) {
   }
   j["checks"] = checks;
   j["auto_reason"] = d.auto_reason;
+  if (d.time_offset) {
+    const TimeOffsetDoc& t = *d.time_offset;
+    ojson o;
+    o["mode"] = t.mode;
+    o["applied_s"] = finite(t.applied_s, "time_offset.applied_s");
+    o["estimated"] = t.estimated;
+    o["estimated_s"] = finite(t.estimated_s, "time_offset.estimated_s");
+    o["stddev_s"] = finite(t.stddev_s, "time_offset.stddev_s");
+    o["determined"] = t.determined;
+    o["rows_dropped"] = t.rows_dropped;
+    o["note"] = t.note;
+    j["time_offset"] = o;
+  }
   return j.dump(2) + "\n";
 }
 

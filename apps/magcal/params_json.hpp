@@ -44,6 +44,19 @@ struct UncertaintyDoc {
   Eigen::Matrix3d soft_iron_std{Eigen::Matrix3d::Zero()};  ///< element-wise (dimensionless)
 };
 
+/// The magnetometer-to-reference time offset (include/magcal/time_offset.hpp: a
+/// reading stamped t reflects the attitude at t + offset; negative = lag).
+struct TimeOffsetDoc {
+  std::string mode{"estimate"};  ///< estimate (report only), auto, or given (--time-offset)
+  double applied_s{0};     ///< offset applied when pairing readings with the attitude (s)
+  bool estimated{false};   ///< an estimate exists (estimated_s, stddev_s valid)
+  double estimated_s{0};   ///< offset of the log as recorded: applied_s + the offset left after it (s)
+  double stddev_s{0};      ///< its standard error (s), 0 when not available
+  bool determined{false};  ///< the estimate is precise enough to apply
+  long rows_dropped{0};    ///< rows dropped by the re-pairing (no bracketing attitude)
+  std::string note;        ///< why not determined or not applied (empty otherwise)
+};
+
 /// One quality check's outcome.
 struct CheckDoc {
   std::string name;     ///< e.g. "residual_rms"
@@ -74,6 +87,7 @@ struct ParamsDoc {
   bool passed{false};                              ///< all quality checks passed
   std::vector<CheckDoc> checks;
   std::string auto_reason;  ///< why --fit auto chose `fit` (empty otherwise)
+  std::optional<TimeOffsetDoc> time_offset;  ///< the time offset (calibrate --time-offset)
 };
 
 /// The calibration held by a (validated) document: fit, soft_iron, bias_uT.
