@@ -371,17 +371,19 @@ template <class Scalar, class Item = Sample<Scalar>> class AttitudeShifter {
       const Row& a = rows_[0];
       const Row& b = rows_.size() > 1 ? rows_[1] : rows_[0];
       const Scalar w = b.time_s - a.time_s;
-      if (w > max_interval_s_) {
+      const bool on_row = target == a.time_s || target == b.time_s;  // no interpolation, no gap
+      if (w > max_interval_s_ && !on_row) {
         pending_.pop_front();
         ++dropped_gaps_;
         continue;
       }
-      if (w > 0) {
+      if (!on_row) {
         q_nb = slerp(a.q.normalized(), b.q.normalized(), (target - a.time_s) / w);
         has_heading = a.heading && b.heading;
       } else {
-        q_nb = b.q.normalized();
-        has_heading = b.heading;
+        const Row& r = target == a.time_s ? a : b;
+        q_nb = r.q.normalized();
+        has_heading = r.heading;
       }
       item = std::move(pending_.front().item);
       pending_.pop_front();
