@@ -3,6 +3,7 @@
 #include "errors.hpp"
 #include "log_samples.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -91,7 +92,10 @@ std::string time_offset_line(const TimeOffsetDoc& d) {
   if (!d.determined) s += ", not determined: " + d.note;
   if (d.applied_s == 0.0) {
     s += "; not applied";
-    if (d.mode == "estimate" && d.determined) s += "; use --time-offset auto to correct";
+    // Below 3σ or 2 ms (0.1° of heading at 1 rad/s) a correction changes nothing.
+    const bool negligible = std::fabs(d.estimated_s) <= std::max(3 * d.stddev_s, 0.002);
+    if (d.mode == "estimate" && d.determined)
+      s += negligible ? " (negligible)" : "; use --time-offset auto to correct";
     if (d.mode == "auto" && !d.note.empty() && d.determined) s += "; " + d.note;
   } else {
     s += "; applied " + ms(d.applied_s) + (d.mode == "auto" ? " (auto)" : "") + ", " +
