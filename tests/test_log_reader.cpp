@@ -109,8 +109,8 @@ TEST_CASE("log: bad fields name line, column and what was expected", "[log]") {
         "log_pitch.csv:2:14: column 'pitch_deg': expected pitch in [-90, 90] degrees, got 95");
   CHECK(log_error("log_roll.csv", h + "0,10,20,30,0,0,-181,51,-114,0,2026\n") ==
         "log_roll.csv:2:16: column 'roll_deg': expected roll in [-180, 180] degrees, got -181");
-  CHECK(log_error("log_heading.csv", h + "0,10,20,30,360,0,0,51,-114,0,2026\n") ==
-        "log_heading.csv:2:12: column 'heading_deg': expected heading in [-180, 360) degrees, got 360");
+  CHECK(log_error("log_heading.csv", h + "0,10,20,30,nan,0,0,51,-114,0,2026\n") ==
+        "log_heading.csv:2:12: column 'heading_deg': expected a finite number, got \"nan\"");
   CHECK(log_error("log_lat.csv", h + "0,10,20,30,0,0,0,91.5,-114,0,2026\n") ==
         "log_lat.csv:2:18: column 'lat_deg': expected latitude in [-90, 90] degrees, got 91.5");
   CHECK(log_error("log_lon.csv", h + "0,10,20,30,0,0,0,51,-400,0,2026\n") ==
@@ -130,6 +130,40 @@ TEST_CASE("log: headings in [0, 360) and (-180, 180] are the same attitude", "[l
   REQUIRE(c.records.size() == 4);
   CHECK(c.records[0].q_nb.angularDistance(c.records[1].q_nb) < 1e-12);
   CHECK(c.records[2].q_nb.angularDistance(c.records[3].q_nb) < 1e-12);
+}
+
+TEST_CASE("log: any finite heading is wrapped into [0, 360); beyond [-360, 720) one warning", "[log]") {
+  // 360.000 is what "% 360" then "%.3f" prints for 359.9996: the same attitude as 0.
+  auto p = write_tmp("log_heading_wrap.csv", std::string(full_header) +
+                                                 "0,1,2,3,360.000,5,6,0,0,0,2026\n"
+                                                 "1,1,2,3,0,5,6,0,0,0,2026\n"
+                                                 "2,1,2,3,-350,5,6,0,0,0,2026\n"
+                                                 "3,1,2,3,10,5,6,0,0,0,2026\n"
+                                                 "4,1,2,3,719.5,5,6,0,0,0,2026\n"
+                                                 "5,1,2,3,-0.5,5,6,0,0,0,2026\n");
+  Collected c = read_all(p);
+  REQUIRE(c.records.size() == 6);
+  CHECK(c.warnings.empty());  // all inside [-360, 720)
+  CHECK(c.records[0].q_nb.angularDistance(c.records[1].q_nb) < 1e-12);
+  CHECK(c.records[2].q_nb.angularDistance(c.records[3].q_nb) < 1e-12);
+  CHECK(c.records[4].q_nb.angularDistance(c.records[5].q_nb) < 1e-12);
+  CHECK(std::abs(rad_to_deg(euler_from_quaternion(c.records[4].q_nb).heading_rad) + 0.5) < 1e-9);
+
+  // Far outside: accepted and wrapped, one warning for the whole log (not per row).
+  p = write_tmp("log_heading_far.csv", std::string(full_header) +
+                                           "0,1,2,3,7210,5,6,0,0,0,2026\n"
+                                           "1,1,2,3,10,5,6,0,0,0,2026\n"
+                                           "2,1,2,3,-3590,5,6,0,0,0,2026\n"
+                                           "3,1,2,3,-720,5,6,0,0,0,2026\n");
+  c = read_all(p);
+  REQUIRE(c.records.size() == 4);
+  REQUIRE(c.warnings.size() == 1);
+  CHECK(c.warnings[0] ==
+        "2: column 'heading_deg': heading 7210 deg is outside [-360, 720): wrapped into [0, 360) (further such "
+        "values are not reported)");
+  CHECK(c.records[0].q_nb.angularDistance(c.records[1].q_nb) < 1e-9);
+  CHECK(c.records[2].q_nb.angularDistance(c.records[1].q_nb) < 1e-9);
+  CHECK(std::abs(euler_from_quaternion(c.records[3].q_nb).heading_rad) < 1e-9);
 }
 
 TEST_CASE("log: time must not decrease, duplicates warn and are counted", "[log]") {

@@ -313,7 +313,7 @@ void run_calibrate_inputs(const CalibrateOptions& options) {
 void run_calibrate(const CalibrateOptions& o) { run_calibrate(o, std::cout); }
 
 void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
-  const ReferenceField model = load_model(o.model);
+  const ReferenceField model = load_model_for_log(o.model, o.input, o.log, !o.quiet);
   // One CSV pass: the later passes read the spool (the bar counts CSV bytes).
   ReadProgress progress(o.quiet || !o.progress, "calibrate", file_size_bytes(o.input));
 

@@ -109,9 +109,20 @@ std::string validity_location(const std::string& file, const FieldPoint& p, cons
 /// first pass checks every line (syntax, model validity) so that a bad file
 /// prints nothing (for a regular file; a pipe is read once and streamed).
 void run_batch(const FieldOptions& opt) {
-  const ReferenceField field = load_model(opt.model);
-  const bool to_stdout = opt.output.empty() || opt.output == "-";
+  std::string note;
   FieldPoint p{};
+  double first_year = NAN;  // the default model "auto" chooses on the first point's date
+  if (is_auto_model(opt.model)) {
+    try {
+      FieldPointReader ahead(opt.input);
+      if (ahead.next(p)) first_year = p.decimal_year;
+    } catch (const std::exception&) {
+      // The real pass reads the same lines and reports the problem in its place.
+    }
+  }
+  const ReferenceField field = resolve_model(opt.model, first_year, "the first point's date", &note);
+  if (!note.empty()) std::cerr << "magcal: " << note << "\n";
+  const bool to_stdout = opt.output.empty() || opt.output == "-";
   if (to_stdout && std::filesystem::is_regular_file(opt.input)) {
     FieldPointReader check(opt.input);
     while (check.next(p))
@@ -278,7 +289,9 @@ void run_field(const FieldOptions& opt) {
   double t = 0;
   if (!parse_date_or_decimal_year(opt.date, t))
     throw CliError(exit_usage, "bad date '" + opt.date + "': expected YYYY-MM-DD[THH:MM[:SS]] or a decimal year");
-  const ReferenceField field = load_model(opt.model);
+  std::string note;
+  const ReferenceField field = resolve_model(opt.model, t, "the date", &note);
+  if (!note.empty()) std::cerr << "magcal: " << note << "\n";
   if (check_validity(field, opt.model, t, opt.alt_m))
     std::cerr << "magcal: warning: " << validity_problem(field, t, opt.alt_m) << "; extrapolating\n";
   const FieldValue v = evaluate_or_throw(field, t, opt.lat_deg, opt.lon_deg, opt.alt_m);

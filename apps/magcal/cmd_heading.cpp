@@ -93,8 +93,10 @@ void setup_heading(CLI::App& app) {
   sub->add_option("--plot", opt->plot,
                   "also write an SVG figure: headings over time and the error panel; batch: a directory, one "
                   "NAME.heading.svg per log");
+  sub->add_flag("--force", opt->force,
+                "apply the calibration even if it failed its quality checks (\"passed\": false in the params file)");
   sub->add_flag("-q,--quiet", opt->quiet, "no progress bar and no statistics table (errors and warnings only)");
-  add_model_options(*sub, opt->model);
+  add_model_options(*sub, opt->model);  // default: the params file's reference_field.model
   add_log_options(*sub, opt->log);
   sub->callback([opt]() { run_heading_inputs(*opt); });
 }
@@ -128,11 +130,15 @@ void run_heading(const HeadingOptions& o) { run_heading(o, o.output == "-" ? std
 
 void run_heading(const HeadingOptions& o, std::ostream& report) {
   const ParamsDoc doc = read_params(o.params);
+  require_passed(doc, o.params, o.force);
   const Calibration<double> cal = calibration_of(doc);
-  const ReferenceField model = load_model(o.model);
+  // The model the calibration was fitted with, unless --model names one.
+  const ModelOptions model_opts =
+      with_recorded_model(o.model, doc.reference_field ? doc.reference_field->model : std::string(), o.params);
+  const ReferenceField model = load_model_for_log(model_opts, o.input, o.log, !o.quiet);
   ReadProgress progress(o.quiet || !o.progress, "heading", file_size_bytes(o.input) * (o.plot.empty() ? 1 : 2));
   const std::string plot_svg = o.plot.empty() ? std::string()
-                                              : render_heading_plot(o.input, o.log, model, o.model, cal,
+                                              : render_heading_plot(o.input, o.log, model, model_opts, cal,
                                                                     "magcal heading: fit " + doc.fit);
 
   HeadingErrorStats cal_stats, raw_stats;
@@ -141,7 +147,7 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
     AtomicOutputFile trace(o.output);
     std::ostream& out = trace.stream();
     out << heading_trace_header() << "\n";
-    LogSampleReader reader(o.input, o.log, model, o.model, true, o.reader_thread);
+    LogSampleReader reader(o.input, o.log, model, model_opts, true, o.reader_thread);
     LogSample ls;
     // Rows are formatted with append_fixed (= printf "%.6f"/"%.4f", faster) and
     // written in blocks of about 64 kB.

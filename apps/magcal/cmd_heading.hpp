@@ -38,8 +38,11 @@ struct HeadingOptions {
   std::string summary;  ///< optional summary JSON
   std::optional<double> max_abs_pitch_deg;  ///< rows with |pitch| above are left out of the statistics
   std::string plot;     ///< optional SVG figure (plot_reports.hpp render_heading_plot)
+  bool force{false};    ///< --force: apply a calibration whose checks failed ("passed": false)
   bool quiet{false};    ///< no progress bar, no statistics table
   bool progress{true};  ///< progress bar on a terminal (off for the logs of a batch)
+  /// --model; by default the model recorded in the params file (reference_field.model),
+  /// else "auto" (model_options.hpp)
   ModelOptions model;
   LogOptions log;
 };
@@ -67,7 +70,8 @@ std::string heading_trace_header();
 
 /// Registers the heading subcommand.
 void setup_heading(CLI::App& app);
-/// Runs it. @throws InputError (bad log or params), CliError(exit_model), CliError(exit_io).
+/// Runs it. @throws InputError (bad log or params, or a params file with "passed": false
+///   without --force), CliError(exit_model), CliError(exit_io).
 void run_heading(const HeadingOptions& options);
 /// Runs it on options.input, printing the statistics to `report` (run_heading:
 /// std::cout, or std::cerr when the trace goes to stdout).

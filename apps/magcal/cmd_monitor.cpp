@@ -12,12 +12,21 @@
 
 #include <nlohmann/json.hpp>
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 namespace magcal::cli {
+
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -87,10 +96,13 @@ void setup_monitor(CLI::App& app) {
   sub->add_option("log", opt->log, "input log CSV (docs/log-format.md; '-' = stdin)")->required();
   sub->add_option("--params", opt->params, "initial calibration (params JSON from magcal calibrate): monitor from the start")
       ->check(CLI::ExistingFile);
-  sub->add_option("-o,--output", opt->events, "events, one JSON object per line (written atomically; '-' = stdout)")
+  sub->add_option("-o,--output", opt->events,
+                  "events as JSON Lines, each line written as the event happens ('-' = stdout); a file is "
+                  "replaced from the first event on")
       ->required();
   sub->add_option("--trace", opt->trace,
-                  "heading trace CSV: time_s,status,heading_ref_deg,heading_mag_deg,error_deg (atomic)");
+                  "heading trace CSV: time_s,status,heading_ref_deg,heading_mag_deg,error_deg (written "
+                  "atomically at the end)");
   sub->add_option("--field-tolerance-nT", opt->field_tolerance_nT,
                   "largest change of the model field before it is re-evaluated (nT)")
       ->check(CLI::Range(0.001, 1000.0))
@@ -100,10 +112,56 @@ void setup_monitor(CLI::App& app) {
                   "candidates' heading checks and the monitor's heading limits (6/4 deg at 1 deg)")
       ->check(CLI::Range(0.01, 90.0))->capture_default_str();
   sub->add_flag("--no-refine", opt->no_refine, "keep the accepted calibration unless the environment changes");
+  sub->add_flag("--force", opt->force,
+                "start from a --params calibration even if it failed its quality checks (\"passed\": false)");
   sub->add_flag("-q,--quiet", opt->quiet, "no progress bar and no summary line on stderr");
   add_log_options(*sub, opt->log_options);
   add_model_options(*sub, opt->model);
   sub->callback([opt]() { run_monitor(*opt); });
+}
+
+EventStream::EventStream(std::string path) : path_(std::move(path)) {
+  if (path_ == "-") {
+    fd_ = STDOUT_FILENO;
+    return;
+  }
+  // Fail before reading the input when the file could never be created.
+  std::error_code ec;
+  const fs::path dir = fs::path(path_).has_parent_path() ? fs::path(path_).parent_path() : fs::path(".");
+  if (fs::is_directory(path_, ec)) throw CliError(exit_io, "cannot write " + path_ + ": is a directory");
+  if (!fs::is_directory(dir, ec)) throw CliError(exit_io, "cannot write " + path_ + ": no directory " + dir.string());
+  if (::access(dir.c_str(), W_OK) != 0)
+    throw CliError(exit_io, "cannot write " + path_ + ": " + std::strerror(errno));
+}
+
+EventStream::~EventStream() {
+  if (owns_fd_) ::close(fd_);
+}
+
+void EventStream::open() {
+  fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd_ < 0) throw CliError(exit_io, "cannot write " + path_ + ": " + std::strerror(errno));
+  owns_fd_ = true;
+}
+
+void EventStream::write_line(std::string line) {
+  if (fd_ < 0) open();
+  line += '\n';
+  const char* p = line.data();
+  std::size_t left = line.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd_, p, left);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) throw CliError(exit_io, "cannot write " + (path_ == "-" ? std::string("<stdout>") : path_) + ": " +
+                                           std::strerror(errno));
+    p += n;
+    left -= static_cast<std::size_t>(n);
+  }
+  ++lines_;
+}
+
+void EventStream::finish() {
+  if (fd_ < 0) open();  // a run without events: an empty file
 }
 
 void run_monitor(const MonitorOptions& o) {
@@ -112,24 +170,31 @@ void run_monitor(const MonitorOptions& o) {
   cfg.limits.reference_heading_sigma_deg = o.reference_heading_sigma_deg;
   cfg.monitor.reference_heading_sigma_deg = o.reference_heading_sigma_deg;
   std::unique_ptr<OnlineCalibrator<double>> oc;
+  ModelOptions model_opts = o.model;
   if (!o.params.empty()) {
     const ParamsDoc doc = read_params(o.params);
+    require_passed(doc, o.params, o.force);
+    // Monitor with the model the calibration was fitted with, unless --model names one.
+    model_opts =
+        with_recorded_model(o.model, doc.reference_field ? doc.reference_field->model : std::string(), o.params);
     oc = std::make_unique<OnlineCalibrator<double>>(cfg, calibration_of(doc), doc.heading_std_deg.value_or(0.0));
   } else {
     oc = std::make_unique<OnlineCalibrator<double>>(cfg);
   }
-  CachedReferenceField field(load_model(o.model), o.field_tolerance_nT);
-  ReadProgress progress(o.quiet, "monitor", file_size_bytes(o.log));
-  LogReader reader(o.log, o.log_options, stderr_warnings());
-
-  AtomicOutputFile events(o.events);
+  // "auto" chooses on the first record's date (stdin cannot be read ahead):
+  // the model is loaded there; a named model is loaded now.
+  std::optional<CachedReferenceField> field;
+  if (!is_auto_model(model_opts)) field.emplace(load_model(model_opts), o.field_tolerance_nT);
+  if (!o.trace.empty() && o.trace == o.events) throw CliError(exit_usage, "--trace and -o must be different files");
+  EventStream events(o.events);
   std::unique_ptr<AtomicOutputFile> trace;
   if (!o.trace.empty()) {
-    if (o.trace == o.events) throw CliError(exit_usage, "--trace and -o must be different files");
     trace = std::make_unique<AtomicOutputFile>(o.trace);
     trace->stream() << trace_header() << "\n";
   }
-  std::ostream& ev_out = events.stream();
+  ReadProgress progress(o.quiet, "monitor", file_size_bytes(o.log));
+  LogReader reader(o.log, o.log_options, stderr_warnings());
+
   long n = 0, n_events = 0, trusted = 0, calibrated_samples = 0;
   bool have_place = false, warned_validity = false;
   double last_year = 0, last_alt = 0;
@@ -137,18 +202,23 @@ void run_monitor(const MonitorOptions& o) {
   Sample<double> s;
   char line[160];
   while (reader.next(rec)) {
-    const FieldValue& fv = field.evaluate(rec.decimal_year, rec.lat_deg, rec.lon_deg, rec.alt_m);
+    if (!field) {
+      std::string note;
+      field.emplace(resolve_model(model_opts, rec.decimal_year, "the log's date", &note), o.field_tolerance_nT);
+      if (!note.empty() && !o.quiet) std::cerr << "magcal: " << note << "\n";
+    }
+    const FieldValue& fv = field->evaluate(rec.decimal_year, rec.lat_deg, rec.lon_deg, rec.alt_m);
     // The validity depends only on date and height: check when either changed
     // (also between cache hits); with --allow-extrapolation warn once.
     if (!have_place || rec.decimal_year != last_year || rec.alt_m != last_alt) {
       have_place = true;
       last_year = rec.decimal_year;
       last_alt = rec.alt_m;
-      if (!within_validity(field.field(), rec.decimal_year, rec.alt_m)) {  // the message is built only here
-        const std::string where = validity_location(reader.file(), rec, field.field());
-        if (check_validity(field.field(), o.model, rec.decimal_year, rec.alt_m, where) && !warned_validity) {
+      if (!within_validity(field->field(), rec.decimal_year, rec.alt_m)) {  // the message is built only here
+        const std::string where = validity_location(reader.file(), rec, field->field());
+        if (check_validity(field->field(), model_opts, rec.decimal_year, rec.alt_m, where) && !warned_validity) {
           std::cerr << "magcal: warning: " << where
-                    << validity_problem(field.field(), rec.decimal_year, rec.alt_m) << "; extrapolating\n";
+                    << validity_problem(field->field(), rec.decimal_year, rec.alt_m) << "; extrapolating\n";
           warned_validity = true;
         }
       }
@@ -158,8 +228,9 @@ void run_monitor(const MonitorOptions& o) {
     s.q_nb = rec.q_nb;
     s.field_ned = fv.ned_nT * 1e-3;
     s.has_reference_heading = rec.has_heading;
+    // Each event leaves at once, one write per line: a live stream never ends.
     for (const OnlineEvent<double>& e : oc->update(s)) {
-      ev_out << event_json_line(e) << "\n";
+      events.write_line(event_json_line(e));
       ++n_events;
     }
     ++n;
@@ -180,7 +251,7 @@ void run_monitor(const MonitorOptions& o) {
       trace->write(line);
     }
   }
-  events.commit();
+  events.finish();
   if (trace) trace->commit();
   progress.bar().finish();
   if (o.quiet) return;
@@ -188,8 +259,8 @@ void run_monitor(const MonitorOptions& o) {
                "magcal monitor: %ld samples, %ld events, final state %s; heading trusted for %.1f %% of the "
                "samples, calibrated for %.1f %%; %ld candidate solves; model evaluated %zu times for %zu lookups\n",
                n, n_events, to_string(oc->state()), n ? 100.0 * double(trusted) / double(n) : 0.0,
-               n ? 100.0 * double(calibrated_samples) / double(n) : 0.0, oc->solve_attempts(), field.evaluations(),
-               field.calls());
+               n ? 100.0 * double(calibrated_samples) / double(n) : 0.0, oc->solve_attempts(),
+               field ? field->evaluations() : std::size_t(0), field ? field->calls() : std::size_t(0));
 }
 
 }  // namespace magcal::cli

@@ -2,8 +2,9 @@
 // `magcal monitor LOG.csv`: replays a log through the online calibrator
 // (magcal/online_calibrator.hpp) causally, one sample at a time with no
 // look-ahead, and writes one JSON line per event (calibrated, rejected,
-// disturbed, environment_changed, recalibrating, recalibrated, ...) and
-// optionally the real-time heading trace with a per-sample status.
+// disturbed, environment_changed, recalibrating, recalibrated, ...) as it
+// happens (JSON Lines: a live stream, `tail -f live.csv | magcal monitor - -o -`)
+// and optionally the real-time heading trace with a per-sample status.
 #include "log_options.hpp"
 #include "model_options.hpp"
 
@@ -18,13 +19,16 @@ namespace magcal::cli {
 struct MonitorOptions {
   std::string log;          ///< input log (docs/log-format.md)
   std::string params;       ///< optional initial calibration (params JSON): monitoring from the start
-  std::string events;       ///< -o: events, one JSON object per line (atomic)
+  std::string events;       ///< -o: events, one JSON object per line, each written as it happens
   std::string trace;        ///< --trace: per-sample heading trace CSV (atomic), optional
   LogOptions log_options;   ///< --columns, --mag-unit, --lat, --lon, --alt, --date
-  ModelOptions model;       ///< --model, --model-dir, --allow-extrapolation
+  /// --model, --model-dir, --allow-extrapolation; by default the model recorded in
+  /// --params (reference_field.model), else "auto" on the first record's date
+  ModelOptions model;
   double field_tolerance_nT{10.0};  ///< CachedReferenceField tolerance (nT)
   double reference_heading_sigma_deg{1.0};  ///< stated reference heading accuracy (deg, 1σ): quality + monitor limits
   bool no_refine{false};    ///< --no-refine: keep the calibration unless the environment changes
+  bool force{false};        ///< --force: start from a --params calibration with "passed": false
   bool quiet{false};        ///< --quiet: no progress bar, no summary line on stderr
 };
 
@@ -43,14 +47,45 @@ std::string trace_header();
 /// but the environment deviates or a recalibration runs), "uncalibrated".
 const char* trace_status(const OnlineCalibrator<double>& calibrator);
 
+/// The events output of monitor, a live stream (not an atomic batch output): each
+/// event is one write(2) of one JSON line, so a reader (a pipe, `tail -f`) sees it
+/// as it happens. "-" is standard output. A file is created (truncated) at the
+/// first event, or at finish() if there was none: a run that fails before its
+/// first event leaves no file (an existing one untouched); one that fails later
+/// leaves the events that happened before the failure.
+class EventStream {
+ public:
+  /// @throws CliError(exit_io) if the file could never be created (no such
+  ///   directory, not writable, a directory): checked before any input is read.
+  explicit EventStream(std::string path);
+  ~EventStream();
+  EventStream(const EventStream&) = delete;
+  EventStream& operator=(const EventStream&) = delete;
+  /// Writes @p line and a newline at once. @throws CliError(exit_io) on a write error.
+  void write_line(std::string line);
+  /// The end of a successful run: creates the (empty) file if no event was written.
+  void finish();
+  /// Lines written so far.
+  long lines() const { return lines_; }
+
+ private:
+  void open();
+  std::string path_;
+  int fd_{-1};
+  bool owns_fd_{false};
+  long lines_{0};
+};
+
 /// Registers the `monitor` subcommand.
 void setup_monitor(CLI::App& app);
 
 /// Runs it: reads the log record by record, evaluates the model field through
-/// CachedReferenceField, feeds the online calibrator, writes the events (and the
-/// trace) atomically and prints a summary with the model evaluation count on stderr.
-/// @throws InputError for a bad log or params file, CliError(exit_model) for a
-///   missing model or a point outside its validity, CliError(exit_io) for outputs.
+/// CachedReferenceField, feeds the online calibrator, writes each event as it
+/// happens (EventStream), the trace atomically at the end, and prints a summary
+/// with the model evaluation count on stderr.
+/// @throws InputError for a bad log or params file (also "passed": false without
+///   --force), CliError(exit_model) for a missing model or a point outside its
+///   validity, CliError(exit_io) for outputs.
 void run_monitor(const MonitorOptions& options);
 
 }  // namespace magcal::cli

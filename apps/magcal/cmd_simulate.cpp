@@ -304,7 +304,7 @@ void run_simulate(const SimulateOptions& o) {
     src.model = "fixed";
     src.field_ned_uT = parse_vector3(o.field_ned_uT, "--field-ned-uT");
   } else {
-    const ReferenceField model = load_model(o.model);
+    const ReferenceField model = resolve_model(o.model, decimal_year, "the date", nullptr);  // auto: by date
     if (check_validity(model, o.model, decimal_year, o.alt_m))
       std::cerr << "magcal: warning: " << validity_problem(model, decimal_year, o.alt_m) << "\n";
     try {

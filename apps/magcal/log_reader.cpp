@@ -70,6 +70,7 @@ struct LogReader::Impl {
   double prev_time{0};
   long prev_line{0};
   int dup_warnings{0};
+  bool warned_heading{false};  // a heading outside [-360, 720) was reported
   bool have_place{false};           // prev_year/prev_alt hold the previous row's values
   double prev_year{0}, prev_alt{0};
   long date_column{0}, alt_column{0};  // where those values last changed
@@ -83,6 +84,21 @@ struct LogReader::Impl {
   double num(int k) const { return csv.number(static_cast<std::size_t>(idx[k]), name[k]); }
   [[noreturn]] void fail(int k, const std::string& what) const {
     csv.fail(static_cast<std::size_t>(idx[k]), "column '" + name[k] + "': " + what);
+  }
+  /// The heading field: any finite angle, wrapped into [0, 360) (a log may print
+  /// 360.000 for 359.9996, or keep an unwrapped integral of the yaw rate). Values
+  /// outside [-360, 720) are more than one turn off any convention: one warning.
+  double wrapped_heading(long line) {
+    const double v = num(k_heading);
+    if (!(v >= -360.0 && v < 720.0) && !warned_heading) {
+      warned_heading = true;
+      warning(line, "column '" + name[k_heading] + "': heading " + fmt(v) +
+                        " deg is outside [-360, 720): wrapped into [0, 360) (further such values are not reported)");
+    }
+    if (v >= 0.0 && v < 360.0) return v;
+    double w = std::fmod(v, 360.0);
+    if (w < 0.0) w += 360.0;
+    return w >= 360.0 ? 0.0 : w;  // -1e-17 + 360 rounds to 360
   }
   double ranged(int k, double lo, double hi, bool hi_open, const char* what) const {
     const double v = num(k);
@@ -284,7 +300,7 @@ bool LogReader::next(LogRecord& r) {
         r.has_heading = false;
         if (summary_.attitude == AttitudeSource::euler) ++summary_.rows_without_heading;
       } else {
-        heading_deg = m.ranged(k_heading, -180.0, 360.0, true, "heading");
+        heading_deg = m.wrapped_heading(r.line);
       }
       const double pitch_deg = m.ranged(k_pitch, -90.0, 90.0, false, "pitch");
       const double roll_deg = m.ranged(k_roll, -180.0, 180.0, false, "roll");

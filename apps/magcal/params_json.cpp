@@ -297,6 +297,17 @@ ParamsDoc params_from_json(const std::string& text, const std::string& file) {
   return d;
 }
 
+void require_passed(const ParamsDoc& doc, const std::string& path, bool force) {
+  if (doc.passed || force) return;
+  std::string failed;
+  for (const CheckDoc& c : doc.checks)
+    if (!c.passed) failed += (failed.empty() ? "" : ", ") + c.name;
+  throw InputError(path, 0, 0,
+                   "this calibration failed its quality checks (\"passed\": false" +
+                       (failed.empty() ? std::string() : "; failed: " + failed) +
+                       "), so its headings cannot be trusted; recalibrate, or use --force to apply it anyway");
+}
+
 ParamsDoc read_params(const std::string& path) {
   constexpr std::uintmax_t max_bytes = std::uintmax_t(16) << 20;
   std::error_code ec;

@@ -103,6 +103,11 @@ void write_params(const std::string& path, const ParamsDoc& doc);
 ///   with the soft_iron diagonal.
 ParamsDoc params_from_json(const std::string& text, const std::string& file);
 
+/// Refuses to apply a calibration whose quality checks failed ("passed": false,
+/// e.g. written by `calibrate --force`) unless @p force: heading and monitor.
+/// @throws InputError(path, 0, 0, ...) naming the failed checks and --force.
+void require_passed(const ParamsDoc& doc, const std::string& path, bool force);
+
 /// Reads and validates a params file (at most 16 MiB).
 /// @throws InputError as params_from_json, or if the file cannot be read.
 ParamsDoc read_params(const std::string& path);

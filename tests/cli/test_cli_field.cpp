@@ -74,7 +74,8 @@ TEST_CASE("magcal field: errors and exit codes", "[cli][field]") {
   r = run_cli("field --lat 45 --lon 0 --date 2031-01-01");
   CHECK(r.code == 4);
   CHECK(r.err == "magcal: error: date 2031.000 is outside the validity of model wmm2025 (2025.0 to 2030.0) "
-                 "(use --allow-extrapolation to evaluate anyway)\n");
+                 "(no bundled model covers it: wmm2025 2025.0 to 2030.0, igrf14 1900.0 to 2030.0; use "
+                 "--allow-extrapolation to evaluate anyway)\n");
   CHECK(r.out.empty());
   r = run_cli("field --lat 45 --lon 0 --date 2031-01-01 --allow-extrapolation");
   CHECK(r.code == 0);
@@ -172,7 +173,7 @@ TEST_CASE("magcal field --input: batch output and bad lines", "[cli][field]") {
     CHECK(r.code == 4);
     CHECK(r.err == "magcal: error: " + in.string() +
                        ":2:1: date 2024.500 is outside the validity of model wmm2025 (2025.0 to 2030.0) "
-                       "(use --allow-extrapolation to evaluate anyway)\n");
+                       "(model igrf14 covers it: use --model igrf14)\n");
     const CliRun ok = run_cli("field --input '" + in.string() + "' -o '" + (dir / "x.csv").string() + "' --allow-extrapolation");
     CHECK(ok.code == 0);
     CHECK(ok.err.find("magcal: warning: 1 point(s) outside the model's validity") == 0);

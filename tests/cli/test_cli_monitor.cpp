@@ -5,10 +5,18 @@
 
 #include <nlohmann/json.hpp>
 
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <chrono>
+#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <algorithm>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -45,7 +53,132 @@ int count(const std::vector<nlohmann::json>& ev, const std::string& kind) {
 
 const char* kSim = "simulate --scenario tumble --duration-s 90 --rate-hz 25 --seed 5";
 
+/// `magcal monitor - -o OUT -q` as a child process whose standard input is a pipe
+/// we write to (and, for OUT "-", whose standard output is a pipe we read).
+struct LiveMonitor {
+  pid_t pid{-1};
+  int in_fd{-1};   // the child's stdin
+  int out_fd{-1};  // the child's stdout ("-o -" only)
+
+  explicit LiveMonitor(const std::string& out) {
+    int in[2], o[2];
+    REQUIRE(::pipe(in) == 0);
+    REQUIRE(::pipe(o) == 0);
+    pid = ::fork();
+    REQUIRE(pid >= 0);
+    if (pid == 0) {
+      ::dup2(in[0], STDIN_FILENO);
+      if (out == "-") ::dup2(o[1], STDOUT_FILENO);
+      ::close(in[0]); ::close(in[1]); ::close(o[0]); ::close(o[1]);
+      ::execl(MAGCAL_CLI, MAGCAL_CLI, "monitor", "-", "-o", out.c_str(), "-q", static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    ::close(in[0]);
+    ::close(o[1]);
+    in_fd = in[1];
+    out_fd = o[0];
+  }
+  void write_all(const std::string& text) const {
+    const char* p = text.data();
+    std::size_t left = text.size();
+    while (left > 0) {
+      const ssize_t n = ::write(in_fd, p, left);
+      REQUIRE(n > 0);
+      p += n;
+      left -= static_cast<std::size_t>(n);
+    }
+  }
+  /// Closes the input (end of stream), drains and closes the output, waits: the
+  /// exit code, -1 for a signal.
+  int finish() {
+    if (in_fd >= 0) ::close(in_fd);
+    in_fd = -1;
+    if (out_fd >= 0) {
+      char buf[4096];
+      while (::read(out_fd, buf, sizeof buf) > 0) {
+      }
+      ::close(out_fd);
+      out_fd = -1;
+    }
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    pid = -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  ~LiveMonitor() {
+    if (pid > 0) finish();  // a failed REQUIRE: end the child, no zombie
+  }
+};
+
+/// The sample walk's header and data rows [first, last) (0-based data rows), as text.
+std::string walk_rows(std::size_t first, std::size_t last) {
+  std::ifstream in(magcal::test::source_dir() / "data/samples/dangling_walk.csv");
+  std::string line, text;
+  std::getline(in, line);
+  if (first == 0) text = line + "\n";
+  for (std::size_t i = 0; i < last && std::getline(in, line); ++i)
+    if (i >= first) text += line + "\n";
+  return text;
+}
+
 }  // namespace
+
+TEST_CASE("magcal monitor - : events leave as they happen, before the input ends (file and stdout)",
+          "[cli][monitor]") {
+  // The sample walk's first event ("calibrated") is at 31.48 s, data row 1575; its
+  // last row is 3000. 1700 rows go in, the input stays open: the event must be out.
+  std::signal(SIGPIPE, SIG_IGN);  // a failed child must fail the checks, not kill the test
+  const std::string head = walk_rows(0, 1700), tail = walk_rows(1700, 3000);
+  // The child needs milliseconds; 60 s is for a loaded machine.
+  const auto deadline = [] { return std::chrono::steady_clock::now() + std::chrono::seconds(60); };
+  SECTION("to a file: appended as JSON Lines") {
+    const fs::path d = fresh_dir("cli_monitor_live_file");
+    const fs::path ev = d / "events.jsonl";
+    LiveMonitor m(ev.string());
+    m.write_all(head);
+    std::string seen;
+    for (const auto end = deadline(); std::chrono::steady_clock::now() < end;) {
+      seen = fs::exists(ev) ? slurp(ev) : std::string();
+      if (seen.find('\n') != std::string::npos) break;
+      ::usleep(20000);
+    }
+    INFO(seen);
+    REQUIRE(seen.find('\n') != std::string::npos);  // the input is still open here
+    const auto first = nlohmann::json::parse(seen.substr(0, seen.find('\n')));
+    CHECK(first.at("event") == "calibrated");
+    CHECK(first.at("time_s").get<double>() < 34.0);  // row 1700 is at 33.98 s
+    m.write_all(tail);
+    CHECK(m.finish() == 0);
+    const std::string all = slurp(ev);
+    CHECK(all.compare(0, seen.size(), seen) == 0);  // appended, not rewritten
+    const auto events = read_events(ev);
+    CHECK(events.size() >= 2);  // calibrated, then refined later in the walk
+  }
+  SECTION("to standard output: one flushed line per event") {
+    LiveMonitor m("-");
+    m.write_all(head);
+    std::string got;
+    char buf[4096];
+    for (const auto end = deadline(); got.find('\n') == std::string::npos && std::chrono::steady_clock::now() < end;) {
+      pollfd p{m.out_fd, POLLIN, 0};
+      if (::poll(&p, 1, 100) > 0) {
+        const ssize_t n = ::read(m.out_fd, buf, sizeof buf);
+        if (n <= 0) break;
+        got.append(buf, static_cast<std::size_t>(n));
+      }
+    }
+    INFO(got);
+    REQUIRE(got.find('\n') != std::string::npos);  // before the end of the input
+    CHECK(nlohmann::json::parse(got.substr(0, got.find('\n'))).at("event") == "calibrated");
+    m.write_all(tail);
+    ::close(m.in_fd);
+    m.in_fd = -1;
+    for (ssize_t n; (n = ::read(m.out_fd, buf, sizeof buf)) > 0;) got.append(buf, static_cast<std::size_t>(n));
+    CHECK(m.finish() == 0);
+    CHECK(std::count(got.begin(), got.end(), '\n') >= 2);
+  }
+  std::signal(SIGPIPE, SIG_DFL);
+}
 
 TEST_CASE("magcal monitor: persistent change -> environment_changed, then recalibrated", "[cli][monitor]") {
   const fs::path d = fresh_dir("cli_monitor_change");
