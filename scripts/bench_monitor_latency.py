@@ -92,14 +92,20 @@ def main():
                                                                                   a.repeats))
     print("%-7s %-22s %10s %8s %12s" % ("repeat", "event", "time_s", "line", "latency_ms"))
     latencies = []
+    by_kind = {}
     for rep in range(1, a.repeats + 1):
         for event, t, lat, line_no in run_once(a.magcal, lines, 1.0 / a.rate_hz):
             latencies.append(lat)
+            by_kind.setdefault(event, []).append(lat)
             print("%-7d %-22s %10.3f %8d %12.3f" % (rep, event, t, line_no, lat * 1e3))
     if not latencies:
         sys.exit("no events")
-    print("events: %d; latency median %.3f ms, max %.3f ms" % (len(latencies), statistics.median(latencies) * 1e3,
-                                                               max(latencies) * 1e3))
+    print()
+    print("%-22s %6s %14s %11s" % ("event", "count", "median_ms", "max_ms"))
+    for kind, v in sorted(by_kind.items()):
+        print("%-22s %6d %14.3f %11.3f" % (kind, len(v), statistics.median(v) * 1e3, max(v) * 1e3))
+    print("%-22s %6d %14.3f %11.3f" % ("all", len(latencies), statistics.median(latencies) * 1e3,
+                                       max(latencies) * 1e3))
 
 
 if __name__ == "__main__":
