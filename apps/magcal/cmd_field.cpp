@@ -112,7 +112,7 @@ void run_batch(const FieldOptions& opt) {
   std::string note;
   FieldPoint p{};
   double first_year = NAN;  // the default model "auto" chooses on the first point's date
-  if (is_auto_model(opt.model)) {
+  if (is_auto_model(opt.model) && std::filesystem::is_regular_file(opt.input)) {  // a pipe is read once
     try {
       FieldPointReader ahead(opt.input);
       if (ahead.next(p)) first_year = p.decimal_year;

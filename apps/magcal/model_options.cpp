@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <optional>
 
@@ -98,7 +99,8 @@ ReferenceField load_model_for_log(const ModelOptions& options, const std::string
                                   const LogOptions& log_options, bool announce) {
   if (!is_auto_model(options)) return load_model(options);
   std::optional<double> year = log_options.decimal_year;
-  if (!year && log_path != "-") {
+  std::error_code ec;
+  if (!year && std::filesystem::is_regular_file(log_path, ec)) {  // a pipe cannot be read twice
     try {
       LogReader ahead(log_path, log_options, LogWarningHandler());
       LogRecord r;

@@ -59,8 +59,10 @@ ReferenceField resolve_model(const ModelOptions& options, double decimal_year, c
 
 /// resolve_model() on the date of a log's first record: the --date constant, or
 /// the first row read ahead from the file (a second, silent reader). Standard
-/// input ('-') cannot be read twice: there (and for a log whose first row cannot
-/// be read, which the real pass then reports) "auto" takes the first model.
+/// input ('-') and other pipes cannot be read twice: there (and for a log whose
+/// first row cannot be read, which the real pass then reports) "auto" takes the
+/// first model, and a date it does not cover stops with the hint naming the model
+/// that does (monitor, which reads stdin, chooses on its first record instead).
 /// Prints the note on stderr ("magcal: reference field: ...") if @p announce.
 /// @throws CliError(exit_model) as load_model().
 ReferenceField load_model_for_log(const ModelOptions& options, const std::string& log_path,
