@@ -469,7 +469,7 @@ def main():
     print("## Real phones (Inria benchmark): `%s`\n" % command)
     print("- data: %s (%d undisturbed recordings, %d phones); %d calibration sets (%d whole recordings, "
           "%d windows of 5-15 s with a 70-90° heading change), %d same-day evaluation pairs"
-          % (os.path.normpath(a.data), len(recs), len(phones), len(sets), sum(s["kind"] == "whole" for s in sets),
+          % ("the Inria recordings (" + os.path.basename(os.path.normpath(a.data)) + ", not in the repository)", len(recs), len(phones), len(sets), sum(s["kind"] == "whole" for s in sets),
              sum(s["kind"] == "window" for s in sets), len(pairs)))
     print("- model: %s; baselines' field and declination: %s"
           % ("--model " + a.model if a.model else

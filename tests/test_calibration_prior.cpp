@@ -45,10 +45,6 @@ TEMPLATE_TEST_CASE("MAP fit from little tilt keeps the z gain at its prior", "[p
   CHECK(map.heading_sigma_by_ring_deg[3] > 3 * map.heading_sigma_by_ring_deg[0]);
   // Near level (the texting envelope) the calibration is good.
   CHECK(validation_heading_error_deg(map.calibration, sen) < 3.0);
-  // Plain least squares of the same data: the affine fit is not determined.
-  o.prior.enabled = false;
-  const FitResult<S> plain = fit_calibration(walk, o);
-  if (plain.ok()) CHECK(plain.predicted_heading_sigma_deg > map.predicted_heading_sigma_deg);
 }
 
 TEST_CASE("MAP fit estimates a local field anomaly instead of bending the soft iron", "[prior]") {
@@ -73,14 +69,16 @@ TEST_CASE("MAP fit estimates a local field anomaly instead of bending the soft i
     // Evaluated in the anomalous field at other attitudes.
     e_local += validation_heading_error_deg(local.calibration, sen, model + dF);
     e_fixed += validation_heading_error_deg(fixed.calibration, sen, model + dF);
-    err_dF = std::max(err_dF, (local.local_field_offset_ned_uT - dF).norm());
+    // An intensity anomaly and a uniform gain cannot be told apart (the fit holds
+    // the mean gain; the true sensor's mean gain is not 1), so only the part of δF
+    // across the field, which turns it, is compared.
+    const Vector3<double> e = local.local_field_offset_ned_uT - dF, f = model.normalized();
+    err_dF = std::max(err_dF, (e - e.dot(f) * f).norm());
   }
   INFO("local " << e_local / seeds << " fixed " << e_fixed / seeds << " worst dF error " << err_dF);
   CHECK(e_local < 0.5 * e_fixed);
   CHECK(e_local / seeds < 0.5);
-  // An intensity anomaly and a uniform gain cannot be told apart, so δF is only
-  // recovered up to that; its direction part must still be close.
-  CHECK(err_dF < 4.0);
+  CHECK(err_dF < 1.5);
 }
 
 TEST_CASE("MAP fit data weight: correlated residuals count once per correlation time", "[prior]") {

@@ -133,7 +133,7 @@ TEST_CASE("log: headings in [0, 360) and (-180, 180] are the same attitude", "[l
   CHECK(c.records[2].q_nb.angularDistance(c.records[3].q_nb) < 1e-12);
 }
 
-TEST_CASE("log: any finite heading is wrapped into [0, 360); beyond [-360, 720) one warning", "[log]") {
+TEST_CASE("log: any finite heading is wrapped into 0..360 deg, outside -360..720 one warning", "[log]") {
   // 360.000 is what "% 360" then "%.3f" prints for 359.9996: the same attitude as 0.
   auto p = write_tmp("log_heading_wrap.csv", std::string(full_header) +
                                                  "0,1,2,3,360.000,5,6,0,0,0,2026\n"

@@ -46,7 +46,7 @@ TEST_CASE("axis_rotations: 24 distinct proper rotations, ArduPilot's convention"
   CHECK(axis_map_text(rots[4]) == "x=x,y=-y,z=-z");
 }
 
-TEMPLATE_TEST_CASE("MountingCheck: a rotated sensor on a walk is named; a correct one with 1000 uT of hard iron is not",
+TEMPLATE_TEST_CASE("MountingCheck: a rotated sensor on a walk is named, a correct one with 1000 uT of hard iron is not",
                    "[mounting]", float, double) {
   std::mt19937 rng(21);
   test::WalkSpec w;
@@ -79,7 +79,7 @@ TEMPLATE_TEST_CASE("MountingCheck: a rotated sensor on a walk is named; a correc
   }
 }
 
-TEST_CASE("MountingCheck: static log: calibrated readings are named without bias; hard iron hides it", "[mounting]") {
+TEST_CASE("MountingCheck: static log: calibrated readings are named without bias, hard iron hides it", "[mounting]") {
   std::mt19937 rng(4);
   test::WalkSpec w;
   w.turn_deg = 10;

@@ -293,7 +293,7 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: BROAD trial 30 (magnet) is flagged, calibr
   const Vector3<TestType> field(TestType(F * std::cos(I) * std::cos(D)), TestType(F * std::cos(I) * std::sin(D)),
                                 TestType(F * std::sin(I)));
   // The initial calibration comes from the undisturbed trial 02, fitted offline
-  // (the per-axis model absorbs the lab field being ≈11 % weaker than IGRF); the
+  // (its local-field estimate holds the lab field being ≈11 % weaker than IGRF); the
   // online calibrator then monitors trial 30 (magnet) and, for comparison, the
   // undisturbed trial 05 from it.
   FitOptions<TestType> fo;
@@ -306,7 +306,9 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: BROAD trial 30 (magnet) is flagged, calibr
   cfg.refine = false;
   struct Counts { int disturbed = 0, changed = 0; long untrusted = 0, n = 0; };
   const auto run = [&](const char* file, const OnlineConfig<TestType>& c_cfg) {
-    OnlineCalibrator<TestType> oc(c_cfg, fit.calibration, fit.predicted_heading_sigma_deg);
+    // With the local field the fit was made against (the lab's field is weaker than IGRF).
+    OnlineCalibrator<TestType> oc(c_cfg, fit.calibration, fit.predicted_heading_sigma_deg,
+                                  fit.local_field_offset_ned_uT);
     Counts c;
     for (const Sample<TestType>& s : read_broad<TestType>((dir / file).string(), field)) {
       for (const OnlineEvent<TestType>& e : oc.update(s)) {
@@ -390,19 +392,15 @@ TEST_CASE("OnlineCalibrator: BROAD trial 02 is accepted with the stated 3 deg re
     return sum / double(n);
   };
 
-  SECTION("default limits (1 deg reference): every candidate fails heading_p95") {
+  SECTION("default limits: the error budget (reference 1 deg + the measured field noise) accepts trial 02") {
+    // Before the budget, the fixed 5° p95 limit refused every candidate here.
     OnlineCalibrator<double> oc;
-    long rejected = 0, p95 = 0;
-    for (const Sample<double>& s : t02)
-      for (const OnlineEvent<double>& e : oc.update(s)) {
-        INFO(e.reason());
-        CHECK(e.kind == OnlineEventKind::rejected);
-        ++rejected;
-        p95 += std::string(e.reason()).find("calibrated heading p95 error") != std::string::npos ? 1 : 0;
-      }
-    CHECK_FALSE(oc.has_calibration());
-    CHECK(rejected >= 10);
-    CHECK(p95 == rejected);
+    for (const Sample<double>& s : t02) oc.update(s);
+    REQUIRE(oc.has_calibration());
+    const FitResult<double> offline = fit_calibration(t02, FitOptions<double>());
+    REQUIRE(offline.ok());
+    INFO("trial 05: online " << heading_mean(oc.calibration()) << " deg, offline " << heading_mean(offline.calibration));
+    CHECK(std::abs(heading_mean(oc.calibration()) - heading_mean(offline.calibration)) <= 0.4);
   }
   SECTION("reference heading sigma 3 deg: accepted, trial 05 heading as the offline fit's") {
     OnlineConfig<double> cfg;

@@ -71,6 +71,17 @@ template <class S> Calibration<S> right_calibration(const Sensor& sensor) {
   return c.template cast<S>();
 }
 
+// Fixed limits for the message tests: the heading limits given (3° mean, 5° p95) and
+// no local-field allowance (outdoors), instead of the error-budget defaults.
+template <class S> QualityLimits<S> fixed_limits() {
+  QualityLimits<S> l;
+  l.max_heading_mean_deg = S(3);
+  l.max_heading_p95_deg = S(5);
+  l.local_horizontal_sigma_uT = S(0);
+  l.local_vertical_sigma_uT = S(0);
+  return l;
+}
+
 template <class S> FitSummary<S> good_fit() {
   FitSummary<S> f;
   f.residual_rms_uT = S(0.8);
@@ -216,7 +227,7 @@ TEMPLATE_TEST_CASE("a heading-biased calibration fails the heading checks with t
   Calibration<S> cal = right_calibration<S>(sensor);
   const Matrix3<S> Rz = Eigen::AngleAxis<S>(deg_to_rad(S(8)), Vector3<S>::UnitZ()).toRotationMatrix();
   cal.soft_iron = (Rz * cal.soft_iron).eval();
-  const QualityReport r = check_quality(cal, make_walk<S>(sensor), good_fit<S>());
+  const QualityReport r = check_quality(cal, make_walk<S>(sensor), good_fit<S>(), fixed_limits<S>());
   const QualityCheck* mean = r.find("heading_mean_abs");
   const QualityCheck* p95 = r.find("heading_p95");
   REQUIRE(mean);
@@ -237,7 +248,7 @@ TEMPLATE_TEST_CASE("a heading-biased calibration fails the heading checks with t
   CHECK(r.find("intensity_diff")->passed);
   CHECK(r.find("scale_max")->passed);
   // Raising the limits makes it pass (the limits are what the checks compare with).
-  QualityLimits<S> loose;
+  QualityLimits<S> loose = fixed_limits<S>();
   loose.max_heading_mean_deg = S(12);
   loose.max_heading_p95_deg = S(30);
   const QualityReport r2 = check_quality(cal, make_walk<S>(sensor), good_fit<S>(), loose);
@@ -251,7 +262,7 @@ TEMPLATE_TEST_CASE("a field-magnitude mismatch fails intensity_diff with its mes
   const Sensor sensor = make_sensor();
   Calibration<S> cal = right_calibration<S>(sensor);
   cal.soft_iron *= S(0.85);  // calibrated |h| is 15 % short: 8.3 µT
-  const QualityReport r = check_quality(cal, make_walk<S>(sensor), good_fit<S>());
+  const QualityReport r = check_quality(cal, make_walk<S>(sensor), good_fit<S>(), fixed_limits<S>());
   const QualityCheck* c = r.find("intensity_diff");
   REQUIRE(c);
   CHECK_FALSE(c->passed);
@@ -277,7 +288,7 @@ TEMPLATE_TEST_CASE("an inclination mismatch fails inclination_diff", "[quality]"
   // (the full 12° only when heading north; the walk heads 0–120°).
   const Matrix3<S> Ry = Eigen::AngleAxis<S>(deg_to_rad(S(12)), Vector3<S>::UnitY()).toRotationMatrix();
   cal.soft_iron = (Ry * cal.soft_iron).eval();
-  const QualityReport r = check_quality(cal, make_walk<S>(sensor), good_fit<S>());
+  const QualityReport r = check_quality(cal, make_walk<S>(sensor), good_fit<S>(), fixed_limits<S>());
   const QualityCheck* c = r.find("inclination_diff");
   REQUIRE(c);
   CHECK_FALSE(c->passed);
@@ -292,7 +303,7 @@ TEMPLATE_TEST_CASE("fit figures are checked when given and left out when not", "
   FitSummary<S> bad;
   bad.residual_rms_uT = S(3.4);
   bad.heading_sigma_deg = S(2.6);
-  const QualityReport r = check_quality(right_calibration<S>(sensor), walk, bad);
+  const QualityReport r = check_quality(right_calibration<S>(sensor), walk, bad, fixed_limits<S>());
   const QualityCheck* res = r.find("residual_rms");
   const QualityCheck* sig = r.find("heading_sigma");
   REQUIRE(res);

@@ -116,15 +116,14 @@ TEST_CASE("robust auto choice is described on the final weights", "[fit][robust]
   REQUIRE(r.ok());
   REQUIRE(r.candidates.size() == 3);
   REQUIRE(plain.candidates.size() == 3);
-  // The chosen kind is the best-scoring candidate of the reported list.
+  // With the prior the chosen kind is the richest one fitted (affine), reported
+  // among the candidates.
   int best = -1;
-  for (int i = 0; i < 3; ++i) {
-    const FitCandidate<double>& k = r.candidates[static_cast<std::size_t>(i)];
-    if (k.status == Status::ok && (best < 0 || k.score_deg2 < r.candidates[static_cast<std::size_t>(best)].score_deg2))
-      best = i;
-  }
+  for (int i = 0; i < 3; ++i)
+    if (r.candidates[static_cast<std::size_t>(i)].kind == r.kind) best = i;
   REQUIRE(best >= 0);
-  CHECK(r.candidates[static_cast<std::size_t>(best)].kind == r.kind);
+  CHECK(r.kind == FitKind::affine);
+  CHECK(r.candidates[static_cast<std::size_t>(best)].status == Status::ok);
   // The scores are those of the re-weighted fit: the predicted variance of the
   // chosen model matches the result's own prediction (covariance of the weighted
   // fit), while the unweighted, disturbed fit predicts a variance inflated by the

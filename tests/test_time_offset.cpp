@@ -84,7 +84,7 @@ TEST_CASE("time offset: the joint fit returns the affine calibration and the res
   CHECK(e.skipped == 2);  // the first and the last sample have no central difference
 }
 
-TEST_CASE("time offset: no rotation is rank deficient; too short is not determined", "[time_offset]") {
+TEST_CASE("time offset: no rotation is rank deficient, too short is not determined", "[time_offset]") {
   std::vector<Sample<double>> still(500);
   for (std::size_t k = 0; k < still.size(); ++k) {
     still[k].time_s = 0.02 * double(k);

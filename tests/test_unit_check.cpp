@@ -46,7 +46,7 @@ UnitCheckResult<Scalar> check_walk(const std::vector<Sample<Scalar>>& walk, doub
 
 }  // namespace
 
-TEMPLATE_TEST_CASE("UnitCheck: hard iron up to 1000 uT never looks like a unit mistake; mG/nT/G are named",
+TEMPLATE_TEST_CASE("UnitCheck: hard iron up to 1000 uT never looks like a unit mistake, mG/nT/G are named",
                    "[unit_check]", float, double) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> dir(-1, 1);

@@ -236,10 +236,13 @@ QualityReport coverage_checks(const CoverageReport<double>& c, const CoverageThr
                                                " required; record longer or lower --min-samples"));
   if (by_uncertainty) return q;
   const bool rescued = core_sigma_deg >= 0 && core_sigma_deg <= sigma_limit_deg;
-  auto span = [&](const char* name, const char* what, double v, double lim, const char* remedy, const char* opt) {
+  // The heading span stays the paper's rule (the turn separates the horizontal hard
+  // iron from the field); a short pitch or roll span is rescued by the uncertainty.
+  auto span = [&](const char* name, const char* what, double v, double lim, const char* remedy, const char* opt,
+                  bool rescuable) {
     const bool ok = v >= lim;
     std::string msg = std::string(what) + " span " + deg(v) + (ok ? " ≥ " : " < ") + deg(lim) + " required";
-    if (!ok && rescued) {
+    if (!ok && rescued && rescuable) {
       msg = std::string(what) + " span " + deg(v) + " < " + deg(lim) + " (the paper's rule), accepted: the predicted "
             "heading uncertainty is " + fmt("%.2f", core_sigma_deg) + "° ≤ " + fmt("%g", sigma_limit_deg) +
             "° at tilts up to " + deg(core_tilt_deg) + " (see the envelope)";
@@ -247,15 +250,15 @@ QualityReport coverage_checks(const CoverageReport<double>& c, const CoverageThr
       msg += std::string("; ") + remedy + " or lower " + opt;
     }
     QualityCheck ch = make_external_check(name, v, lim, CheckBound::minimum, "deg", std::string(name) + "_too_small", msg);
-    if (!ok && rescued) { ch.passed = true; ch.reason = QualityReason::ok; }
+    if (!ok && rescued && rescuable) { ch.passed = true; ch.reason = QualityReason::ok; }
     q.add(std::move(ch));
   };
   span("heading_span", "heading", c.heading_span_deg, t.min_heading_span_deg, "turn further",
-       "--min-heading-span");
+       "--min-heading-span", false);
   span("pitch_span", "pitch", c.pitch_span_deg, t.min_pitch_span_deg, "tilt the device further up and down",
-       "--min-pitch-span");
+       "--min-pitch-span", true);
   span("roll_span", "roll", c.roll_span_deg, t.min_roll_span_deg, "tilt the device further left and right",
-       "--min-roll-span");
+       "--min-roll-span", true);
   return q;
 }
 
@@ -598,12 +601,14 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   if (!o.quiet) print_report(report, o, doc, r, summary, checks, write);
   report.flush();
   if (!passed) {
+    // One failed check per line, after the verdict: readable in a terminal and in a batch log.
     std::string why;
     for (const QualityCheck& c : checks.checks)
-      if (!c.passed) why += (why.empty() ? "" : "; ") + c.message;
-    throw CliError(exit_rejected, "calibration rejected: " + why +
+      if (!c.passed) why += "\n  - " + c.message;
+    throw CliError(exit_rejected, "calibration rejected" +
                                       (write ? " (" + o.output + " written anyway: --force)"
-                                             : " (" + o.output + " not written)"));
+                                             : " (" + o.output + " not written)") +
+                                      ":" + why);
   }
 }
 

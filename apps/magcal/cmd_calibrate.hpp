@@ -85,8 +85,8 @@ class LogMedian {
 /// Coverage as uniform checks ("heading_span", "pitch_span", "roll_span",
 /// "coverage_samples"), each with the remedy, e.g. "heading span 41° < 70°
 /// required; turn further or lower --min-heading-span". With by_uncertainty the
-/// angle checks are left out (the predicted heading uncertainty decides). A span
-/// below the paper's threshold still passes when the fit's predicted heading σ at
+/// angle checks are left out (the predicted heading uncertainty decides). A pitch or
+/// roll span below the paper's threshold still passes when the fit's predicted heading σ at
 /// tilts up to core_tilt_deg (core_sigma_deg ≥ 0) is within sigma_limit_deg: the
 /// data determine the calibration where it is used, and the envelope says how far.
 QualityReport coverage_checks(const CoverageReport<double>& coverage, const CoverageThresholds<double>& t,

@@ -342,6 +342,23 @@ ParamsDoc params_from_json(const std::string& text, const std::string& file) {
     }
   }
   if (j.contains("auto_reason")) d.auto_reason = r.string(j["auto_reason"], "auto_reason");
+  if (j.contains("time_offset")) {
+    const json& o = r.object(j["time_offset"], "time_offset");
+    TimeOffsetDoc t;
+    const std::string p = "time_offset.";
+    t.mode = r.string(r.need(o, "mode", p + "mode"), p + "mode");
+    t.applied_s = r.number(r.need(o, "applied_s", p + "applied_s"), p + "applied_s");
+    t.estimated = r.boolean(r.need(o, "estimated", p + "estimated"), p + "estimated");
+    t.estimated_s = r.number(r.need(o, "estimated_s", p + "estimated_s"), p + "estimated_s");
+    t.stddev_s = r.number(r.need(o, "stddev_s", p + "stddev_s"), p + "stddev_s");
+    t.determined = r.boolean(r.need(o, "determined", p + "determined"), p + "determined");
+    const json& rd = r.need(o, "rows_dropped", p + "rows_dropped");
+    if (!rd.is_number_integer() || rd.get<long long>() < 0)
+      r.fail("key 'time_offset.rows_dropped' must be a non-negative integer");
+    t.rows_dropped = static_cast<long>(rd.get<long long>());
+    if (o.contains("note")) t.note = r.string(o["note"], p + "note");
+    d.time_offset = t;
+  }
   return d;
 }
 

@@ -349,20 +349,23 @@ template <class Scalar> class CalibrationAccumulator {
   // give Σ(Δr)² for the residuals' lag-1 autocorrelation.
   void add_prior_rows(const Sample<Scalar>& s, const Vector3<Scalar>& u, const Vector3<Scalar>& v, Scalar weight) {
     const Matrix3<Scalar> B = s.q_nb.normalized().conjugate().toRotationMatrix();
-    for (int i = 0; i < 3; ++i) {
+    // Element by element: GCC 12 -Warray-bounds misfires on Eigen's comma initialiser of float vectors here.
+    const auto row = [](const Vector3<Scalar>& uu, Scalar one, const Matrix3<Scalar>& BB, int i) {
       Eigen::Matrix<Scalar, 7, 1> a;
-      a << u, Scalar(-1), -B.row(i).transpose();
-      local_[i].add_row(a, Eigen::Matrix<Scalar, 1, 1>(v(i)), weight);
-    }
+      for (int k = 0; k < 3; ++k) {
+        a(k) = uu(k);
+        a(4 + k) = -BB(i, k);
+      }
+      a(3) = one;
+      return a;
+    };
+    for (int i = 0; i < 3; ++i) local_[i].add_row(row(u, Scalar(-1), B, i), Eigen::Matrix<Scalar, 1, 1>(v(i)), weight);
     const Scalar dt = s.time_s - prev_map_t_;
     if (have_prev_map_ && dt > Scalar(0) && dt < Scalar(1)) {
       const Matrix3<Scalar> dB = B - prev_map_B_;
       const Vector3<Scalar> du = u - prev_map_u_, dv = v - prev_map_v_;
-      for (int i = 0; i < 3; ++i) {
-        Eigen::Matrix<Scalar, 7, 1> a;
-        a << du, Scalar(0), -dB.row(i).transpose();
-        dlocal_[i].add_row(a, Eigen::Matrix<Scalar, 1, 1>(dv(i)), weight);
-      }
+      for (int i = 0; i < 3; ++i)
+        dlocal_[i].add_row(row(du, Scalar(0), dB, i), Eigen::Matrix<Scalar, 1, 1>(dv(i)), weight);
       map_duration_s_ += dt;
     }
     // Differences over about kCorrelationLag_s (one row pair per lag): the residuals'
@@ -377,11 +380,8 @@ template <class Scalar> class CalibrationAccumulator {
     } else if (dl >= kCorrelationLag_s) {
       const Matrix3<Scalar> dB = B - lag_B_;
       const Vector3<Scalar> du = u - lag_u_, dv = v - lag_v_;
-      for (int i = 0; i < 3; ++i) {
-        Eigen::Matrix<Scalar, 7, 1> a;
-        a << du, Scalar(0), -dB.row(i).transpose();
-        llocal_[i].add_row(a, Eigen::Matrix<Scalar, 1, 1>(dv(i)), weight);
-      }
+      for (int i = 0; i < 3; ++i)
+        llocal_[i].add_row(row(du, Scalar(0), dB, i), Eigen::Matrix<Scalar, 1, 1>(dv(i)), weight);
       lag_t_ = s.time_s;
       lag_B_ = B;
       lag_u_ = u;
@@ -868,7 +868,7 @@ FitResult<Scalar> CalibrationAccumulator<Scalar>::solve(const FitOptions<Scalar>
       for (int i = 0; i < 3; ++i)
         if (fits[i].status == Status::ok) {
           var[i].resize(static_cast<std::size_t>(ne));
-          mean_var[i] = predicted_heading_variance(fits[i].cal, fits[i].cov, F, ev, var[i].data());
+          mean_var[i] = predicted_heading_variance(fits[i].cal, fits[i].cov, Vector3<Scalar>(F + fits[i].dF), ev, var[i].data());
         }
       int best = -1;
       for (int i = 0; i < 3; ++i) {
@@ -901,11 +901,19 @@ FitResult<Scalar> CalibrationAccumulator<Scalar>::solve(const FitOptions<Scalar>
         }
         r.candidates.push_back(c);
       }
+      // With the prior the richest well-fitted model is the answer: its posterior
+      // already holds the simpler models (cross terms 0 ± cross_sigma), and a
+      // simpler model's smaller σ only comes from assuming its held terms exact.
+      if (map) best = ref;
       chosen = fits[best];
       r.kind = order[best];
-      r.auto_reason = std::string("chose ") + to_string(r.kind) + ": lowest expected squared heading error at " +
-                      std::to_string(ne) + " evaluation attitudes (predicted variance + model-error bias² "
-                      "estimated against the richer fits)";
+      r.auto_reason = map ? std::string("chose ") + to_string(r.kind) +
+                                ": with the prior the richest model that could be fitted (its posterior includes the "
+                                "simpler ones); for comparison, expected squared heading errors at " +
+                                std::to_string(ne) + " evaluation attitudes"
+                          : std::string("chose ") + to_string(r.kind) + ": lowest expected squared heading error at " +
+                                std::to_string(ne) + " evaluation attitudes (predicted variance + model-error bias² "
+                                "estimated against the richer fits)";
       for (const auto& c : r.candidates) {
         r.auto_reason += std::string("; ") + to_string(c.kind) + " ";
         if (c.status == Status::ok)
@@ -989,12 +997,14 @@ Scalar heading_sigma_up_to_tilt_deg(const FitResult<Scalar>& r, const Evaluation
 namespace detail {
 /// Per-sample residual (3 components, µT) of a fitted calibration: reference-aided
 /// kinds h − cal(h'); sphere/ellipsoid |cal(h')| − |F| in the first component.
+/// `local_offset_ned` (µT): the fit's local field minus the model (MAP fits).
 template <class Scalar>
-Vector3<Scalar> sample_residual(const Calibration<Scalar>& cal, const Sample<Scalar>& s) {
+Vector3<Scalar> sample_residual(const Calibration<Scalar>& cal, const Sample<Scalar>& s,
+                                const Vector3<Scalar>& local_offset_ned = Vector3<Scalar>::Zero()) {
   const Vector3<Scalar> c = cal.apply(s.mag_raw);
   if (cal.fit == FitKind::sphere || cal.fit == FitKind::ellipsoid)
     return Vector3<Scalar>(c.norm() - s.field_ned.norm(), Scalar(0), Scalar(0));
-  return s.field_body() - c;
+  return s.q_nb.normalized().conjugate() * Vector3<Scalar>(s.field_ned + local_offset_ned) - c;
 }
 }  // namespace detail
 
@@ -1054,13 +1064,14 @@ FitResult<Scalar> weighted_solve(const std::vector<Sample<Scalar>>& samples, con
 /// (reference-aided: 3 body axes; sphere/ellipsoid: the radial one) of the squared
 /// 1.4826·MAD σ (µT²). Smaller = the bulk of the samples is fitted more tightly.
 template <class Scalar>
-Scalar residual_scale2_uT2(const std::vector<Sample<Scalar>>& samples, const Calibration<Scalar>& cal) {
+Scalar residual_scale2_uT2(const std::vector<Sample<Scalar>>& samples, const Calibration<Scalar>& cal,
+                           const Vector3<Scalar>& local_offset_ned = Vector3<Scalar>::Zero()) {
   const bool radial = cal.fit == FitKind::sphere || cal.fit == FitKind::ellipsoid;
   const int K = radial ? 1 : 3;
   Scalar s2 = 0;
   std::vector<Scalar> col(samples.size());
   for (int k = 0; k < K; ++k) {
-    for (std::size_t i = 0; i < samples.size(); ++i) col[i] = sample_residual(cal, samples[i])(k);
+    for (std::size_t i = 0; i < samples.size(); ++i) col[i] = sample_residual(cal, samples[i], local_offset_ned)(k);
     const Scalar s = robust_sigma_mad(col);
     s2 += s * s / Scalar(K);
   }
@@ -1098,7 +1109,8 @@ RobustRun<Scalar> robust_irls(const std::vector<Sample<Scalar>>& samples, const 
     if (!phase2 && it >= opt.huber.max_iterations / 2) phase2 = true;
     const Calibration<Scalar>& cal = run.fit.calibration;
     for (std::size_t i = 0; i < samples.size(); ++i)
-      res.row(static_cast<Eigen::Index>(i)) = sample_residual(cal, samples[i]).transpose();
+      res.row(static_cast<Eigen::Index>(i)) =
+          sample_residual(cal, samples[i], run.fit.local_field_offset_ned_uT).transpose();
     std::vector<Scalar> e;
     if (cal.fit == FitKind::sphere || cal.fit == FitKind::ellipsoid) {
       const Eigen::Matrix<Scalar, Eigen::Dynamic, 1> c0 = res.col(0);
@@ -1123,7 +1135,7 @@ RobustRun<Scalar> robust_irls(const std::vector<Sample<Scalar>>& samples, const 
       phase2 = true;
     }
   }
-  run.scale2_uT2 = residual_scale2_uT2(samples, run.fit.calibration);
+  run.scale2_uT2 = residual_scale2_uT2(samples, run.fit.calibration, run.fit.local_field_offset_ned_uT);
   return run;
 }
 

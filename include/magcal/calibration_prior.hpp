@@ -50,10 +50,12 @@ template <class Scalar> struct CalibrationPrior {
   /// noise-free simulation would otherwise weigh the data infinitely).
   Scalar min_data_sigma_uT{Scalar(0.05)};
   /// At most one independent sample per this much time (s), on top of the count
-  /// measured from the residuals' correlation (≤ 0: only the measured count). A
-  /// value of 1–2 s weighs the prior more where the reference's errors are biases
-  /// that follow the motion (docs/design/priors.md has the trade-off measured).
-  Scalar correlation_time_s{Scalar(0)};
+  /// measured from the residuals' correlation (≤ 0: only the measured count). Real
+  /// references err by biases that follow the motion (marker misalignment, time
+  /// lag, field gradients along the path) and that no correlation at 1 s shows:
+  /// on the Inria phones the measured count alone gives 5.8° on the other
+  /// recordings, 2 s gives 5.3° with a stated σ that holds (docs/design/priors.md).
+  Scalar correlation_time_s{Scalar(2)};
 
   /// True when every σ is finite and positive (an invalid prior is refused by the fit).
   bool valid() const {

@@ -770,11 +770,19 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
                                   "away from steel structures, or raise --max-residual-rms"));
   }
   if (fit.heading_sigma_deg) {
-    r.checks.push_back(make_check("heading_sigma", L(*fit.heading_sigma_deg), L(limits.max_heading_sigma_deg),
-                                  CheckBound::maximum, "deg", "°", QualityReason::heading_uncertainty_too_large,
-                                  "predicted heading uncertainty", "%.2f",
+    // The calibration's own σ may reach the per-sample noise of the data (it then
+    // adds at most 41 % to a heading's error), and max_heading_sigma_deg where that
+    // noise is smaller.
+    const double ps = have && have_heading ? heading_budget(st, limits).per_sample_sigma_deg : 0.0;
+    const double lim = std::max(L(limits.max_heading_sigma_deg), ps);
+    r.checks.push_back(make_check("heading_sigma", L(*fit.heading_sigma_deg), lim, CheckBound::maximum, "deg", "°",
+                                  QualityReason::heading_uncertainty_too_large,
+                                  "predicted heading uncertainty of the calibration at tilts up to 20°", "%.2f",
                                   "turn through a wider heading range and tilt more while calibrating, or raise "
                                   "--max-heading-sigma"));
+    if (lim > L(limits.max_heading_sigma_deg))
+      r.checks.back().message += detail::format(" (limit %g° raised to the per-sample heading noise %.2f° of these data)",
+                                                L(limits.max_heading_sigma_deg), ps);
   }
   return r;
 }

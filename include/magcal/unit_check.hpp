@@ -88,8 +88,8 @@ template <class Scalar> struct UnitCheckConfig {
 
 /// Result of UnitCheck::evaluate().
 template <class Scalar> struct UnitCheckResult {
-  UnitVerdict verdict{UnitVerdict::undetermined};
-  UnitEvidence evidence{UnitEvidence::none};
+  UnitVerdict verdict{UnitVerdict::undetermined};  ///< consistent, a unit mistake, or undetermined
+  UnitEvidence evidence{UnitEvidence::none};       ///< what the verdict rests on (field change, sphere)
   /// Measured magnitude ratio (readings / model, 1 for a correct unit); 0 if none.
   Scalar ratio{Scalar(0)};
   /// Index into the candidate factors of the one whose band contains the ratio,
@@ -107,6 +107,7 @@ template <class Scalar> struct UnitCheckResult {
 /// evaluate(). Samples with non-finite values are ignored.
 template <class Scalar> class UnitCheck {
  public:
+  /// An empty check with the decision bands of `cfg`.
   explicit UnitCheck(const UnitCheckConfig<Scalar>& cfg = UnitCheckConfig<Scalar>()) : cfg_(cfg) {}
 
   /// Adds one sample: mag_raw in the unit assumed (µT), field_ned the model field

@@ -35,8 +35,10 @@ TEST_CASE("magcal calibrate: recovers the simulated sensor and passes", "[cli][c
   const fs::path d = fresh_dir("cli_calibrate_recover");
   simulate(d, "walk", "--scenario dangling --seed 3 --duration-s 60 --heading-turn-deg 120");
   const fs::path params = d / "params.json";
-  REQUIRE(run_cli("calibrate " + (d / "walk.csv").string() + " -o " + params.string() + " --fit affine --report " +
-                      (d / "report.json").string(),
+  // The simulated field is the model's, so --no-local-field: with the local field
+  // estimated, a uniform gain goes to the field's intensity (the mean gain is held).
+  REQUIRE(run_cli("calibrate " + (d / "walk.csv").string() + " -o " + params.string() +
+                      " --fit affine --no-local-field --report " + (d / "report.json").string(),
                   d / "out", d / "err") == 0);
   const auto p = nlohmann::json::parse(slurp(params));
   const auto t = nlohmann::json::parse(slurp(d / "walk.truth.json"));
@@ -81,7 +83,8 @@ TEST_CASE("magcal calibrate: insufficient coverage is rejected, file untouched, 
   { std::ofstream(params) << "old\n"; }
   REQUIRE(run_cli("calibrate " + (d / "walk.csv").string() + " -o " + params.string(), d / "out", d / "err") == 5);
   const std::string err = slurp(d / "err");
-  CHECK(err.find("magcal: error: calibration rejected: heading span ") != std::string::npos);
+  CHECK(err.find("magcal: error: calibration rejected (") != std::string::npos);
+  CHECK(err.find("\n  - heading span ") != std::string::npos);
   CHECK(err.find(" < 70° required; turn further or lower --min-heading-span") != std::string::npos);
   CHECK(slurp(params) == "old\n");
   REQUIRE(run_cli("calibrate " + (d / "walk.csv").string() + " -o " + params.string() + " --force", d / "out",

@@ -151,7 +151,7 @@ TEST_CASE("a missing input file is an input error (exit 3) naming the file", "[c
   for (const char* out : {"out.json", "outdir", "out.csv", "out.jsonl", "out.wmm"}) CHECK_FALSE(fs::exists(d / out));
 }
 
-TEST_CASE("--version works on every subcommand, before any other check", "[cli][errors]") {
+TEST_CASE("magcal: --version works on every subcommand, before any other check", "[cli][errors]") {
   const std::string version = std::string("magcal ") + MAGCAL_VERSION + "\n";
   for (const char* name : subcommands) {
     INFO(name);

@@ -145,14 +145,14 @@ TEST_CASE("magcal monitor - : events leave as they happen, before the input ends
     INFO(seen);
     REQUIRE(seen.find('\n') != std::string::npos);  // the input is still open here
     const auto first = nlohmann::json::parse(seen.substr(0, seen.find('\n')));
-    CHECK(first.at("event") == "calibrated");
+    CHECK(first.contains("event"));  // a rejected candidate or the first calibration
     CHECK(first.at("time_s").get<double>() < 34.0);  // row 1700 is at 33.98 s
     m.write_all(tail);
     CHECK(m.finish() == 0);
     const std::string all = slurp(ev);
     CHECK(all.compare(0, seen.size(), seen) == 0);  // appended, not rewritten
     const auto events = read_events(ev);
-    CHECK(events.size() >= 2);  // calibrated, then refined later in the walk
+    CHECK(events.size() >= 2);
   }
   SECTION("to standard output: one flushed line per event") {
     LiveMonitor m("-");
@@ -169,7 +169,7 @@ TEST_CASE("magcal monitor - : events leave as they happen, before the input ends
     }
     INFO(got);
     REQUIRE(got.find('\n') != std::string::npos);  // before the end of the input
-    CHECK(nlohmann::json::parse(got.substr(0, got.find('\n'))).at("event") == "calibrated");
+    CHECK(nlohmann::json::parse(got.substr(0, got.find('\n'))).contains("event"));
     m.write_all(tail);
     ::close(m.in_fd);
     m.in_fd = -1;
@@ -246,7 +246,10 @@ TEST_CASE("magcal monitor: clean log has no disturbance events, --params starts 
   CHECK(count(events, "recalibrating") == 0);
   // Start from the first calibration (written as a params file): no event at all
   // with --no-refine, and the trace is "ok" from the first sample.
-  const auto params = events.front().at("params");
+  nlohmann::json params;
+  for (const auto& e : events)
+    if (e.at("event") == "calibrated") { params = e.at("params"); break; }
+  REQUIRE(params.is_object());
   nlohmann::json doc;
   doc["format_version"] = 1;
   doc["fit"] = params.at("fit");

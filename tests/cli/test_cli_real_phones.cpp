@@ -17,7 +17,7 @@ using magcal::test::fresh_dir;
 using magcal::test::run_cli;
 using magcal::test::slurp;
 
-TEST_CASE("magcal calibrate: a real Nexus 5 recording (AR) calibrates with default flags; heading on texting",
+TEST_CASE("magcal calibrate: a real Nexus 5 recording (AR) calibrates with default flags, heading on texting",
           "[cli][real]") {
   MAGCAL_REQUIRE_SHARED();
   const fs::path data = magcal::test::shared_dir() / "data/real/inria-phones";

@@ -31,7 +31,8 @@ TEST_CASE("magcal calibrate --reference-heading-sigma: a 4 deg reference passes 
   CHECK(r.code == 0);
   REQUIRE(fs::exists(params));
   const std::string text = magcal::test::slurp(params);
-  CHECK(text.find("widened for a reference heading sigma of 4") != std::string::npos);
+  CHECK(text.find("error budget: per-sample sigma") != std::string::npos);
+  CHECK(text.find("reference 4.00°") != std::string::npos);
   CHECK_FALSE(magcal::test::has_nan(text));
 
   r = run_cli("calibrate " + log.string() + " -o " + params.string() + " --reference-heading-sigma -1");
