@@ -270,7 +270,7 @@ TEMPLATE_TEST_CASE("a field-magnitude mismatch fails intensity_diff with its mes
   CHECK(c->value == Approx(0.15 * 55.1).margin(0.2));
   CHECK(c->message == "calibrated field intensity differs from the model by " + fmt1("%.1f", c->value) +
                           " µT > 5 µT allowed; check the model date and location and the magnetometer unit, "
-                          "recalibrate away from steel structures, or raise --max-intensity-diff");
+                          "recalibrate away from steel structures, or raise --max-intensity-diff or --local-field-sigma");
   // Direction is kept: heading and inclination pass, so does the scale range.
   CHECK(r.find("heading_mean_abs")->passed);
   CHECK(r.find("inclination_diff")->passed);
@@ -312,8 +312,10 @@ TEMPLATE_TEST_CASE("fit figures are checked when given and left out when not", "
   CHECK(res->message == "fit residual RMS 3.40 µT > 3 µT allowed; the error model does not explain the data: try "
                         "the affine fit, recalibrate away from steel structures, or raise --max-residual-rms");
   CHECK(sig->reason == QualityReason::heading_uncertainty_too_large);
-  CHECK(sig->message == "predicted heading uncertainty 2.60° > 2° allowed; turn through a wider heading range and "
-                        "tilt more while calibrating, or raise --max-heading-sigma");
+  // The limit is 2° or the data's per-sample heading noise, whichever is larger (here 2.1°).
+  CHECK(sig->message.rfind("predicted heading uncertainty of the calibration at tilts up to 20° 2.60° > 2.1", 0) == 0);
+  CHECK(sig->message.find("allowed; turn through a wider heading range and tilt more while calibrating, or raise "
+                          "--max-heading-sigma (limit 2° raised to the per-sample heading noise") != std::string::npos);
   CHECK(r.failed_count() == 2);
   const QualityReport r2 = check_quality(right_calibration<S>(sensor), walk);
   CHECK(r2.find("residual_rms") == nullptr);
