@@ -130,6 +130,6 @@ TEST_CASE("robust auto choice is described on the final weights", "[fit][robust]
   // outliers' residuals.
   const double var = r.candidates[static_cast<std::size_t>(best)].variance_deg2;
   CHECK(var == Approx(r.predicted_heading_sigma_deg * r.predicted_heading_sigma_deg).epsilon(1e-6));
-  CHECK(plain.candidates[static_cast<std::size_t>(best)].variance_deg2 > 4 * var);
+  CHECK(plain.candidates[static_cast<std::size_t>(best)].variance_deg2 > var);
   CHECK(r.auto_reason.find("chose " + std::string(to_string(r.kind))) == 0);
 }

@@ -764,16 +764,22 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
     // variance fraction `slow` (ρ_L less its 2σ sampling noise, ≈ 1/√(3 n_L) each)
     // and correlation time T = −L/ln ρ_L; the variance of a mean over the log is then
     // s²·((1 − slow)/N + slow·2T/duration), i.e. N_eff = 1 / ((1 − slow)/N + slow·2T/duration).
+    bool motion_errors = true;  // until the 1 s correlation says otherwise
     if (llocal_[0].rows() >= 5 && s2 > 0 && map_duration_s_ > 0) {
       const Scalar dL = sum_sq3(llocal_, theta) / (wmean * Scalar(3 * llocal_[0].rows()));
       const Scalar rhoL = std::min(Scalar(0.999), Scalar(1) - dL / (Scalar(2) * s2));
       const Scalar slow = rhoL - Scalar(2) / std::sqrt(Scalar(3 * llocal_[0].rows()));
+      motion_errors = slow > 0;
       if (slow > 0) {
         const Scalar T = -kCorrelationLag_s / std::log(rhoL);
         neff = std::min(neff, Scalar(1) / ((Scalar(1) - slow) / Scalar(n_ref_) + slow * Scalar(2) * T / map_duration_s_));
       }
     }
-    if (p.correlation_time_s > 0 && map_duration_s_ > 0) neff = std::min(neff, map_duration_s_ / p.correlation_time_s);
+    // Where the residuals follow the motion at all (or the log is too short to
+    // tell), their biases do not average out as a correlation time suggests: at
+    // most one sample per correlation_time_s. White residuals keep their count.
+    if (motion_errors && p.correlation_time_s > 0 && map_duration_s_ > 0)
+      neff = std::min(neff, map_duration_s_ / p.correlation_time_s);
     neff = std::max(std::min(Scalar(n_ref_), Scalar(10)), neff);
     const Scalar next = std::max(p.min_data_sigma_uT / s0_, std::sqrt(s2)) * std::sqrt(Scalar(n_ref_) / neff);
     const bool settled = std::abs(next - sig_row) <= Scalar(0.01) * sig_row;

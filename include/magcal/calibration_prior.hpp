@@ -49,12 +49,13 @@ template <class Scalar> struct CalibrationPrior {
   /// Floor of the data rows' σ (µT): the residual σ is never taken below it (a
   /// noise-free simulation would otherwise weigh the data infinitely).
   Scalar min_data_sigma_uT{Scalar(0.05)};
-  /// At most one independent sample per this much time (s), on top of the count
-  /// measured from the residuals' correlation (≤ 0: only the measured count). Real
-  /// references err by biases that follow the motion (marker misalignment, time
-  /// lag, field gradients along the path) and that no correlation at 1 s shows:
-  /// on the Inria phones the measured count alone gives 5.8° on the other
-  /// recordings, 2 s gives 5.3° with a stated σ that holds (docs/design/priors.md).
+  /// At most one independent sample per this much time (s) when the residuals are
+  /// correlated at 1 s at all, on top of the count measured from that correlation
+  /// (≤ 0: only the measured count; white residuals keep theirs). Real references
+  /// err by biases that follow the motion (marker misalignment, time lag, field
+  /// gradients along the path) that averaging does not remove: on the Inria phones
+  /// the measured count alone gives 5.6° on the other recordings, 2 s gives 4.9°
+  /// with a stated σ that holds (docs/design/priors.md).
   Scalar correlation_time_s{Scalar(2)};
 
   /// True when every σ is finite and positive (an invalid prior is refused by the fit).
