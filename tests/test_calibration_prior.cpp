@@ -3,10 +3,8 @@
 // the uncertainty grows where the data say nothing, and real phones calibrate.
 #include "magcal/calibration_fit.hpp"
 #include "synthetic_walk.hpp"
+#include "inria_recordings.hpp"
 #include "test_support.hpp"
-
-#include <fstream>
-#include <sstream>
 
 using namespace magcal;
 using namespace magcal::test;
@@ -128,28 +126,9 @@ TEST_CASE("an invalid prior is refused, not used", "[prior]") {
 }
 
 namespace {
-// An Inria recording (time_s, mag_x..z µT, qw..qz body→NED) with the hall's model field.
+// An Inria recording with the hall's model field (trials.json model_field: WMM2015; IGRF agrees to 0.02 µT).
 std::vector<Sample<double>> inria(const std::string& name) {
-  std::ifstream f(test::shared_dir() / "data/real/inria-phones" / (name + ".csv"));
-  std::vector<Sample<double>> out;
-  std::string line;
-  std::getline(f, line);
-  while (std::getline(f, line)) {
-    std::stringstream ss(line);
-    std::string c;
-    double v[8];
-    for (double& x : v) {
-      std::getline(ss, c, ',');
-      x = std::stod(c);
-    }
-    Sample<double> s;
-    s.time_s = v[0];
-    s.mag_raw = Vector3<double>(v[1], v[2], v[3]);
-    s.q_nb = Quaternion<double>(v[4], v[5], v[6], v[7]);
-    s.field_ned = Vector3<double>(22.76, 0.59, 41.20);  // trials.json model_field (WMM2015; IGRF agrees to 0.02 µT)
-    out.push_back(s);
-  }
-  return out;
+  return test::read_inria(name + ".csv", Vector3<double>(22.76, 0.59, 41.20));
 }
 double mean_heading_error_deg(const std::vector<Sample<double>>& e, const Calibration<double>& c) {
   double sum = 0;

@@ -4,6 +4,7 @@
 #include "magcal/calibration_fit.hpp"
 #include "magcal/simulate.hpp"
 #include "magcal/time_offset.hpp"
+#include "inria_recordings.hpp"
 
 #include <catch2/catch.hpp>
 
@@ -185,31 +186,8 @@ TEST_CASE("time offset: re-pairing with the estimate leaves no offset", "[time_o
 
 namespace {
 
+using test::read_inria;
 const std::string inria_dir = std::string(MAGCAL_SHARED_DIR) + "/data/real/inria-phones/";
-
-/// The CSV of an Inria recording as samples (field: trials.json model_field NED_uT).
-std::vector<Sample<double>> read_inria(const std::string& file, const Vector3<double>& field_ned) {
-  std::ifstream in(inria_dir + file);
-  std::string line;
-  std::getline(in, line);  // header: time_s,mag_x,mag_y,mag_z,qw,qx,qy,qz[,os_bias_*]
-  std::vector<Sample<double>> v;
-  while (std::getline(in, line)) {
-    std::stringstream ss(line);
-    std::string cell;
-    double x[8];
-    for (double& d : x) {
-      std::getline(ss, cell, ',');
-      d = std::stod(cell);
-    }
-    Sample<double> s;
-    s.time_s = x[0];
-    s.mag_raw = Vector3<double>(x[1], x[2], x[3]);
-    s.q_nb = Quaternion<double>(x[4], x[5], x[6], x[7]).normalized();
-    s.field_ned = field_ned;
-    v.push_back(s);
-  }
-  return v;
-}
 
 std::vector<Sample<double>> repaired(const std::vector<Sample<double>>& v, double offset_s) {
   AttitudeShifter<double> shift(offset_s);

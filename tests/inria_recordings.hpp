@@ -1,0 +1,39 @@
+#pragma once
+// Reading an Inria smartphone recording of ../shared/data/real/inria-phones
+// (time_s, mag_x..z µT, qw..qz body→NED [, os_bias_*]) as calibration samples.
+#include "magcal/sample.hpp"
+#include "test_support.hpp"
+
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace magcal::test {
+
+/// The samples of recording `file` (e.g. "Thibaud_Nexus5_NoDist_AR.csv") with the model field
+/// `field_ned` (µT; trials.json model_field NED_uT). Empty if the file cannot be read.
+inline std::vector<Sample<double>> read_inria(const std::string& file, const Vector3<double>& field_ned) {
+  std::ifstream in(shared_dir() / "data/real/inria-phones" / file);
+  std::string line;
+  std::getline(in, line);  // header
+  std::vector<Sample<double>> v;
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string cell;
+    double x[8];
+    for (double& d : x) {
+      std::getline(ss, cell, ',');
+      d = std::stod(cell);
+    }
+    Sample<double> s;
+    s.time_s = x[0];
+    s.mag_raw = Vector3<double>(x[1], x[2], x[3]);
+    s.q_nb = Quaternion<double>(x[4], x[5], x[6], x[7]).normalized();
+    s.field_ned = field_ned;
+    v.push_back(s);
+  }
+  return v;
+}
+
+}  // namespace magcal::test
