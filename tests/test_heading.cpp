@@ -71,3 +71,71 @@ TEST_CASE("heading wraps across north and never returns NaN", "[heading]") {
   CHECK(rad_to_deg(declination_of(Vector3<double>(1, 1, 0))) == Approx(45));
   CHECK(rad_to_deg(inclination_of(Vector3<double>(1, 0, 1))) == Approx(45));
 }
+
+TEMPLATE_TEST_CASE("compare_heading: reference, raw and calibrated headings and their errors", "[heading]", float,
+                   double) {
+  using S = TestType;
+  const Vector3<S> ned(S(15.8), S(3.76), S(52.7));  // µT, declination atan2(E, N) = 13.36°
+  const S D_field = declination_of(ned);
+  // float: the rotations and atan2 lose ~1e-6 rad near 90° pitch; double far less.
+  const S tol_deg = std::is_same<S, float>::value ? S(2e-3) : S(1e-8);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> h(0, 360), p(-85, 85), r(-180, 180), off(-179, 179);
+  for (int i = 0; i < 200; ++i) {
+    const S hd = deg_to_rad(S(h(rng))), pd = deg_to_rad(S(p(rng))), rd = deg_to_rad(S(r(rng)));
+    const S cal_off = deg_to_rad(S(off(rng))), raw_off = deg_to_rad(S(off(rng)));
+    // The calibrated field says the device points cal_off further clockwise, the raw one raw_off.
+    const Vector3<S> cal = body_field(ned, hd + cal_off, pd, rd);
+    const Vector3<S> raw = body_field(ned, hd + raw_off, pd, rd);
+    const Quaternion<S> q = quaternion_from_euler(EulerAngles<S>{hd, pd, rd});
+    const HeadingComparison<S> c = compare_heading(cal, raw, q, D_field);
+    CHECK(rad_to_deg(wrap_pi(c.reference_rad - hd)) == Approx(0).margin(tol_deg));
+    CHECK(rad_to_deg(c.calibrated_error_rad - cal_off) == Approx(0).margin(tol_deg));
+    CHECK(rad_to_deg(c.raw_error_rad - raw_off) == Approx(0).margin(tol_deg));
+    CHECK(rad_to_deg(wrap_pi(c.calibrated_rad - (hd + cal_off))) == Approx(0).margin(tol_deg));
+    CHECK(rad_to_deg(wrap_pi(c.raw_rad - (hd + raw_off))) == Approx(0).margin(tol_deg));
+    for (S a : {c.reference_rad, c.raw_rad, c.calibrated_rad}) {
+      CHECK(a >= S(0));
+      CHECK(a < 2 * pi<S>());
+    }
+    for (S e : {c.raw_error_rad, c.calibrated_error_rad}) {
+      CHECK(e > -pi<S>());
+      CHECK(e <= pi<S>());
+    }
+    // The same numbers as the single-field functions, to the last bit.
+    CHECK(c.calibrated_error_rad == heading_error(cal, q, D_field));
+    CHECK(c.raw_error_rad == heading_error(raw, q, D_field));
+    CHECK(c.calibrated_rad == heading_from_field(cal, q, D_field));
+    // A non-normalised quaternion is the same attitude.
+    const Quaternion<S> q2(q.coeffs() * S(3));
+    const HeadingComparison<S> c2 = compare_heading(cal, raw, q2, D_field);
+    CHECK(rad_to_deg(wrap_pi(c2.calibrated_rad - c.calibrated_rad)) == Approx(0).margin(tol_deg));
+  }
+}
+
+TEST_CASE("compare_heading: tilt-only rows still give the magnetometer headings", "[heading]") {
+  // Without a reference heading q_nb's heading is arbitrary: raw and calibrated headings must not depend on it.
+  const Vector3<double> ned(18.0, -4.0, 45.0);
+  const double D = declination_of(ned);
+  const double true_h = deg_to_rad(250.0), pd = deg_to_rad(30.0), rd = deg_to_rad(-40.0);
+  const Vector3<double> b = body_field(ned, true_h, pd, rd);
+  for (double wrong_deg : {0.0, 90.0, 181.0, 359.0}) {
+    const Quaternion<double> q = quaternion_from_euler(EulerAngles<double>{deg_to_rad(wrong_deg), pd, rd});
+    const HeadingComparison<double> c = compare_heading(b, b, q, D);
+    CHECK(rad_to_deg(c.calibrated_rad) == Approx(250.0).margin(1e-9));
+    CHECK(rad_to_deg(c.raw_rad) == Approx(250.0).margin(1e-9));
+    CHECK(rad_to_deg(heading_from_field(b, pd, rd, D)) == Approx(250.0).margin(1e-9));
+  }
+  // Across north: reference 359.5°, magnetometer 0.5° is an error of +1°, not −359°.
+  const Quaternion<double> qn = quaternion_from_euler(EulerAngles<double>{deg_to_rad(359.5), 0.0, 0.0});
+  const Vector3<double> bn = body_field(ned, deg_to_rad(0.5), 0.0, 0.0);
+  const HeadingComparison<double> cn = compare_heading(bn, bn, qn, D);
+  CHECK(rad_to_deg(cn.reference_rad) == Approx(359.5));
+  CHECK(rad_to_deg(cn.calibrated_rad) == Approx(0.5));
+  CHECK(rad_to_deg(cn.calibrated_error_rad) == Approx(1.0));
+  // No horizontal part in NED: error 0, headings finite.
+  const HeadingComparison<double> cv =
+      compare_heading(Vector3<double>(0, 0, 50), Vector3<double>(0, 0, 50), Quaternion<double>::Identity(), 0.2);
+  CHECK(cv.calibrated_error_rad == 0.0);
+  CHECK(std::isfinite(cv.calibrated_rad));
+}

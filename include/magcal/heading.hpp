@@ -69,6 +69,46 @@ Scalar heading_from_field(const Vector3<Scalar>& field_body, const Quaternion<Sc
   return wrap_two_pi(heading_ref + heading_error(field_body, q_nb, declination_rad));
 }
 
+/// One sample's heading comparison: the reference heading of the attitude, the
+/// magnetometer headings of the raw and of the calibrated field with the same
+/// attitude, and their errors against the reference. All radians, headings from
+/// true north (clockwise seen from above, NED, frames.hpp).
+template <class Scalar> struct HeadingComparison {
+  Scalar reference_rad{0};         ///< ψ_ref: the ZYX heading of q_nb (euler_from_rotation), wrapped to [0, 2π)
+  Scalar raw_rad{0};               ///< magnetometer heading of the raw field, [0, 2π)
+  Scalar calibrated_rad{0};        ///< magnetometer heading of the calibrated field, [0, 2π)
+  Scalar raw_error_rad{0};         ///< raw − reference, heading_error() of the raw field, (−π, π]
+  Scalar calibrated_error_rad{0};  ///< calibrated − reference, heading_error() of the calibrated field, (−π, π]
+};
+
+/// Compares the raw and the calibrated magnetometer heading with the reference
+/// attitude q_nb (body→NED, need not be normalised) at declination D (radians,
+/// east positive). The errors are heading_error() (the whole quaternion, well
+/// conditioned at any pitch); a magnetometer heading is
+/// wrap_two_pi(ψ_ref + error), i.e. heading_from_field(field, q_nb, D).
+/// Rows whose q_nb carries only a trustworthy tilt (no reference heading): the
+/// raw and calibrated headings are still right (the heading of q_nb cancels
+/// out of ψ_ref + error), reference_rad and the errors mean nothing.
+/// @param calibrated_body, raw_body body-frame fields (same unit, any unit)
+/// Never NaN for finite input (a field without horizontal part in NED gives
+/// error 0); does not throw.
+template <class Scalar>
+HeadingComparison<Scalar> compare_heading(const Vector3<Scalar>& calibrated_body, const Vector3<Scalar>& raw_body,
+                                          const Quaternion<Scalar>& q_nb, Scalar declination_rad) {
+  const Quaternion<Scalar> q = q_nb.normalized();
+  const Matrix3<Scalar> R = q.toRotationMatrix();
+  // The ZYX heading of frames.hpp (also its split at pitch ±90°), (−π, π].
+  const Scalar psi_ref = euler_from_rotation<Scalar>(R).heading_rad;
+  HeadingComparison<Scalar> c;
+  c.reference_rad = wrap_two_pi(psi_ref);
+  // q * v as in heading_error(), so the errors are the same numbers to the last bit.
+  c.calibrated_error_rad = heading_error_of_ned(Vector3<Scalar>(q * calibrated_body), declination_rad);
+  c.raw_error_rad = heading_error_of_ned(Vector3<Scalar>(q * raw_body), declination_rad);
+  c.calibrated_rad = wrap_two_pi(psi_ref + c.calibrated_error_rad);
+  c.raw_rad = wrap_two_pi(psi_ref + c.raw_error_rad);
+  return c;
+}
+
 /// Declination of a NED field (radians, east positive): atan2(E, N).
 template <class Scalar> Scalar declination_of(const Vector3<Scalar>& field_ned) {
   return std::atan2(field_ned.y(), field_ned.x());
