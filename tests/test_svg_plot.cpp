@@ -1,5 +1,6 @@
 // The CLI's SVG writer (apps/magcal/svg_plot.hpp): nice ticks, tick labels,
-// escaping, streaming min/max decimation, and a well-formed document.
+// escaping, streaming min/max and stride decimation, spans, and well-formed
+// documents with wrapped lines, shaded spans, event lines and a scatter row.
 #include "svg_plot.hpp"
 #include "xml_check.hpp"
 
@@ -7,6 +8,8 @@
 
 #include <cmath>
 #include <random>
+#include <sstream>
+#include <vector>
 
 using namespace magcal::cli;
 
@@ -229,4 +232,205 @@ TEST_CASE("render_svg: well-formed, labels escaped, decimated series stay small"
   CHECK(group.find("<circle") != std::string::npos);
   CHECK(group.find("<polyline") != std::string::npos);
   CHECK(svg.size() < 200000);
+}
+
+namespace {
+
+/// The polylines of the group `<g data-label="LABEL">` as lists of (x, y) pixels.
+std::vector<std::vector<PlotPoint>> polylines_of(const std::string& svg, const std::string& label) {
+  std::vector<std::vector<PlotPoint>> out;
+  const std::size_t g = svg.find("<g data-label=\"" + label + "\">");
+  if (g == std::string::npos) return out;
+  const std::string group = svg.substr(g, svg.find("</g>", g) - g);
+  for (std::size_t at = group.find("points=\""); at != std::string::npos; at = group.find("points=\"", at + 1)) {
+    const std::size_t b = at + 8, e = group.find('"', b);
+    std::istringstream in(group.substr(b, e - b));
+    std::vector<PlotPoint> line;
+    for (std::string xy; in >> xy;) {
+      const std::size_t c = xy.find(',');
+      line.push_back({std::stod(xy.substr(0, c)), std::stod(xy.substr(c + 1))});
+    }
+    out.push_back(line);
+  }
+  return out;
+}
+
+std::size_t count_of(const std::string& s, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + 1)) ++n;
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("StrideDecimator: bounded, deterministic, every kept point an input point", "[svg_plot]") {
+  StrideDecimator d(100);
+  for (int i = 0; i < 100; ++i) d.add(i, -i);
+  CHECK(d.points().size() == 100);  // below the bound: all kept
+  for (int i = 100; i < 1000000; ++i) d.add(i, -i);
+  d.add(std::nan(""), 1.0);  // ignored
+  CHECK(d.count() == 1000000u);
+  const std::vector<PlotPoint>& p = d.points();
+  CHECK(p.size() <= 100);
+  CHECK(p.size() >= 50);  // halving keeps at least half the bound
+  // Evenly spread over the whole input (a stride, not the first points).
+  CHECK(p.front().x == 0.0);
+  CHECK(p.back().x > 1000000 - 2.0 * 1000000 / 50);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    CHECK(p[i].y == -p[i].x);
+    if (i > 0) CHECK(p[i].x - p[i - 1].x == p[1].x - p[0].x);
+  }
+  StrideDecimator e(100);
+  for (int i = 0; i < 1000000; ++i) e.add(i, -i);
+  CHECK(e.points().size() == p.size());
+}
+
+TEST_CASE("SpanCollector: consecutive rows make one span, the count stays bounded", "[svg_plot]") {
+  SpanCollector c;
+  for (int i = 0; i < 100; ++i) c.add(i * 0.1, (i >= 10 && i < 20) || i == 50 || i >= 90);
+  REQUIRE(c.spans().size() == 3);
+  CHECK(c.spans()[0].x == Approx(1.0));
+  CHECK(c.spans()[0].y == Approx(1.9));
+  CHECK(c.spans()[1].x == c.spans()[1].y);  // one row: zero width (drawn one pixel wide)
+  CHECK(c.spans()[2].y == Approx(9.9));
+  CHECK(c.rows_in() == 21u);
+
+  // A condition flickering every other row for 1e6 rows: few spans, covering every row with it.
+  SpanCollector f(50);
+  for (int i = 0; i < 1000000; ++i) f.add(i, i % 2 == 0 || (i > 500000 && i < 600000));
+  CHECK(f.spans().size() <= 50);
+  CHECK(f.spans().front().x == 0.0);
+  CHECK(f.spans().back().y == 999998.0);
+  for (std::size_t i = 1; i < f.spans().size(); ++i) CHECK(f.spans()[i].x > f.spans()[i - 1].y);
+}
+
+TEST_CASE("render_svg: a wrapped quantity draws no line through the panel", "[svg_plot]") {
+  Figure f;
+  Panel p;
+  p.fixed_y = true;
+  p.y_min = -180;
+  p.y_max = 180;
+  Series roll;
+  roll.label = "roll";
+  roll.wrap_period = 360;
+  roll.points = {{0, 170}, {1, -170}, {2, -160}, {3, 170}, {4, 175}};
+  Series plain = roll;  // without the wrap: the vertical lines of the issue
+  plain.label = "plain";
+  plain.wrap_period = 0;
+  p.series = {roll, plain};
+  f.panels = {p};
+  const std::string svg = render_svg(f);
+  CHECK(magcal::test::xml_problem(svg) == "");
+  // Pixel height of the plot area: the distance between the y ticks at −180 and 180.
+  const auto lines = polylines_of(svg, "roll");
+  REQUIRE(lines.size() == 3);  // broken at each of the two wraps
+  double max_jump = 0;
+  for (const auto& l : lines)
+    for (std::size_t i = 1; i < l.size(); ++i) max_jump = std::max(max_jump, std::abs(l[i].y - l[i - 1].y));
+  const auto plain_lines = polylines_of(svg, "plain");
+  REQUIRE(plain_lines.size() == 1);
+  double plain_jump = 0;
+  for (std::size_t i = 1; i < plain_lines[0].size(); ++i)
+    plain_jump = std::max(plain_jump, std::abs(plain_lines[0][i].y - plain_lines[0][i - 1].y));
+  // 340° of a 360° panel vs the 20° that really separate 170° and −170°.
+  CHECK(plain_jump > 0.9 * 340.0 / 360.0 * 100);
+  CHECK(max_jump < plain_jump / 10);
+  // Each piece leaves the panel at the wrap: its end point is outside ±180°, where the clip path cuts it.
+  CHECK(lines[0].size() == 2);
+  CHECK(lines[1].front().x == lines[0].front().x);
+}
+
+TEST_CASE("render_svg: dot sizes and opacity, shaded x spans and event lines with legend entries", "[svg_plot]") {
+  Figure f;
+  Panel p;
+  p.title = "t";
+  Series big, small;
+  big.label = "reference";
+  big.style = small.style = SeriesStyle::dots;
+  big.dot_px = 6;
+  big.opacity = 0.25;
+  big.points = {{0, 1}, {10, 2}};
+  small.label = "calibrated";
+  small.dot_px = 2;
+  small.points = {{0, 1}, {10, 2}};
+  p.series = {big, small};
+  XBands xb;
+  xb.label = "excluded";
+  xb.spans = {{2, 3}, {5, 5}};
+  p.x_bands.push_back(xb);
+  XBands none;  // no spans: neither drawn nor in the legend
+  none.label = "never";
+  p.x_bands.push_back(none);
+  VLines ev;
+  ev.label = "calibrated event";
+  ev.x = {4, 7};
+  p.vlines.push_back(ev);
+  f.panels = {p};
+  const std::string svg = render_svg(f);
+  INFO(svg);
+  CHECK(magcal::test::xml_problem(svg) == "");
+  const std::size_t r = svg.find("<g data-label=\"reference\">"), c = svg.find("<g data-label=\"calibrated\">");
+  REQUIRE(r < c);
+  CHECK(svg.find("h6v6h-6z", r) < c);
+  CHECK(svg.find("fill-opacity=\"0.25\"", r) < c);
+  CHECK(svg.find("h2v2h-2z", c) != std::string::npos);
+  const std::size_t xg = svg.find("<g data-xbands=\"excluded\"");
+  REQUIRE(xg != std::string::npos);
+  CHECK(count_of(svg.substr(xg, svg.find("</g>", xg) - xg), "<rect ") == 2);
+  CHECK(svg.find(">excluded<") != std::string::npos);
+  CHECK(svg.find("never") == std::string::npos);
+  const std::size_t vg = svg.find("<g data-vlines=\"calibrated event\"");
+  REQUIRE(vg != std::string::npos);
+  CHECK(count_of(svg.substr(vg, svg.find("</g>", vg) - vg), "<line ") == 2);
+  CHECK(svg.find(">calibrated event<") != std::string::npos);
+  // The bands lie under the series, the event lines over them.
+  CHECK(xg < r);
+  CHECK(vg > c);
+}
+
+TEST_CASE("render_svg: the scatter row has equal scales and one range for all its panels", "[svg_plot]") {
+  Figure f;
+  Panel p;
+  Series s;
+  s.points = {{0, 0}, {1, 1}};
+  p.series = {s};
+  f.panels = {p};
+  f.scatter_title = "Field view";
+  for (int k = 0; k < 3; ++k) {
+    ScatterPanel sp;
+    sp.title = "view " + std::to_string(k);
+    sp.x_label = "x (µT)";
+    sp.y_label = "y (µT)";
+    Series cloud;
+    cloud.label = "raw";
+    // A cloud 4 wide and 1 high, off centre; the circle of radius 2 at the origin.
+    for (int i = 0; i <= 40; ++i) cloud.points.push_back({10 + i * 0.1, 5.0 + (i % 2)});
+    sp.series.push_back(cloud);
+    Circle c;
+    c.r = 2;
+    c.label = "model |h|";
+    sp.circles.push_back(c);
+    f.scatter.push_back(sp);
+  }
+  const std::string svg = render_svg(f);
+  CHECK(magcal::test::xml_problem(svg) == "");
+  CHECK(count_of(svg, "<g data-scatter=") == 3);
+  CHECK(svg.find(">Field view<") != std::string::npos);
+  CHECK(svg.find(">model |h|<") != std::string::npos);  // legend of the row
+  // Equal scales: a square plot area; the circle's pixel radius is r over the shared span.
+  const std::size_t g = svg.find("<g data-scatter=\"view 1\">");
+  REQUIRE(g != std::string::npos);
+  const std::size_t rect = svg.find("<rect ", g);
+  auto attr = [&](std::size_t from, const std::string& name) {
+    const std::size_t a = svg.find(" " + name + "=\"", from) + name.size() + 3;
+    return std::stod(svg.substr(a, svg.find('"', a) - a));
+  };
+  const double w = attr(rect, "width"), h = attr(rect, "height");
+  CHECK(w == h);
+  CHECK(w >= 60);
+  // Shared range: x from −2 (circle) to 14 (cloud) = 16, widened 6 %; the circle is 4 of it.
+  const std::size_t circ = svg.find("<circle data-label=\"model |h|\"", g);
+  REQUIRE(circ != std::string::npos);
+  CHECK(attr(circ, "r") == Approx(2.0 / (1.06 * 16.0) * w).margin(0.1));
+  CHECK(svg.size() < 100000);
 }

@@ -599,6 +599,7 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   progress.bar().finish();
 
   if (!o.quiet) print_report(report, o, doc, r, summary, checks, write);
+  if (!o.quiet && plot_file) report << "wrote plot: " << o.plot << "\n";
   report.flush();
   if (!passed) {
     // One failed check per line, after the verdict: readable in a terminal and in a batch log.

@@ -35,6 +35,13 @@ nlohmann::ordered_json stats_json(const HeadingErrorStats& s) {
   return j;
 }
 
+/// A limit as the user wrote it, without trailing zeros ("8", "7.5").
+std::string fixed_deg(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
 void print_stats(std::ostream& out, const char* name, const HeadingErrorStats& s) {
   char line[160];
   std::snprintf(line, sizeof line, "  %-11s %8.3f %8.3f %8.3f %8.3f\n", name, s.mean_abs_deg(), s.rms_deg(),
@@ -137,10 +144,10 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
   const ModelOptions model_opts =
       with_recorded_model(o.model, doc.reference_field ? doc.reference_field->model : std::string(), o.params);
   const ReferenceField model = load_model_for_log(model_opts, o.input, o.log, !o.quiet);
-  ReadProgress progress(o.quiet || !o.progress, "heading", file_size_bytes(o.input) * (o.plot.empty() ? 1 : 2));
-  const std::string plot_svg = o.plot.empty() ? std::string()
-                                              : render_heading_plot(o.input, o.log, model, model_opts, cal,
-                                                                    "magcal heading: fit " + doc.fit);
+  ReadProgress progress(o.quiet || !o.progress, "heading", file_size_bytes(o.input));
+  // The figure is fed in the same pass as the trace (the same numbers).
+  std::unique_ptr<HeadingPlot> plot_data;
+  if (!o.plot.empty()) plot_data = std::make_unique<HeadingPlot>();
 
   HeadingErrorStats cal_stats, raw_stats;
   long rows = 0, no_heading = 0, excluded_pitch = 0;
@@ -171,36 +178,30 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
       const Sample<double>& s = ls.sample;
       units.add(s);
       const double D = deg_to_rad(ls.declination_deg);
-      const Eigen::Matrix3d R_nb = s.q_nb.normalized().toRotationMatrix();
-      const EulerAngles<double> e = euler_from_rotation(R_nb);  // = euler_from_quaternion(s.q_nb)
+      const EulerAngles<double> e = euler_from_quaternion(s.q_nb);  // for the pitch and roll columns
       const double pitch_deg = rad_to_deg(e.pitch_rad);
       const double roll_deg = rad_to_deg(e.roll_rad);
       const Eigen::Vector3d h_cal = cal.apply(s.mag_raw);
+      const HeadingComparison<double> c = compare_heading(h_cal, s.mag_raw, s.q_nb, D);
       if (!s.has_reference_heading) {
-        // Only the tilt is a reference: headings from pitch/roll, no error.
+        // Only the tilt is a reference: the magnetometer headings, no error.
         ++no_heading;
-        const double raw_deg = rad_to_deg(heading_from_field(s.mag_raw, e.pitch_rad, e.roll_rad, D));
-        const double mag_deg = rad_to_deg(heading_from_field(h_cal, e.pitch_rad, e.roll_rad, D));
+        if (plot_data) plot_data->add_tilt_only(s.time_s, c);
         num(s.time_s, 6);
         block += ',';
-        num(raw_deg, 4);
-        num(mag_deg, 4);
+        num(rad_to_deg(c.raw_rad), 4);
+        num(rad_to_deg(c.calibrated_rad), 4);
         block += ",,";
         num(pitch_deg, 4);
         num(roll_deg, 4);
         end_row("0\n");
         continue;
       }
-      const double ref_deg = wrap_360_deg(rad_to_deg(e.heading_rad));
-      // heading_from_field(h, q, D) = wrap_two_pi(atan2(R10, R00) + heading_error(h, q, D)),
-      // written out so that each heading error is computed once (same numbers).
-      const double err_rad = heading_error(h_cal, s.q_nb, D);
-      const double raw_err_rad = heading_error(s.mag_raw, s.q_nb, D);
-      const double psi_ref_rad = std::atan2(R_nb(1, 0), R_nb(0, 0));
-      const double err_deg = rad_to_deg(err_rad);
-      const double raw_err_deg = rad_to_deg(raw_err_rad);
-      const double mag_deg = rad_to_deg(wrap_two_pi(psi_ref_rad + err_rad));
-      const double raw_deg = rad_to_deg(wrap_two_pi(psi_ref_rad + raw_err_rad));
+      const double ref_deg = wrap_360_deg(rad_to_deg(c.reference_rad));
+      const double err_deg = rad_to_deg(c.calibrated_error_rad);
+      const double raw_err_deg = rad_to_deg(c.raw_error_rad);
+      const double mag_deg = rad_to_deg(c.calibrated_rad);
+      const double raw_deg = rad_to_deg(c.raw_rad);
       const bool counted = !o.max_abs_pitch_deg || std::abs(pitch_deg) <= *o.max_abs_pitch_deg;
       if (counted) {
         cal_stats.add(err_deg);
@@ -208,6 +209,7 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
       } else {
         ++excluded_pitch;
       }
+      if (plot_data) plot_data->add(s.time_s, c, !counted);
       num(s.time_s, 6);
       num(ref_deg, 4);
       num(raw_deg, 4);
@@ -221,7 +223,13 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
     out.write(block.data(), static_cast<std::streamsize>(block.size()));
     apply_unit_check(o.input, units, o.log);  // before any output is committed
     std::unique_ptr<AtomicOutputFile> plot;
-    if (!o.plot.empty()) (plot = std::make_unique<AtomicOutputFile>(o.plot))->write(plot_svg);
+    if (plot_data) {
+      const std::string excluded =
+          o.max_abs_pitch_deg ? "|pitch| > " + fixed_deg(*o.max_abs_pitch_deg) + "° (not in the statistics)" : "";
+      (plot = std::make_unique<AtomicOutputFile>(o.plot))
+          ->write(plot_data->render("magcal heading: fit " + doc.fit,
+                                    o.input + " (" + std::to_string(reader.summary().records) + " records)", excluded));
+    }
     if (o.summary.empty()) {
       trace.commit();
     } else {
@@ -255,6 +263,7 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
   print_stats(out, "calibrated", cal_stats);
   print_stats(out, "raw", raw_stats);
   if (o.output != "-") out << "wrote " << o.output << (o.summary.empty() ? "" : " and " + o.summary) << "\n";
+  if (!o.plot.empty()) out << "wrote plot: " << o.plot << "\n";
 }
 
 }  // namespace magcal::cli

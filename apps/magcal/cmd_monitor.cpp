@@ -5,6 +5,7 @@
 #include "log_reader.hpp"
 #include "log_samples.hpp"
 #include "params_json.hpp"
+#include "plot_reports.hpp"
 #include "progress.hpp"
 
 #include <magcal/field_cache.hpp>
@@ -104,6 +105,9 @@ void setup_monitor(CLI::App& app) {
   sub->add_option("--trace", opt->trace,
                   "heading trace CSV: time_s,status,heading_ref_deg,heading_mag_deg,error_deg (written "
                   "atomically at the end)");
+  sub->add_option("--plot", opt->plot,
+                  "SVG figure: heading deviation (calibrated and raw − reference) and the events on a time "
+                  "axis (written atomically at the end)");
   sub->add_option("--field-tolerance-nT", opt->field_tolerance_nT,
                   "largest change of the model field before it is re-evaluated (nT)")
       ->check(CLI::Range(0.001, 1000.0))
@@ -188,11 +192,19 @@ void run_monitor(const MonitorOptions& o) {
   std::optional<CachedReferenceField> field;
   if (!is_auto_model(model_opts)) field.emplace(load_model(model_opts), o.field_tolerance_nT);
   if (!o.trace.empty() && o.trace == o.events) throw CliError(exit_usage, "--trace and -o must be different files");
+  if (!o.plot.empty() && (o.plot == o.events || o.plot == o.trace))
+    throw CliError(exit_usage, "--plot must name a file of its own (not the -o or --trace file)");
   EventStream events(o.events);
   std::unique_ptr<AtomicOutputFile> trace;
   if (!o.trace.empty()) {
     trace = std::make_unique<AtomicOutputFile>(o.trace);
     trace->stream() << trace_header() << "\n";
+  }
+  std::unique_ptr<AtomicOutputFile> plot_file;  // created now: an unwritable path fails before the replay
+  std::unique_ptr<MonitorPlot> plot;
+  if (!o.plot.empty()) {
+    plot_file = std::make_unique<AtomicOutputFile>(o.plot);
+    plot = std::make_unique<MonitorPlot>();
   }
   ReadProgress progress(o.quiet, "monitor", file_size_bytes(o.log));
   LogReader reader(o.log, o.log_options, stderr_warnings());
@@ -242,29 +254,35 @@ void run_monitor(const MonitorOptions& o) {
     // Each event leaves at once, one write per line: a live stream never ends.
     for (const OnlineEvent<double>& e : oc->update(s)) {
       events.write_line(event_json_line(e));
+      if (plot) plot->add_event(e.time_s, to_string(e.kind));
       ++n_events;
     }
     ++n;
     if (oc->heading_trusted()) ++trusted;
     if (oc->has_calibration()) ++calibrated_samples;
-    if (trace) {
+    if (trace || plot) {
       const double decl = deg_to_rad(fv.declination_deg);
       const Eigen::Vector3d h = oc->apply(rec.mag_uT);
-      const double ref = wrap_two_pi(euler_from_quaternion(rec.q_nb).heading_rad);
-      const double err = heading_error(h, rec.q_nb, decl);
-      const double mag = wrap_two_pi(ref + err);
+      const HeadingComparison<double> c = compare_heading(h, rec.mag_uT, rec.q_nb, decl);
+      if (plot) plot->add(rec.time_s, c, rec.has_heading, oc->has_calibration(), oc->heading_trusted());
+      if (!trace) continue;
       if (rec.has_heading)
-        std::snprintf(line, sizeof line, "%.6f,%s,%.4f,%.4f,%.4f\n", rec.time_s, trace_status(*oc), rad_to_deg(ref),
-                      rad_to_deg(mag), rad_to_deg(err));
+        std::snprintf(line, sizeof line, "%.6f,%s,%.4f,%.4f,%.4f\n", rec.time_s, trace_status(*oc),
+                      rad_to_deg(c.reference_rad), rad_to_deg(c.calibrated_rad), rad_to_deg(c.calibrated_error_rad));
       else  // no reference heading: the magnetometer heading from tilt only, no error
         std::snprintf(line, sizeof line, "%.6f,%s,,%.4f,\n", rec.time_s, trace_status(*oc),
-                      rad_to_deg(wrap_two_pi(heading_from_field(h, rec.q_nb, decl))));
+                      rad_to_deg(c.calibrated_rad));
       trace->write(line);
     }
   }
   if (!units_done) apply_unit_check(reader.file(), units, o.log_options);
   events.finish();
+  if (plot)
+    plot_file->write(plot->render("magcal monitor: heading deviation and events",
+                                  o.log + " (" + std::to_string(n) + " samples, " + std::to_string(n_events) +
+                                      " events, final state " + to_string(oc->state()) + ")"));
   if (trace) trace->commit();
+  if (plot_file) plot_file->commit();
   progress.bar().finish();
   if (o.quiet) return;
   std::fprintf(stderr,
@@ -273,6 +291,7 @@ void run_monitor(const MonitorOptions& o) {
                n, n_events, to_string(oc->state()), n ? 100.0 * double(trusted) / double(n) : 0.0,
                n ? 100.0 * double(calibrated_samples) / double(n) : 0.0, oc->solve_attempts(),
                field ? field->evaluations() : std::size_t(0), field ? field->calls() : std::size_t(0));
+  if (!o.plot.empty()) std::fprintf(stderr, "wrote plot: %s\n", o.plot.c_str());
 }
 
 }  // namespace magcal::cli

@@ -4,7 +4,8 @@
 // look-ahead, and writes one JSON line per event (calibrated, rejected,
 // disturbed, environment_changed, recalibrating, recalibrated, ...) as it
 // happens (JSON Lines: a live stream, `tail -f live.csv | magcal monitor - -o -`)
-// and optionally the real-time heading trace with a per-sample status.
+// and optionally the real-time heading trace with a per-sample status and an SVG
+// figure of the heading deviation with the events (plot_reports.hpp MonitorPlot).
 #include "log_options.hpp"
 #include "model_options.hpp"
 
@@ -21,6 +22,7 @@ struct MonitorOptions {
   std::string params;       ///< optional initial calibration (params JSON): monitoring from the start
   std::string events;       ///< -o: events, one JSON object per line, each written as it happens
   std::string trace;        ///< --trace: per-sample heading trace CSV (atomic), optional
+  std::string plot;         ///< --plot: SVG of the heading deviation and the events (atomic), optional
   LogOptions log_options;   ///< --columns, --mag-unit, --lat, --lon, --alt, --date
   /// --model, --model-dir, --allow-extrapolation; by default the model recorded in
   /// --params (reference_field.model), else "auto" on the first record's date
@@ -81,7 +83,7 @@ void setup_monitor(CLI::App& app);
 
 /// Runs it: reads the log record by record, evaluates the model field through
 /// CachedReferenceField, feeds the online calibrator, writes each event as it
-/// happens (EventStream), the trace atomically at the end, and prints a summary
+/// happens (EventStream), the trace and the plot atomically at the end, and prints a summary
 /// with the model evaluation count on stderr.
 /// @throws InputError for a bad log or params file (also "passed": false without
 ///   --force), CliError(exit_model) for a missing model or a point outside its

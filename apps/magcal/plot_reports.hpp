@@ -1,36 +1,78 @@
 #pragma once
-// The --plot figures of `magcal heading` and `magcal calibrate` (SVG, svg_plot.hpp).
-// Each makes its own pass over the log (without printing the reader's warnings
-// again) — or, for calibrate, over samples the caller already has (its
-// SampleSpool) — decimating every series per pixel column, so memory does not
-// grow with the log and the commands that call them need one call, not a change
-// in their own loops. Nothing here writes a file: the caller writes the returned
-// text atomically together with its other outputs.
+// The --plot figures of `magcal heading`, `magcal monitor` and `magcal calibrate`
+// (SVG, svg_plot.hpp). heading and monitor feed theirs row by row in their own
+// pass (HeadingPlot, MonitorPlot); calibrate's makes a pass over samples the
+// caller already has (its SampleSpool) or over the log. Every series is
+// decimated per pixel column (time) or thinned to a fixed count (field view),
+// so memory does not grow with the log. Nothing here writes a file: the caller
+// writes the returned text atomically together with its other outputs.
 #include "log_options.hpp"
 #include "model_options.hpp"
 
 #include <magcal/calibration.hpp>
 #include <magcal/coverage.hpp>
+#include <magcal/heading.hpp>
 #include <magcal/reference_field.hpp>
 #include <magcal/sample.hpp>
 
-#include <functional>
+#include "svg_plot.hpp"
 
+#include <functional>
 #include <string>
+#include <vector>
 
 namespace magcal::cli {
 
-/// Figure for `magcal heading --plot`: panel 1 the reference, raw and calibrated
-/// headings (deg, [0, 360), dots: they wrap) over time (s); panel 2 the errors
-/// calibrated − reference and raw − reference (deg, wrapped to (−180, 180]).
-/// Headings and errors are those of the trace CSV (heading_from_field /
-/// heading_error with the row's q_nb and model declination); rows without a
-/// reference heading appear only as raw/calibrated headings from the tilt.
-/// @param title figure title; the log path is the subtitle.
-/// @throws InputError / CliError(exit_model) exactly as LogSampleReader.
-std::string render_heading_plot(const std::string& log_path, const LogOptions& log, const ReferenceField& model,
-                                const ModelOptions& model_opts, const Calibration<double>& cal,
-                                const std::string& title);
+/// Figure for `magcal heading --plot`, fed with the rows of the trace in the
+/// command's own pass: panel 1 the reference, raw and calibrated headings (deg,
+/// [0, 360), dots: they wrap; the reference as a large pale under-layer, raw
+/// medium, calibrated small on top, so none hides another) over time (s);
+/// panel 2 the errors calibrated − reference and raw − reference (deg, wrapped
+/// to (−180, 180], lines that run out of the panel at a wrap). Rows left out of
+/// the statistics (--max-abs-pitch) and rows without a reference heading are
+/// shaded time spans with a legend entry in both panels.
+class HeadingPlot {
+ public:
+  HeadingPlot();
+  /// A row with a reference heading (the numbers of the trace); `excluded`: left
+  /// out of the statistics.
+  void add(double time_s, const HeadingComparison<double>& c, bool excluded);
+  /// A row without a reference heading: only c.raw_rad and c.calibrated_rad
+  /// (headings from the tilt) are drawn.
+  void add_tilt_only(double time_s, const HeadingComparison<double>& c);
+  /// @param excluded_label legend text of the excluded rows, e.g. "|pitch| > 60° (not in the statistics)"
+  std::string render(const std::string& title, const std::string& subtitle, const std::string& excluded_label) const;
+
+ private:
+  MinMaxDecimator ref_, raw_, cal_, err_, raw_err_;
+  SpanCollector excluded_, no_ref_;
+};
+
+/// Figure for `magcal monitor --plot`, fed sample by sample in the replay: the
+/// heading deviation calibrated − reference (with the calibration the online
+/// calibrator holds at that sample; none before the first one) and raw −
+/// reference (deg, wrapped to (−180, 180]) over time (s), the events as vertical
+/// markers (one colour and legend entry per kind), the spans without a
+/// calibration and those where the heading is not trusted (disturbed,
+/// recalibrating) shaded; panel 2 the reference and calibrated headings.
+class MonitorPlot {
+ public:
+  MonitorPlot();
+  /// One sample. @param c compare_heading() of the calibrated and raw field;
+  /// @param has_reference the row has a reference heading (else only the
+  /// calibrated heading is drawn); @param calibrated the calibrator has a
+  /// calibration; @param trusted its heading is trusted (heading_trusted()).
+  void add(double time_s, const HeadingComparison<double>& c, bool has_reference, bool calibrated, bool trusted);
+  /// One event, by its name (to_string(OnlineEventKind): "calibrated", "rejected", ...).
+  void add_event(double time_s, const std::string& kind);
+  std::string render(const std::string& title, const std::string& subtitle) const;
+
+ private:
+  MinMaxDecimator err_, raw_err_, ref_, cal_;
+  SpanCollector uncalibrated_, untrusted_;
+  std::vector<std::string> kinds_;
+  std::vector<StrideDecimator> events_;  // x = time, per kind (bounded)
+};
 
 /// Figure for `magcal calibrate --plot`: attitude coverage (reference heading,
 /// pitch and roll over time, deg, with the spans found and required written in

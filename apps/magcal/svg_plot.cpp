@@ -57,27 +57,92 @@ void text(std::string& s, double x, double y, const std::string& content, int si
        "\" text-anchor=\"" + anchor + "\"" + extra + ">" + svg_escape(content) + "</text>\n";
 }
 
-void legend_swatch(std::string& s, double x, double y, const std::string& color, int kind) {
-  // kind 0: line, 1: dots, 2: band, 3: dashed line
+std::string opacity_attr(const char* name, double opacity) {
+  if (!(opacity < 1.0)) return "";
+  char b[48];
+  std::snprintf(b, sizeof b, " %s=\"%.2f\"", name, std::max(opacity, 0.05));
+  return b;
+}
+
+// Legend swatch kinds.
+enum SwatchKind { swatch_line = 0, swatch_dots = 1, swatch_band = 2, swatch_dashed = 3, swatch_circle = 4 };
+
+void legend_swatch(std::string& s, double x, double y, const std::string& color, int kind, double dot_px = 6,
+                   double opacity = 1) {
   const std::string c = svg_escape(color);
-  if (kind == 2) {
+  if (kind == swatch_band) {
     s += "<rect x=\"" + num(x) + "\" y=\"" + num(y - 8) + "\" width=\"18\" height=\"10\" fill=\"" + c +
          "\" fill-opacity=\"0.18\" stroke=\"" + c + "\" stroke-opacity=\"0.5\"/>\n";
-  } else if (kind == 1) {
-    s += "<rect x=\"" + num(x + 6) + "\" y=\"" + num(y - 6) + "\" width=\"6\" height=\"6\" fill=\"" + c + "\"/>\n";
+  } else if (kind == swatch_dots) {
+    const double d = std::clamp(dot_px + 2, 4.0, 9.0);  // a little larger than on the plot: readable
+    s += "<rect x=\"" + num(x + 9 - d / 2) + "\" y=\"" + num(y - 3 - d / 2) + "\" width=\"" + num(d) +
+         "\" height=\"" + num(d) + "\" fill=\"" + c + "\"" + opacity_attr("fill-opacity", opacity) + "/>\n";
+  } else if (kind == swatch_circle) {
+    s += "<circle cx=\"" + num(x + 9) + "\" cy=\"" + num(y - 3) + "\" r=\"6\" fill=\"none\" stroke=\"" + c +
+         "\" stroke-width=\"1.5\" stroke-dasharray=\"3,2\"/>\n";
   } else {
     s += "<line x1=\"" + num(x) + "\" y1=\"" + num(y - 3) + "\" x2=\"" + num(x + 18) + "\" y2=\"" + num(y - 3) +
-         "\" stroke=\"" + c + "\" stroke-width=\"2\"" + (kind == 3 ? " stroke-dasharray=\"5,3\"" : "") + "/>\n";
+         "\" stroke=\"" + c + "\" stroke-width=\"2\"" + (kind == swatch_dashed ? " stroke-dasharray=\"5,3\"" : "") +
+         opacity_attr("stroke-opacity", opacity) + "/>\n";
   }
+}
+
+struct LegendEntry {
+  std::string label, color;
+  int kind;
+  double dot_px{6}, opacity{1};
+};
+
+LegendEntry entry_of(const Series& se) {
+  return {se.label, se.color, se.style == SeriesStyle::dots ? swatch_dots : se.dashed ? swatch_dashed : swatch_line,
+          se.dot_px, se.opacity};
+}
+
+/// Draws a legend right-aligned at `right` on the line y, continuing on the line
+/// y + 15 when an entry would reach x = `min_x` (the end of the title).
+void render_legend(std::string& s, const std::vector<LegendEntry>& entries, double right, double y, double min_x,
+                   double min_x_second_line) {
+  double lx = right, ly = y;
+  bool second = false;
+  std::string legend;
+  for (auto it = entries.rbegin(); it != entries.rend(); ++it) {
+    const double w = 24 + char_width_px * static_cast<double>(it->label.size()) * 11.0 / 12.0;
+    if (lx - w - 10 < min_x && !second && lx < right) {
+      second = true;
+      lx = right;
+      ly = y + 15;
+      min_x = min_x_second_line;
+    }
+    lx -= w + 10;
+    legend_swatch(legend, lx, ly, it->color, it->kind, it->dot_px, it->opacity);
+    text(legend, lx + 22, ly, it->label, 11, "start");
+  }
+  if (!legend.empty()) s += "<g class=\"legend\">\n" + legend + "</g>\n";
+}
+
+double text_width(const std::string& t, int size_px) {
+  // Bytes overestimate multi-byte characters a little: a safe estimate for layout.
+  return char_width_px * static_cast<double>(t.size()) * size_px / 12.0;
+}
+
+void render_dots(std::string& s, const Series& se, const Mapper& mx, const Mapper& my) {
+  const double d = std::clamp(se.dot_px, 0.5, 20.0), h = d / 2;
+  std::string path;
+  char side_text[32];
+  std::snprintf(side_text, sizeof side_text, "%g", d);  // "2", "3.5": short, the path repeats it per point
+  const std::string side = side_text;
+  for (const PlotPoint& p : se.points)
+    path += "M" + num(mx(p.x) - h) + " " + num(my(p.y) - h) + "h" + side + "v" + side + "h-" + side + "z";
+  if (!path.empty())
+    s += "<path d=\"" + path + "\" fill=\"" + svg_escape(se.color) + "\"" + opacity_attr("fill-opacity", se.opacity) +
+         "/>\n";
 }
 
 void render_series(std::string& s, const Series& se, const Mapper& mx, const Mapper& my) {
   const std::string c = svg_escape(se.color);
   s += "<g data-label=\"" + svg_escape(se.label) + "\">\n";
   if (se.style == SeriesStyle::dots) {
-    std::string d;
-    for (const PlotPoint& p : se.points) d += "M" + num(mx(p.x) - 1) + " " + num(my(p.y) - 1) + "h2v2h-2z";
-    if (!d.empty()) s += "<path d=\"" + d + "\" fill=\"" + c + "\"/>\n";
+    render_dots(s, se, mx, my);
   } else {
     std::string pts;
     int n = 0;
@@ -85,19 +150,35 @@ void render_series(std::string& s, const Series& se, const Mapper& mx, const Map
       if (n >= 2)
         s += "<polyline points=\"" + pts + "\" fill=\"none\" stroke=\"" + c +
              "\" stroke-width=\"1.3\" stroke-linejoin=\"round\"" + (se.dashed ? " stroke-dasharray=\"5,3\"" : "") +
-             "/>\n";
+             opacity_attr("stroke-opacity", se.opacity) + "/>\n";
       else if (n == 1)  // a lone point between two breaks: a dot
         s += "<circle cx=\"" + pts.substr(0, pts.find(',')) + "\" cy=\"" + pts.substr(pts.find(',') + 1) +
              "\" r=\"1.2\" fill=\"" + c + "\"/>\n";
       pts.clear();
       n = 0;
     };
+    auto point = [&](double x, double y) {
+      if (n) pts += ' ';
+      pts += num(mx(x)) + "," + num(my(y));
+      ++n;
+    };
     for (std::size_t i = 0; i < se.points.size(); ++i) {
       const PlotPoint& p = se.points[i];
-      if (i > 0 && se.break_jump > 0 && std::abs(p.y - se.points[i - 1].y) > se.break_jump) flush();
-      if (n) pts += ' ';
-      pts += num(mx(p.x)) + "," + num(my(p.y));
-      ++n;
+      if (i > 0) {
+        const PlotPoint& q = se.points[i - 1];
+        const double dy = p.y - q.y;
+        if (se.wrap_period > 0 && std::abs(dy) > se.wrap_period / 2) {
+          // Wrapped: continue to p unwrapped (outside the panel, clipped), then
+          // start again from q unwrapped the other way.
+          const double k = dy > 0 ? -se.wrap_period : se.wrap_period;
+          point(p.x, p.y + k);
+          flush();
+          point(q.x, q.y - k);
+        } else if (se.break_jump > 0 && std::abs(dy) > se.break_jump) {
+          flush();
+        }
+      }
+      point(p.x, p.y);
     }
     flush();
   }
@@ -271,24 +352,178 @@ std::vector<PlotPoint> MinMaxDecimator::points() const {
   return out;
 }
 
+StrideDecimator::StrideDecimator(std::size_t max_points) : max_points_(std::max<std::size_t>(max_points, 2)) {
+  kept_.reserve(max_points_ + 1);
+}
+
+void StrideDecimator::add(double x, double y) {
+  if (!std::isfinite(x) || !std::isfinite(y)) return;
+  if (count_++ % stride_ != 0) return;
+  kept_.push_back(PlotPoint{x, y});
+  if (kept_.size() > max_points_) {
+    // Keep the points with index ≡ 0 (mod 2 × stride): every other kept one.
+    std::size_t j = 0;
+    for (std::size_t i = 0; i < kept_.size(); i += 2) kept_[j++] = kept_[i];
+    kept_.resize(j);
+    stride_ *= 2;
+  }
+}
+
+SpanCollector::SpanCollector(std::size_t max_spans) : max_spans_(std::max<std::size_t>(max_spans, 1)) {}
+
+void SpanCollector::add(double x, bool in) {
+  if (!std::isfinite(x)) return;
+  if (!in) {
+    open_ = false;
+    return;
+  }
+  ++rows_in_;
+  if (!spans_.empty() && (open_ || x - spans_.back().y <= gap_)) {
+    spans_.back().y = std::max(spans_.back().y, x);
+  } else {
+    spans_.push_back(PlotPoint{x, x});
+    if (spans_.size() > max_spans_) merge();
+  }
+  open_ = true;
+}
+
+void SpanCollector::merge() {
+  double smallest = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 1; i < spans_.size(); ++i) smallest = std::min(smallest, spans_[i].x - spans_[i - 1].y);
+  gap_ = std::max(2 * gap_, smallest);
+  std::size_t j = 0;
+  for (std::size_t i = 1; i < spans_.size(); ++i) {
+    if (spans_[i].x - spans_[j].y <= gap_)
+      spans_[j].y = std::max(spans_[j].y, spans_[i].y);
+    else
+      spans_[++j] = spans_[i];
+  }
+  spans_.resize(j + 1);
+}
+
 int plot_area_width(int width_px) { return std::max(width_px - margin_left - margin_right, 50); }
+
+namespace {
+
+constexpr int scatter_header = 48;  // row title, note
+constexpr int scatter_cell_header = 18;
+constexpr int scatter_footer = 34;
+constexpr int scatter_tick_room = 46;  // y tick labels left of each square
+
+int scatter_side_px(const Figure& f, int width) {
+  if (f.scatter.empty()) return 0;
+  const double cell = (width - margin_left - margin_right + scatter_tick_room) / static_cast<double>(f.scatter.size());
+  return static_cast<int>(std::clamp(cell - scatter_tick_room - 14, 60.0, 320.0));
+}
+
+void render_scatter_row(std::string& s, const Figure& f, int width, double top) {
+  const int side = scatter_side_px(f, width);
+  const double left0 = margin_left, right = width - margin_right;
+  text(s, left0, top + 15, f.scatter_title, 13, "start", " font-weight=\"bold\"");
+  if (!f.scatter_note.empty()) text(s, left0, top + 30, f.scatter_note, 11, "start", " fill=\"#444444\"");
+  std::vector<LegendEntry> entries;
+  for (const Series& se : f.scatter.front().series)
+    if (!se.label.empty()) entries.push_back({se.label, se.color, swatch_dots, se.dot_px, se.opacity});
+  for (const Circle& c : f.scatter.front().circles)
+    if (!c.label.empty()) entries.push_back({c.label, c.color, swatch_circle});
+  render_legend(s, entries, right, top + 15, left0 + text_width(f.scatter_title, 13) + 16,
+                left0 + text_width(f.scatter_note, 11) + 16);
+
+  // One range for every panel of the row, equal on both axes.
+  Range xr, yr;
+  bool any = false;
+  for (const ScatterPanel& p : f.scatter) {
+    for (const Series& se : p.series)
+      for (const PlotPoint& q : se.points) {
+        xr.add(q.x);
+        yr.add(q.y);
+        any = true;
+      }
+    for (const Circle& c : p.circles) {
+      xr.add(c.cx - c.r);
+      xr.add(c.cx + c.r);
+      yr.add(c.cy - c.r);
+      yr.add(c.cy + c.r);
+    }
+  }
+  const Range xu = usable(xr, 0.0), yu = usable(yr, 0.0);
+  const double half = 0.53 * std::max(xu.hi - xu.lo, yu.hi - yu.lo);
+  const double cx = 0.5 * (xu.lo + xu.hi), cy = 0.5 * (yu.lo + yu.hi);
+
+  const double cell = (right - left0 + scatter_tick_room) / static_cast<double>(f.scatter.size());
+  for (std::size_t k = 0; k < f.scatter.size(); ++k) {
+    const ScatterPanel& p = f.scatter[k];
+    const double x0 = left0 + static_cast<double>(k) * cell, x1 = x0 + side;
+    const double y0 = top + scatter_header + scatter_cell_header, y1 = y0 + side;
+    const Mapper mx{cx - half, cx + half, x0, x1};
+    const Mapper my{cy - half, cy + half, y1, y0};
+    s += "<g data-scatter=\"" + svg_escape(p.title) + "\">\n";
+    text(s, x0, y0 - 6, p.title, 12, "start", " font-weight=\"bold\"");
+    s += "<rect x=\"" + num(x0) + "\" y=\"" + num(y0) + "\" width=\"" + num(side) + "\" height=\"" + num(side) +
+         "\" fill=\"#fbfbfb\" stroke=\"#999999\"/>\n";
+    // Each axis its own round ticks over the same span (equal scales).
+    const Ticks tx = nice_ticks(cx - half, cx + half, std::max(3, side / 55));
+    const Ticks ty = nice_ticks(cy - half, cy + half, std::max(3, side / 55));
+    for (double v : tx.values) {
+      const double x = mx(v);
+      s += "<line x1=\"" + num(x) + "\" y1=\"" + num(y0) + "\" x2=\"" + num(x) + "\" y2=\"" + num(y1) +
+           "\" stroke=\"#e3e3e3\"/>\n";
+      text(s, x, y1 + 13, tick_label(v, tx.decimals), 10, "middle");
+    }
+    for (double v : ty.values) {
+      const double y = my(v);
+      s += "<line x1=\"" + num(x0) + "\" y1=\"" + num(y) + "\" x2=\"" + num(x1) + "\" y2=\"" + num(y) +
+           "\" stroke=\"#e3e3e3\"/>\n";
+      text(s, x0 - 4, y + 3.5, tick_label(v, ty.decimals), 10, "end");
+    }
+    text(s, (x0 + x1) / 2, y1 + 27, p.x_label, 11, "middle");
+    text(s, x0 - scatter_tick_room + 8, (y0 + y1) / 2, p.y_label, 11, "middle",
+         (" transform=\"rotate(-90 " + num(x0 - scatter_tick_room + 8) + " " + num((y0 + y1) / 2) + ")\"").c_str());
+    const std::string clip = "sclip" + std::to_string(k);
+    s += "<clipPath id=\"" + clip + "\"><rect x=\"" + num(x0) + "\" y=\"" + num(y0) + "\" width=\"" + num(side) +
+         "\" height=\"" + num(side) + "\"/></clipPath>\n";
+    s += "<g clip-path=\"url(#" + clip + ")\">\n";
+    for (const Series& se : p.series) {
+      s += "<g data-label=\"" + svg_escape(se.label) + "\">\n";
+      render_dots(s, se, mx, my);
+      s += "</g>\n";
+    }
+    for (const Circle& c : p.circles) {
+      const double r_px = c.r / (2 * half) * side;
+      s += "<circle data-label=\"" + svg_escape(c.label) + "\" cx=\"" + num(mx(c.cx)) + "\" cy=\"" + num(my(c.cy)) +
+           "\" r=\"" + num(r_px) + "\" fill=\"none\" stroke=\"" + svg_escape(c.color) + "\" stroke-width=\"1.5\"" +
+           (c.dashed ? " stroke-dasharray=\"6,4\"" : "") + "/>\n";
+    }
+    s += "</g>\n";
+    if (!any) text(s, (x0 + x1) / 2, (y0 + y1) / 2, "no data", 12, "middle", " fill=\"#888888\"");
+    s += "</g>\n";
+  }
+}
+
+}  // namespace
 
 std::string render_svg(const Figure& f) {
   const int width = std::max(f.width_px, margin_left + margin_right + 50);
   const int panel_h = std::max(f.panel_height_px, panel_header + panel_footer + 40);
   const int n_panels = static_cast<int>(f.panels.size());
-  const int height = figure_header + n_panels * panel_h + figure_footer;
+  const int scatter_h =
+      f.scatter.empty() ? 0 : scatter_header + scatter_cell_header + scatter_side_px(f, width) + scatter_footer;
+  const int height = figure_header + n_panels * panel_h + scatter_h + figure_footer;
   const double left = margin_left, right = width - margin_right;
 
   // The shared x range.
   Range xr;
-  for (const Panel& p : f.panels)
+  for (const Panel& p : f.panels) {
     for (const Series& se : p.series)
-      if (!se.points.empty()) {
-        xr.add(se.points.front().x);
-        xr.add(se.points.back().x);
-        for (const PlotPoint& q : se.points) xr.add(q.x);
+      for (const PlotPoint& q : se.points) xr.add(q.x);
+    for (const XBands& b : p.x_bands)
+      for (const PlotPoint& q : b.spans) {
+        xr.add(q.x);
+        xr.add(q.y);
       }
+    for (const VLines& v : p.vlines)
+      for (double x : v.x) xr.add(x);
+  }
   const Range xu = usable(xr, 0.0);
   const Mapper mx{xu.lo, xu.hi, left, right};
   const Ticks xt = nice_ticks(xu.lo, xu.hi, std::max(3, static_cast<int>((right - left) / 90)));
@@ -337,28 +572,20 @@ std::string render_svg(const Figure& f) {
     text(s, left, top + 15, p.title, 13, "start", " font-weight=\"bold\"");
     if (!p.note.empty()) text(s, left, top + 30, p.note, 11, "start", " fill=\"#444444\"");
 
-    // Legend, right-aligned on the title line: series, bands, lines.
-    struct Entry {
-      std::string label, color;
-      int kind;
-    };
-    std::vector<Entry> entries;
+    // Legend, right-aligned on the title line (and the note line when long): series, bands, lines.
+    std::vector<LegendEntry> entries;
     for (const Series& se : p.series)
-      if (!se.label.empty())
-        entries.push_back({se.label, se.color, se.style == SeriesStyle::dots ? 1 : se.dashed ? 3 : 0});
+      if (!se.label.empty()) entries.push_back(entry_of(se));
     for (const Band& b : p.bands)
-      if (!b.label.empty()) entries.push_back({b.label, b.color, 2});
+      if (!b.label.empty()) entries.push_back({b.label, b.color, swatch_band});
     for (const HLine& h : p.hlines)
-      if (!h.label.empty()) entries.push_back({h.label, h.color, 3});
-    double lx = right;
-    std::string legend;
-    for (auto it = entries.rbegin(); it != entries.rend(); ++it) {
-      const double w = 24 + char_width_px * static_cast<double>(it->label.size()) * 11.0 / 12.0;
-      lx -= w + 10;
-      legend_swatch(legend, lx, top + 15, it->color, it->kind);
-      text(legend, lx + 22, top + 15, it->label, 11, "start");
-    }
-    if (!legend.empty()) s += "<g class=\"legend\">\n" + legend + "</g>\n";
+      if (!h.label.empty()) entries.push_back({h.label, h.color, swatch_dashed});
+    for (const XBands& b : p.x_bands)
+      if (!b.label.empty() && !b.spans.empty()) entries.push_back({b.label, b.color, swatch_band});
+    for (const VLines& v : p.vlines)
+      if (!v.label.empty() && !v.x.empty()) entries.push_back({v.label, v.color, v.dashed ? swatch_dashed : swatch_line});
+    render_legend(s, entries, right, top + 15, left + text_width(p.title, 13) + 16,
+                  left + text_width(p.note, 11) + 16);
 
     // Frame, grid, ticks.
     s += "<rect x=\"" + num(left) + "\" y=\"" + num(y0) + "\" width=\"" + num(right - left) + "\" height=\"" +
@@ -386,6 +613,17 @@ std::string render_svg(const Figure& f) {
     s += "<clipPath id=\"" + clip + "\"><rect x=\"" + num(left) + "\" y=\"" + num(y0) + "\" width=\"" +
          num(right - left) + "\" height=\"" + num(y1 - y0) + "\"/></clipPath>\n";
     s += "<g clip-path=\"url(#" + clip + ")\">\n";
+    for (const XBands& b : p.x_bands) {
+      if (b.spans.empty()) continue;
+      s += "<g data-xbands=\"" + svg_escape(b.label) + "\" fill=\"" + svg_escape(b.color) + "\" fill-opacity=\"0.22\">\n";
+      for (const PlotPoint& q : b.spans) {
+        const double xa = mx(q.x), xb = mx(q.y);
+        const double w = std::max(xb - xa, 1.0);  // a single row: one pixel wide
+        s += "<rect x=\"" + num(xb - xa < 1.0 ? (xa + xb - 1.0) / 2 : xa) + "\" y=\"" + num(y0) + "\" width=\"" +
+             num(w) + "\" height=\"" + num(y1 - y0) + "\"/>\n";
+      }
+      s += "</g>\n";
+    }
     for (const Band& b : p.bands) {
       const double ya = my(std::max(b.y_lo, b.y_hi)), yb = my(std::min(b.y_lo, b.y_hi));
       s += "<rect x=\"" + num(left) + "\" y=\"" + num(ya) + "\" width=\"" + num(right - left) + "\" height=\"" +
@@ -397,10 +635,20 @@ std::string render_svg(const Figure& f) {
            "\" stroke=\"" + svg_escape(h.color) + "\" stroke-width=\"1.2\" stroke-dasharray=\"6,4\"/>\n";
     }
     for (const Series& se : p.series) render_series(s, se, mx, my);
+    for (const VLines& v : p.vlines) {
+      if (v.x.empty()) continue;
+      s += "<g data-vlines=\"" + svg_escape(v.label) + "\" stroke=\"" + svg_escape(v.color) +
+           "\" stroke-width=\"1.4\"" + (v.dashed ? " stroke-dasharray=\"5,3\"" : "") + ">\n";
+      for (double x : v.x)
+        s += "<line x1=\"" + num(mx(x)) + "\" y1=\"" + num(y0) + "\" x2=\"" + num(mx(x)) + "\" y2=\"" + num(y1) +
+             "\"/>\n";
+      s += "</g>\n";
+    }
     s += "</g>\n";
     if (!any) text(s, (left + right) / 2, (y0 + y1) / 2, "no data", 13, "middle", " fill=\"#888888\"");
     s += "</g>\n";
   }
+  if (!f.scatter.empty()) render_scatter_row(s, f, width, figure_header + n_panels * panel_h);
   s += "</svg>\n";
   return s;
 }

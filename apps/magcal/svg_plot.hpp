@@ -2,7 +2,9 @@
 // A small, self-contained SVG line-plot writer for the CLI's --plot outputs:
 // vertically stacked panels sharing one x axis, each with "nice" ticks, tick
 // labels, axis labels (with units), a legend and a title; line or dot series;
-// shaded horizontal bands and dashed reference lines. The SVG uses only the
+// shaded horizontal bands and dashed reference lines, shaded time spans and
+// vertical event markers; and a row of square scatter panels with equal axis
+// scales (e.g. the field readings against a circle). The SVG uses only the
 // generic font family "sans-serif", no scripts, no external references, so it
 // renders the same anywhere (browsers, rsvg-convert, Inkscape).
 //
@@ -78,10 +80,54 @@ class MinMaxDecimator {
   double x0_{0}, width_{0};
 };
 
+/// Bounded thinning of a point cloud whose order means nothing to the plot (a
+/// scatter of field readings): keeps every stride-th point added, doubling the
+/// stride (and dropping every other kept point) whenever more than max_points
+/// would be kept. Deterministic; memory stays below max_points + 1 points.
+/// Non-finite points are ignored.
+class StrideDecimator {
+ public:
+  /// @param max_points points kept at most; ≥ 2.
+  explicit StrideDecimator(std::size_t max_points = 2000);
+  void add(double x, double y);
+  const std::vector<PlotPoint>& points() const { return kept_; }
+  std::size_t count() const { return count_; }  ///< finite points added
+
+ private:
+  std::size_t max_points_;
+  std::size_t stride_{1};
+  std::size_t count_{0};
+  std::vector<PlotPoint> kept_;
+};
+
+/// The x spans (e.g. time ranges of excluded rows) where a per-row condition
+/// holds, from rows with non-decreasing x: consecutive rows with the condition
+/// form one span [first x, last x]; a row without it ends the span. At most
+/// max_spans are kept: when more would be needed, the spans with the shortest
+/// gaps between them are merged (the gap allowed doubles), so a long log with a
+/// flickering condition gives a few wide bands, not a growing list.
+class SpanCollector {
+ public:
+  explicit SpanCollector(std::size_t max_spans = 300);
+  /// One row at x; `in`: the condition holds for it.
+  void add(double x, bool in);
+  /// The spans, ascending (lo ≤ hi; a single row gives lo == hi).
+  const std::vector<PlotPoint>& spans() const { return spans_; }  ///< x = lo, y = hi
+  std::size_t rows_in() const { return rows_in_; }
+
+ private:
+  void merge();
+  std::size_t max_spans_;
+  std::vector<PlotPoint> spans_;
+  bool open_{false};
+  double gap_{0};
+  std::size_t rows_in_{0};
+};
+
 /// How a series is drawn.
 enum class SeriesStyle {
   line,  ///< polyline; pen lifted where |Δy| > Series::break_jump
-  dots,  ///< small squares (e.g. a heading that wraps 360 → 0)
+  dots,  ///< squares of Series::dot_px (e.g. a heading that wraps 360 → 0)
 };
 
 /// One series of a panel.
@@ -91,7 +137,14 @@ struct Series {
   SeriesStyle style{SeriesStyle::line};
   double break_jump{0};      ///< line: lift the pen where |Δy| exceeds this (0: never)
   bool dashed{false};        ///< line: dashed stroke
-  std::vector<PlotPoint> points;  ///< data units, x ascending
+  /// line: the quantity wraps with this period (360 for roll at ±180°, a heading
+  /// error): where consecutive points differ by more than half of it, the line
+  /// runs out of the panel across the wrap and comes back on the other side
+  /// (no vertical line through the panel). 0: does not wrap.
+  double wrap_period{0};
+  double dot_px{2};          ///< dots: side of each square (pixels)
+  double opacity{1};         ///< fill/stroke opacity in (0, 1]
+  std::vector<PlotPoint> points;  ///< data units, x ascending (scatter: any order)
 };
 
 /// A shaded horizontal band [y_lo, y_hi] (e.g. the attitude range covered).
@@ -108,6 +161,23 @@ struct HLine {
   std::string label;  ///< legend text ("" = none)
 };
 
+/// Shaded x spans [x_lo, x_hi] over the whole panel height (e.g. rows left out);
+/// all spans of one XBands share one legend entry.
+struct XBands {
+  std::vector<PlotPoint> spans;  ///< x = lo, y = hi (SpanCollector::spans)
+  std::string color{"#999999"};
+  std::string label;  ///< legend text ("" = none)
+};
+
+/// Vertical markers at the given x (e.g. the times of one kind of event); all
+/// markers of one VLines share one legend entry.
+struct VLines {
+  std::vector<double> x;
+  std::string color{"#d62728"};
+  std::string label;  ///< legend text ("" = none)
+  bool dashed{false};
+};
+
 /// One panel: its own y axis; the x axis is shared by the figure.
 struct Panel {
   std::string title;
@@ -115,13 +185,33 @@ struct Panel {
   std::vector<Series> series;
   std::vector<Band> bands;
   std::vector<HLine> hlines;
+  std::vector<XBands> x_bands;  ///< drawn under everything else
+  std::vector<VLines> vlines;   ///< drawn over the series
   bool fixed_y{false};  ///< use [y_min, y_max] instead of the data range
   double y_min{0}, y_max{1};
   double y_tick_step{0};  ///< > 0: y ticks at multiples of this (e.g. 90 for a heading), else nice_ticks
   std::string note;  ///< one line of text under the title (e.g. the spans found)
 };
 
-/// A figure of stacked panels sharing the x axis.
+/// A circle in a scatter panel (data units), e.g. the model field magnitude.
+struct Circle {
+  double cx{0}, cy{0}, r{1};
+  std::string color{"#d62728"};
+  std::string label;  ///< legend text ("" = none)
+  bool dashed{true};
+};
+
+/// A square panel with equal x and y scales: dot series (Series::style is
+/// ignored) and circles. The panels of a figure's scatter row share one range.
+struct ScatterPanel {
+  std::string title;
+  std::string x_label, y_label;  ///< with unit
+  std::vector<Series> series;
+  std::vector<Circle> circles;
+};
+
+/// A figure of stacked panels sharing the x axis, and optionally a row of
+/// scatter panels under them.
 struct Figure {
   std::string title;
   std::string subtitle;  ///< e.g. the input file
@@ -129,6 +219,9 @@ struct Figure {
   int width_px{1000};
   int panel_height_px{220};
   std::vector<Panel> panels;
+  std::string scatter_title;  ///< title of the scatter row (its legend: the first panel's series and circles)
+  std::string scatter_note;   ///< one line under it
+  std::vector<ScatterPanel> scatter;
 };
 
 /// Plot-area width (pixels) of a figure of width `width_px`: the number of

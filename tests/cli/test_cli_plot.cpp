@@ -1,12 +1,16 @@
-// magcal calibrate/heading --plot: the SVG is well formed, has the expected
-// series and legends, renders to a PNG (rsvg-convert, when installed), changes
-// no other output, is small for a long log, and is all-or-nothing with the
-// other outputs. Also: no progress bytes when stderr is not a terminal, and
+// magcal calibrate/heading/monitor --plot: the SVG is well formed, has the
+// expected series and legends, renders to a PNG (rsvg-convert, when installed),
+// changes no other output (but the "wrote plot: PATH" line), is small for a long
+// log, and is all-or-nothing with the other outputs. Also: no progress bytes when stderr is not a terminal, and
 // --quiet.
 #include "cli_support.hpp"
 #include "xml_check.hpp"
 
 #include <catch2/catch.hpp>
+
+#include <fstream>
+#include <sstream>
+#include <vector>
 
 namespace fs = std::filesystem;
 using magcal::test::CliRun;
@@ -42,6 +46,22 @@ void check_renders(const fs::path& svg, const fs::path& png, int width_px) {
   CHECK(h > 300);
 }
 
+/// `out` without its "wrote plot: PATH" line, which must be there exactly once.
+std::string without_plot_line(const std::string& out, const fs::path& plot) {
+  const std::string line = "wrote plot: " + plot.string() + "\n";
+  const std::size_t at = out.find(line);
+  CHECK(at != std::string::npos);
+  if (at == std::string::npos) return out;
+  CHECK(out.find(line, at + 1) == std::string::npos);
+  return out.substr(0, at) + out.substr(at + line.size());
+}
+
+std::size_t count_of(const std::string& s, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + 1)) ++n;
+  return n;
+}
+
 }  // namespace
 
 TEST_CASE("magcal calibrate --plot: coverage, residuals, field vs model, well formed, renders", "[cli][plot]") {
@@ -52,9 +72,9 @@ TEST_CASE("magcal calibrate --plot: coverage, residuals, field vs model, well fo
   const CliRun with = run_cli("calibrate " + sample_log() + " -o " + (d / "b.json").string() + " --plot " +
                               (d / "report.svg").string());
   REQUIRE(with.code == 0);
-  // The plot changes no other output (the report names its own output file).
+  // The plot changes no other output (the report names its own output file and the plot).
   CHECK(slurp(d / "a.json") == slurp(d / "b.json"));
-  std::string out_b = with.out;
+  std::string out_b = without_plot_line(with.out, d / "report.svg");
   for (std::size_t at; (at = out_b.find("b.json")) != std::string::npos;) out_b.replace(at, 6, "a.json");
   CHECK(out_b == plain.out);
   CHECK(with.err == plain.err);
@@ -67,9 +87,17 @@ TEST_CASE("magcal calibrate --plot: coverage, residuals, field vs model, well fo
         "data-label=\"y (right)\"", "data-label=\"z (down)\"", "data-label=\"calibrated |h|\"",
         "data-label=\"model F\"", "data-label=\"calibrated\"", "data-label=\"model\"", ">pitch range<",
         ">roll needed<", "heading span ", "° required", ">residual (µT)<", ">inclination (deg)<", ">time (s)<",
-        "dangling_walk.csv (3000 records)", "fit "})
+        "dangling_walk.csv (3000 records)", "fit ",
+        // The field view: four projections of raw and calibrated readings against the model circle.
+        "data-scatter=\"body x–y\"", "data-scatter=\"body x–z\"", "data-scatter=\"body y–z\"",
+        "data-scatter=\"levelled (reference tilt)\"", "data-label=\"model |h|\"", "data-label=\"model H\"",
+        "|h| = 55.2 µT"})
     CHECK(svg.find(label) != std::string::npos);
+  CHECK(count_of(svg, "<g data-scatter=") == 4);
+  CHECK(count_of(svg, "<g data-label=\"raw\">") == 4);
   CHECK(svg.find("no data") == std::string::npos);
+  // Every row of the sample has a reference heading: no shaded span, no legend entry for it.
+  CHECK(svg.find("no reference heading") == std::string::npos);
   check_renders(d / "report.svg", d / "report.png", 1000);
 }
 
@@ -94,7 +122,7 @@ TEST_CASE("magcal heading --plot: headings and error panel, trace unchanged, ren
   REQUIRE(plain.code == 0);
   REQUIRE(with.code == 0);
   CHECK(slurp(d / "a.csv") == slurp(d / "b.csv"));
-  std::string out_b = with.out;
+  std::string out_b = without_plot_line(with.out, d / "trace.svg");
   for (std::size_t at; (at = out_b.find("b.csv")) != std::string::npos;) out_b.replace(at, 5, "a.csv");
   CHECK(out_b == plain.out);
   CHECK(with.err == plain.err);
@@ -106,7 +134,113 @@ TEST_CASE("magcal heading --plot: headings and error panel, trace unchanged, ren
         "data-label=\"raw − reference\"", "data-label=\"calibrated − reference\"", ">heading (deg)<",
         ">error (deg)<", "wrapped to ±180°", ">reference<", ">calibrated − reference<"})
     CHECK(svg.find(label) != std::string::npos);
+  // No row excluded: no shaded spans.
+  CHECK(svg.find("data-xbands") == std::string::npos);
+  // The reference is drawn first (under), large and pale; calibrated last, small, opaque.
+  const std::size_t ref_at = svg.find("<g data-label=\"reference\">"), raw_at = svg.find("<g data-label=\"raw\">"),
+                    cal_at = svg.find("<g data-label=\"calibrated\">");
+  REQUIRE(cal_at != std::string::npos);
+  CHECK(ref_at < raw_at);
+  CHECK(raw_at < cal_at);
+  CHECK(svg.find("fill-opacity=\"0.25\"", ref_at) < raw_at);
+  CHECK(svg.find("h6v6h-6z", ref_at) < raw_at);
+  CHECK(svg.find("h2v2h-2z", cal_at) != std::string::npos);
   check_renders(d / "trace.svg", d / "trace.png", 1000);
+}
+
+TEST_CASE("magcal heading --plot: rows left out by --max-abs-pitch and rows without a reference heading are shaded",
+          "[cli][plot]") {
+  const fs::path d = fresh_dir("cli_plot_excluded");
+  REQUIRE(run_cli("calibrate " + sample_log() + " -o " + (d / "params.json").string() + " --quiet").code == 0);
+  // A copy of the sample without its quaternion and with the reference heading blanked on rows 1000..1499:
+  // those rows have only a tilt (docs/log-format.md).
+  std::istringstream in(slurp(sample_log()));
+  std::ofstream out(d / "gap.csv");
+  std::string line;
+  std::getline(in, line);
+  const std::size_t qcol = line.find(",qw");
+  REQUIRE(qcol != std::string::npos);
+  out << line.substr(0, qcol) << "\n";
+  for (int row = 0; std::getline(in, line); ++row) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    if (row >= 1000 && row < 1500) f[4].clear();  // heading_deg
+    for (std::size_t i = 0; i < 11; ++i) out << (i ? "," : "") << f[i];
+    out << "\n";
+  }
+  out.close();
+  const CliRun r = run_cli("heading " + (d / "gap.csv").string() + " --params " + (d / "params.json").string() +
+                           " -o " + (d / "t.csv").string() + " --max-abs-pitch 8 --summary " +
+                           (d / "s.json").string() + " --plot " + (d / "t.svg").string());
+  REQUIRE(r.code == 0);
+  CHECK(r.out.find("wrote plot: " + (d / "t.svg").string() + "\n") != std::string::npos);
+  const std::string svg = slurp(d / "t.svg");
+  CHECK(magcal::test::xml_problem(svg) == "");
+  const std::string summary = slurp(d / "s.json");
+  // The excluded count of the summary is the one written in the figure.
+  const std::size_t at = summary.find("\"rows_excluded_pitch\": ");
+  REQUIRE(at != std::string::npos);
+  const long excluded = std::stol(summary.substr(at + 23));
+  CHECK(excluded > 100);  // the sample swings ±10° in pitch
+  CHECK(svg.find(std::to_string(excluded) + " rows shaded grey: |pitch| &gt; 8° (not in the statistics)") !=
+        std::string::npos);
+  // Both panels: one group of spans for each kind, with a legend entry.
+  CHECK(count_of(svg, "data-xbands=\"|pitch| &gt; 8° (not in the statistics)\"") == 2);
+  CHECK(count_of(svg, "data-xbands=\"no reference heading\"") == 2);
+  CHECK(count_of(svg, ">no reference heading<") == 2);
+  // The tilt-only rows 1000..1499 (20.00 s .. 29.98 s at 50 Hz) are one span of each panel: one rect after the group.
+  const std::size_t g = svg.find("data-xbands=\"no reference heading\"");
+  const std::size_t end = svg.find("</g>", g);
+  CHECK(count_of(svg.substr(g, end - g), "<rect ") == 1);
+  check_renders(d / "t.svg", d / "t.png", 1000);
+}
+
+TEST_CASE("magcal monitor --plot: deviation and events on a time axis, atomic, other outputs unchanged",
+          "[cli][plot][monitor]") {
+  const fs::path d = fresh_dir("cli_plot_monitor");
+  const CliRun plain = run_cli("monitor " + sample_log() + " -o " + (d / "a.jsonl").string() + " --trace " +
+                               (d / "a.csv").string());
+  const CliRun with = run_cli("monitor " + sample_log() + " -o " + (d / "b.jsonl").string() + " --trace " +
+                              (d / "b.csv").string() + " --plot " + (d / "m.svg").string());
+  REQUIRE(plain.code == 0);
+  REQUIRE(with.code == 0);
+  CHECK(slurp(d / "a.jsonl") == slurp(d / "b.jsonl"));
+  CHECK(slurp(d / "a.csv") == slurp(d / "b.csv"));
+  CHECK(without_plot_line(with.err, d / "m.svg") == plain.err);
+  const std::string events = slurp(d / "a.jsonl");
+  const std::size_t n_events = count_of(events, "\n");
+  REQUIRE(n_events >= 1);
+  REQUIRE(events.find("\"event\":\"calibrated\"") != std::string::npos);
+  const std::string svg = slurp(d / "m.svg");
+  CHECK(magcal::test::xml_problem(svg) == "");
+  for (const char* label : {"data-label=\"calibrated − reference\"", "data-label=\"raw − reference\"",
+                            "data-vlines=\"calibrated\"", ">calibrated<", ">deviation (deg)<", ">time (s)<",
+                            "data-xbands=\"uncalibrated\"", ">uncalibrated<", "final state monitoring"})
+    CHECK(svg.find(label) != std::string::npos);
+  // One vertical line per event.
+  std::size_t lines = 0;
+  for (std::size_t g = svg.find("<g data-vlines="); g != std::string::npos; g = svg.find("<g data-vlines=", g + 1))
+    lines += count_of(svg.substr(g, svg.find("</g>", g) - g), "<line ");
+  CHECK(lines == n_events);
+  CHECK(svg.find(std::to_string(n_events) + " events") != std::string::npos);
+  check_renders(d / "m.svg", d / "m.png", 1000);
+
+  // --quiet: no line; an unwritable plot fails before the replay and leaves no trace.
+  const CliRun q = run_cli("monitor " + sample_log() + " -o " + (d / "q.jsonl").string() + " --quiet --plot " +
+                           (d / "q.svg").string());
+  REQUIRE(q.code == 0);
+  CHECK(q.err.empty());
+  CHECK(slurp(d / "q.svg") == svg);  // the same figure (its subtitle names the log, not the outputs)
+  const CliRun bad = run_cli("monitor " + sample_log() + " -o " + (d / "c.jsonl").string() + " --trace " +
+                             (d / "c.csv").string() + " --plot " + (d / "no-such-dir" / "m.svg").string());
+  CHECK(bad.code != 0);
+  CHECK(bad.err.find("cannot write") != std::string::npos);
+  CHECK_FALSE(fs::exists(d / "c.csv"));
+  CHECK_FALSE(fs::exists(d / "c.jsonl"));
+  const CliRun same = run_cli("monitor " + sample_log() + " -o " + (d / "e.jsonl").string() + " --plot " +
+                              (d / "e.jsonl").string());
+  CHECK(same.code != 0);
 }
 
 TEST_CASE("magcal heading --plot: a long log gives a small SVG", "[cli][plot]") {
