@@ -37,7 +37,7 @@ struct HeadingOptions {
   std::string output;   ///< trace CSV
   std::string summary;  ///< optional summary JSON
   std::optional<double> max_abs_pitch_deg;  ///< rows with |pitch| above are left out of the statistics
-  std::string plot;     ///< optional SVG figure (plot_reports.hpp render_heading_plot)
+  std::string plot;     ///< optional SVG figure (plot_reports.hpp HeadingPlot, fed in the same pass)
   bool force{false};    ///< --force: apply a calibration whose checks failed ("passed": false)
   bool quiet{false};    ///< no progress bar, no statistics table
   bool progress{true};  ///< progress bar on a terminal (off for the logs of a batch)
