@@ -42,7 +42,33 @@ endif()
 # Where the model files live: the installed data dir, and the source tree's
 # data/ for binaries run from the build tree.
 set(MAGCAL_INSTALL_DATADIR "${CMAKE_INSTALL_DATADIR}/magcal")
+set(MAGCAL_INSTALL_MODELDIR "${MAGCAL_INSTALL_DATADIR}/magnetic")
 set(MAGCAL_SOURCE_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/data")
+
+# magcal/version.hpp (MAGCAL_VERSION, MAGCAL_MODEL_DIR): the build tree's copy
+# names the source tree's models; the installed copy is made at install time
+# with the real prefix (cmake --install --prefix P), see the install section.
+set(MAGCAL_MODEL_DIR_VALUE "${MAGCAL_SOURCE_DATA_DIR}/magnetic")
+configure_file(cmake/version.hpp.in "${PROJECT_BINARY_DIR}/include/magcal/version.hpp" @ONLY)
+set(MAGCAL_MODEL_DIR_VALUE "@MAGCAL_MODEL_DIR_VALUE@")  # kept for the install step
+configure_file(cmake/version.hpp.in "${PROJECT_BINARY_DIR}/version.hpp.install.in" @ONLY)
+target_include_directories(magcal INTERFACE $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>)
+if(NOT MAGCAL_IS_TOP_LEVEL)
+  # add_subdirectory(magcal): the same variable the installed package sets.
+  set(magcal_MODEL_DIR "${MAGCAL_SOURCE_DATA_DIR}/magnetic" PARENT_SCOPE)
+endif()
+
+# The optional params.json component (include/magcal/params_json.hpp), only
+# where nlohmann_json is found: magcal::magcal itself never needs it.
+find_package(nlohmann_json 3.11 CONFIG QUIET)
+if(nlohmann_json_FOUND)
+  add_library(magcal_json INTERFACE)
+  add_library(magcal::json ALIAS magcal_json)
+  set_target_properties(magcal_json PROPERTIES EXPORT_NAME json)
+  target_link_libraries(magcal_json INTERFACE magcal nlohmann_json::nlohmann_json)
+else()
+  message(STATUS "magcal: nlohmann_json >= 3.11 not found: no magcal::json component")
+endif()
 
 if(MAGCAL_BUILD_APPS)
   add_subdirectory(apps/magcal)
@@ -71,12 +97,22 @@ endif()
 # ---- install: headers, model data, CMake package -----------------------------
 install(DIRECTORY include/magcal DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY data/magnetic DESTINATION ${MAGCAL_INSTALL_DATADIR})
+install(CODE "
+  set(MAGCAL_MODEL_DIR_VALUE \"\${CMAKE_INSTALL_PREFIX}/${MAGCAL_INSTALL_MODELDIR}\")
+  configure_file(\"${PROJECT_BINARY_DIR}/version.hpp.install.in\" \"${PROJECT_BINARY_DIR}/install/magcal/version.hpp\" @ONLY)
+  file(INSTALL DESTINATION \"\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_INCLUDEDIR}/magcal\" TYPE FILE
+       FILES \"${PROJECT_BINARY_DIR}/install/magcal/version.hpp\")")
 install(TARGETS magcal EXPORT magcalTargets)
 install(EXPORT magcalTargets NAMESPACE magcal:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal)
+if(TARGET magcal_json)
+  install(TARGETS magcal_json EXPORT magcalJsonTargets)
+  install(EXPORT magcalJsonTargets NAMESPACE magcal:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal)
+endif()
 include(CMakePackageConfigHelpers)
 configure_package_config_file(cmake/magcalConfig.cmake.in
   "${CMAKE_CURRENT_BINARY_DIR}/magcalConfig.cmake"
-  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal)
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal
+  PATH_VARS MAGCAL_INSTALL_MODELDIR)
 write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/magcalConfigVersion.cmake"
   COMPATIBILITY SameMajorVersion ARCH_INDEPENDENT)
 configure_file(cmake/magcal.pc.in "${CMAKE_CURRENT_BINARY_DIR}/magcal.pc" @ONLY)

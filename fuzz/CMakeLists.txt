@@ -5,7 +5,7 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "MAGCAL_FUZZ needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++")
 endif()
 find_package(CLI11 REQUIRED CONFIG)
-find_package(nlohmann_json 3.2 REQUIRED CONFIG)
+find_package(nlohmann_json 3.11 REQUIRED CONFIG)
 
 set(MAGCAL_APP_DIR "${PROJECT_SOURCE_DIR}/apps/magcal")
 set(MAGCAL_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
@@ -17,9 +17,8 @@ add_library(magcal_fuzz_io STATIC
   "${MAGCAL_APP_DIR}/log_options.cpp" "${MAGCAL_APP_DIR}/params_json.cpp"
   "${MAGCAL_APP_DIR}/atomic_output.cpp" "${MAGCAL_APP_DIR}/progress.cpp")
 target_include_directories(magcal_fuzz_io PUBLIC "${MAGCAL_APP_DIR}")
-target_link_libraries(magcal_fuzz_io PUBLIC magcal::magcal CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(magcal_fuzz_io PUBLIC magcal::magcal magcal::json CLI11::CLI11 nlohmann_json::nlohmann_json
                       PRIVATE magcal_warnings)
-target_compile_definitions(magcal_fuzz_io PUBLIC MAGCAL_VERSION="${PROJECT_VERSION}")
 target_compile_options(magcal_fuzz_io PUBLIC ${MAGCAL_FUZZ_FLAGS})
 target_link_options(magcal_fuzz_io PUBLIC -fsanitize=fuzzer,address,undefined)
 

@@ -1,14 +1,14 @@
 // libFuzzer target: arbitrary bytes as a params.json through params_from_json.
-// Expected outcomes: a ParamsDoc, or InputError. Anything else (a crash, UB, a
+// Expected outcomes: a ParamsDoc, or ParamsError (invalid_input). Anything else (a crash, UB, a
 // leak, another exception, a hang) is a bug, and so is any of these failing for
 // an accepted document:
 //  - its calibration (soft_iron, bias) and every other number are finite, so
 //    params_to_json does not refuse it, and soft_iron is invertible;
 //  - fit is a FitKind name and unit is "uT";
 //  - writing it and reading it back gives the same document (same JSON text).
-#include "errors.hpp"
 #include "fuzz_common.hpp"
-#include "params_json.hpp"
+
+#include <magcal/params_json.hpp>
 
 #include <Eigen/LU>
 
@@ -16,7 +16,6 @@
 #include <string>
 
 using namespace magcal;
-using namespace magcal::cli;
 using magcal::fuzz::die;
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -24,8 +23,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   ParamsDoc doc;
   try {
     doc = params_from_json(text, "params.json");
-  } catch (const InputError& e) {
-    if (e.file != "params.json") die("InputError names another file: " + e.located());
+  } catch (const ParamsError& e) {
+    if (e.file() != "params.json") die("ParamsError names another file: " + e.located());
+    if (e.kind() != ParamsError::Kind::invalid_input) die("reading gave a write error: " + e.located());
     return 0;
   }
   const Calibration<double> cal = calibration_of(doc);
@@ -39,14 +39,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 
   std::string out;
   try {
-    out = params_to_json(doc);  // throws CliError on any non-finite number
-  } catch (const CliError& e) {
+    out = params_to_json(doc);  // throws ParamsError on any non-finite number
+  } catch (const ParamsError& e) {
     die(std::string("accepted document cannot be written: ") + e.what());
   }
   ParamsDoc back;
   try {
     back = params_from_json(out, "written.json");
-  } catch (const InputError& e) {
+  } catch (const ParamsError& e) {
     die("written document is rejected on reading: " + e.located() + "\n" + out);
   }
   if (params_to_json(back) != out) die("write/read round trip changes the document:\n" + out);

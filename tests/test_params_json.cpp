@@ -1,15 +1,15 @@
-#include "errors.hpp"
+// The params file of the library's json component (include/magcal/params_json.hpp).
 #include "io_test_support.hpp"
-#include "params_json.hpp"
 
+#include <magcal/params_json.hpp>
 #include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
 #include <limits>
 
-using namespace magcal::cli;
-using magcal::test::input_error;
+using namespace magcal;
 using magcal::test::slurp;
 using magcal::test::source_dir;
 using magcal::test::tmp_dir;
@@ -51,9 +51,21 @@ ParamsDoc full_doc() {
   return d;
 }
 
+/// The located message of the ParamsError that reading the text as file `name`
+/// throws (with the scratch directory left out); "no error" if none.
 std::string params_error(const std::string& name, const std::string& text) {
   const auto p = write_tmp(name, text);
-  return input_error([&] { read_params(p); });
+  try {
+    read_params(p);
+  } catch (const ParamsError& e) {
+    CHECK(e.kind() == ParamsError::Kind::invalid_input);
+    CHECK(e.file() == p);
+    std::string s = e.located();
+    const std::string prefix = tmp_dir().string() + "/";
+    if (s.compare(0, prefix.size(), prefix) == 0) s.erase(0, prefix.size());
+    return s;
+  }
+  return "no error";
 }
 
 /// Replaces the value of one top-level key of a valid document.
@@ -230,9 +242,9 @@ TEST_CASE("params: non-finite numbers, singular soft iron, inconsistent scale", 
   try {
     params_to_json(d);
     FAIL("NaN written");
-  } catch (const CliError& e) {
+  } catch (const ParamsError& e) {
     CHECK(std::string(e.what()) == "refusing to write params: key 'bias' is not finite");
-    CHECK(e.exit_code == exit_internal);
+    CHECK(e.kind() == ParamsError::Kind::not_finite);
   }
 }
 
@@ -240,8 +252,22 @@ TEST_CASE("params: a failed write leaves the old file", "[params]") {
   const std::string path = write_tmp("params_keep.json", "old");
   ParamsDoc d = full_doc();
   d.soft_iron(1, 1) = std::numeric_limits<double>::infinity();
-  CHECK_THROWS_AS(write_params(path, d), CliError);
+  CHECK_THROWS_AS(write_params(path, d), ParamsError);
   CHECK(slurp(path) == "old");
+  // A destination that cannot be written: write_failed, and no temporary file left.
+  d = full_doc();
+  const std::string missing = (tmp_dir() / "no_such_dir" / "params.json").string();
+  try {
+    write_params(missing, d);
+    FAIL("wrote into a missing directory");
+  } catch (const ParamsError& e) {
+    CHECK(e.kind() == ParamsError::Kind::write_failed);
+    CHECK(std::string(e.what()).rfind("cannot write " + missing + ": ", 0) == 0);
+  }
+  write_params(path, d);
+  CHECK(read_params(path).bias_uT == d.bias_uT);
+  for (const auto& f : std::filesystem::directory_iterator(tmp_dir()))
+    CHECK(f.path().filename().string().find("params_keep.json.magcal-tmp") == std::string::npos);
 }
 
 TEST_CASE("params: calibration in and out", "[params]") {

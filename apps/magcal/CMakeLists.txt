@@ -4,15 +4,15 @@
 file(GLOB MAGCAL_APP_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
 list(REMOVE_ITEM MAGCAL_APP_SOURCES "${CMAKE_CURRENT_SOURCE_DIR}/main.cpp")
 find_package(CLI11 REQUIRED CONFIG)
-find_package(nlohmann_json 3.2 REQUIRED CONFIG)
+find_package(nlohmann_json 3.11 REQUIRED CONFIG)  # also makes magcal::json (top level)
 find_package(Threads REQUIRED)
 
 add_library(magcal_app STATIC ${MAGCAL_APP_SOURCES} "${CMAKE_CURRENT_SOURCE_DIR}/errors.hpp")
 target_include_directories(magcal_app PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
-target_link_libraries(magcal_app PUBLIC magcal::magcal CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(magcal_app PUBLIC magcal::magcal magcal::json CLI11::CLI11 nlohmann_json::nlohmann_json
                       Threads::Threads PRIVATE magcal_warnings)
+# MAGCAL_VERSION comes from <magcal/version.hpp>.
 target_compile_definitions(magcal_app PUBLIC
-  MAGCAL_VERSION="${PROJECT_VERSION}"
   MAGCAL_SOURCE_DATA_DIR="${MAGCAL_SOURCE_DATA_DIR}"
   MAGCAL_RELATIVE_DATA_DIR="${MAGCAL_INSTALL_DATADIR}")
 

@@ -2,6 +2,7 @@
 
 #include "errors.hpp"
 #include "export_hint.hpp"
+#include "params_json.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -97,6 +98,9 @@ ErrorReport describe_current_exception(const std::string& input) {
     return {exit_input, "magcal: error: " + e.located()};
   } catch (const CliError& e) {
     return {e.exit_code, "magcal: error: " + input + ": " + e.what()};
+  } catch (const ParamsError& e) {
+    const bool located = e.kind() == ParamsError::Kind::invalid_input;
+    return {exit_code_of(e), "magcal: error: " + (located ? e.located() : input + ": " + e.what())};
   } catch (const std::exception& e) {
     return {exit_internal, "magcal: internal error: " + input + ": " + e.what()};
   } catch (...) {

@@ -34,25 +34,20 @@ namespace {
 /// Rounds for the JSON text (the values are finite: the library never emits NaN).
 double r6(double v) { return std::isfinite(v) ? std::round(v * 1e6) / 1e6 : 0.0; }
 
-nlohmann::json vec_json(const Eigen::Vector3d& v) { return {r6(v.x()), r6(v.y()), r6(v.z())}; }
-
-nlohmann::json calibration_json(const OnlineEvent<double>& e) {
-  nlohmann::json p;
-  p["fit"] = to_string(e.calibration.fit);
-  p["bias_uT"] = vec_json(e.calibration.bias);
-  nlohmann::json m = nlohmann::json::array();
-  for (int i = 0; i < 3; ++i) m.push_back(vec_json(e.calibration.soft_iron.row(i).transpose()));
-  p["soft_iron"] = m;
-  p["heading_std_deg"] = r6(e.heading_sigma_deg);
-  p["residual_rms_uT"] = r6(e.residual_rms_uT);
-  p["samples"] = e.samples;
-  return p;
+/// An event's calibration as a params document (the one writer of every
+/// calibration the tools emit; written out, it is a valid --params file).
+nlohmann::ordered_json calibration_json(const OnlineEvent<double>& e, bool accepted) {
+  ParamsDoc doc;
+  set_calibration(doc, e.calibration);
+  if (e.heading_sigma_deg > 0) doc.heading_std_deg = e.heading_sigma_deg;
+  doc.passed = accepted;
+  return params_to_json_object(doc);
 }
 
 }  // namespace
 
 std::string event_json_line(const OnlineEvent<double>& e) {
-  nlohmann::json j;
+  nlohmann::ordered_json j;
   j["time_s"] = r6(e.time_s);
   j["event"] = to_string(e.kind);
   j["state"] = to_string(e.state);
@@ -60,14 +55,18 @@ std::string event_json_line(const OnlineEvent<double>& e) {
   switch (e.kind) {
     case OnlineEventKind::calibrated:
     case OnlineEventKind::refined:
-    case OnlineEventKind::recalibrated: j["params"] = calibration_json(e); break;
+    case OnlineEventKind::recalibrated: j["params"] = calibration_json(e, true); break;
     case OnlineEventKind::rejected:
-      if (e.has_calibration) j["candidate"] = calibration_json(e);
+      if (e.has_calibration) j["candidate"] = calibration_json(e, false);
       break;
     default: break;
   }
+  if (e.has_calibration) {
+    j["residual_rms_uT"] = r6(e.residual_rms_uT);
+    j["samples"] = e.samples;
+  }
   if (e.has_monitor) {
-    nlohmann::json d;
+    nlohmann::ordered_json d;
     d["deviation_uT"] = r6(e.monitor.deviation_uT);
     d["intensity_diff_uT"] = r6(e.monitor.intensity_diff_uT);
     d["inclination_diff_deg"] = r6(e.monitor.inclination_diff_deg);
@@ -77,7 +76,7 @@ std::string event_json_line(const OnlineEvent<double>& e) {
     j["deviation"] = d;
   }
   // Replace invalid UTF-8 (a truncated reason) instead of throwing.
-  return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  return j.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
 }
 
 std::string trace_header() { return "time_s,status,heading_ref_deg,heading_mag_deg,error_deg"; }

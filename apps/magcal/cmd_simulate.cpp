@@ -5,6 +5,7 @@
 
 #include <magcal/date.hpp>
 #include <magcal/heading.hpp>
+#include <magcal/version.hpp>
 
 #include <nlohmann/json.hpp>
 

@@ -11,6 +11,8 @@
 #include "help_examples.hpp"
 #include "log_reader.hpp"
 
+#include <magcal/version.hpp>
+
 #include <filesystem>
 #include <memory>
 #include <system_error>

@@ -2,6 +2,9 @@
 // a message and an exit code, in this one place.
 #include "commands.hpp"
 #include "errors.hpp"
+#include "params_json.hpp"
+
+#include <magcal/version.hpp>
 
 #include <CLI/CLI.hpp>
 
@@ -31,6 +34,9 @@ int main(int argc, char** argv) {
   } catch (const CliError& e) {
     std::cerr << "magcal: error: " << e.what() << "\n";
     return e.exit_code;
+  } catch (const magcal::ParamsError& e) {
+    std::cerr << "magcal: error: " << message_of(e) << "\n";
+    return exit_code_of(e);
   } catch (const std::exception& e) {
     std::cerr << "magcal: internal error: " << e.what() << "\n";
     return exit_internal;

@@ -6,6 +6,8 @@
 #include "errors.hpp"
 #include "export_hint.hpp"
 
+#include <magcal/version.hpp>
+
 #include <fstream>
 #include <sstream>
 #include <vector>

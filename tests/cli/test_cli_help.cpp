@@ -4,6 +4,8 @@
 #include "commands.hpp"
 #include "help_examples.hpp"
 
+#include <magcal/version.hpp>
+
 #include <catch2/catch.hpp>
 
 #include <cctype>

@@ -198,8 +198,12 @@ TEST_CASE("magcal monitor: persistent change -> environment_changed, then recali
   for (const auto& e : events)
     if (e.at("event") == "calibrated" || e.at("event") == "recalibrated") {
       REQUIRE(e.contains("params"));
-      CHECK(e.at("params").at("bias_uT").size() == 3);
+      // The params document of `calibrate` (the one writer): bias, soft_iron, passed.
+      CHECK(e.at("params").at("bias").size() == 3);
       CHECK(e.at("params").at("soft_iron").size() == 3);
+      CHECK(e.at("params").at("format_version") == 1);
+      CHECK(e.at("params").at("passed") == true);
+      CHECK(e.at("samples").get<long>() > 0);
     }
   const double changed = first_time(events, "environment_changed");
   CHECK(changed >= 40.0);
@@ -244,21 +248,15 @@ TEST_CASE("magcal monitor: clean log has no disturbance events, --params starts 
   CHECK(count(events, "disturbed") == 0);
   CHECK(count(events, "environment_changed") == 0);
   CHECK(count(events, "recalibrating") == 0);
-  // Start from the first calibration (written as a params file): no event at all
-  // with --no-refine, and the trace is "ok" from the first sample.
+  // Start from the first calibration (its event's params, written as they are
+  // to a params file): no event at all with --no-refine, and the trace is "ok"
+  // from the first sample.
   nlohmann::json params;
   for (const auto& e : events)
     if (e.at("event") == "calibrated") { params = e.at("params"); break; }
   REQUIRE(params.is_object());
-  nlohmann::json doc;
-  doc["format_version"] = 1;
-  doc["fit"] = params.at("fit");
-  doc["unit"] = "uT";
-  doc["bias"] = params.at("bias_uT");
-  doc["soft_iron"] = params.at("soft_iron");
-  doc["passed"] = true;
   const fs::path pj = d / "initial.json", tr = d / "trace.csv";
-  std::ofstream(pj) << doc.dump(2) << "\n";
+  std::ofstream(pj) << params.dump(2) << "\n";
   REQUIRE(run_cli("monitor \"" + log.string() + "\" --params \"" + pj.string() + "\" --no-refine -o \"" + ev.string() +
                       "\" --trace \"" + tr.string() + "\"",
                   err) == 0);
