@@ -12,6 +12,7 @@ Cases (all on logs simulated by `magcal simulate`, so nothing is hard-coded):
     quality checks reject it (sphere/ellipsoid on a walk);
   - a walk that turns too little, calibrated with `--force`: exit 5 and
     "passed": false;
+  - the calibrations in `magcal monitor`'s events on the passing walk;
 and negative cases, so the test can fail: copies of a valid file with a wrong
 type, a missing required key, an unknown key or a wrong array length must NOT
 validate.
@@ -141,6 +142,22 @@ def main():
         if not any(c.get("passed") is False for c in forced_doc.get("checks", [])):
             fail("the forced params file lists no failed check")
         check_valid(validator, forced_path, forced_doc, "--force, rejected")
+
+    # `magcal monitor`: every calibration in its events (params, candidate) is a
+    # params document from the same writer.
+    events_path = work / "events.jsonl"
+    code, _, err = run(a.cli, ["monitor", str(walk), "-o", str(events_path), "--quiet"])
+    if code != 0 or not events_path.exists():
+        fail("monitor on the good walk exited %d without events: %s" % (code, err.strip()))
+    else:
+        docs = []
+        for line in events_path.read_text(encoding="utf-8").splitlines():
+            e = json.loads(line)
+            docs += [(e["event"], e[k]) for k in ("params", "candidate") if k in e]
+        if not any(ev == "calibrated" for ev, _ in docs):
+            fail("monitor on the good walk emitted no calibrated event with params")
+        for ev, doc in docs:
+            check_valid(validator, events_path, doc, "monitor %s event" % ev)
 
     # Negative cases: the schema must reject each of these.
     def mutated(fn):
