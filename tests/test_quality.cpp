@@ -140,7 +140,7 @@ TEMPLATE_TEST_CASE("a wrong scale fails scale_max with its message", "[quality]"
   CHECK(c->limit == 2.0);
   CHECK(c->message ==
         "largest scale factor 2.500 > 2 allowed; check the unit of the magnetometer column (µT, not mG or nT) "
-        "or raise --max-scale");
+        "or raise QualityLimits::max_scale");
   CHECK(r.find("scale_min")->passed);  // γ = 1 is fine
 }
 
@@ -155,7 +155,7 @@ TEMPLATE_TEST_CASE("a too small scale fails scale_min", "[quality]", float, doub
   CHECK_FALSE(c->passed);
   CHECK(c->reason == QualityReason::scale_too_small);
   CHECK(c->message == "smallest scale factor 0.400 < 0.5 allowed; check the unit of the magnetometer column (µT, "
-                      "not mG or nT) or raise --min-scale");
+                      "not mG or nT) or raise QualityLimits::min_scale");
 }
 
 TEMPLATE_TEST_CASE("a mirrored soft iron fails soft_iron_handedness", "[quality]", float, double) {
@@ -206,7 +206,7 @@ TEMPLATE_TEST_CASE("an implausible bias fails the bias check with its message", 
   CHECK(c->reason == QualityReason::bias_too_large);
   CHECK(c->value == Approx(3000).epsilon(1e-5));
   CHECK(c->message == "hard-iron bias magnitude 3000.0 µT > 2500 µT allowed; check the magnetometer unit, move the "
-                      "sensor away from magnets or steel on the device, or raise --max-bias");
+                      "sensor away from magnets or steel on the device, or raise QualityLimits::max_bias_uT");
   CHECK(r.failed_count() == 1);
   // And a wrong bias (off by 20 µT on x) breaks the data checks too.
   Calibration<S> wrong = right_calibration<S>(make_sensor());
@@ -240,10 +240,11 @@ TEMPLATE_TEST_CASE("a heading-biased calibration fails the heading checks with t
   CHECK(p95->value > mean->value);
   CHECK(p95->message == "calibrated heading p95 error " + fmt1("%.1f", p95->value) +
                             "° > 5° allowed; recalibrate away from steel structures, state a noisier reference with "
-                            "--reference-heading-sigma, or raise --max-heading-p95");
+                            "QualityLimits::reference_heading_sigma_deg, or raise QualityLimits::max_heading_p95_deg");
   CHECK(mean->message == "calibrated heading mean error " + fmt1("%.1f", mean->value) +
                              "° > 3° allowed; check the reference heading for a bias, recalibrate away from steel "
-                             "structures, state a noisier reference with --reference-heading-sigma, or raise --max-heading-mean");
+                             "structures, state a noisier reference with QualityLimits::reference_heading_sigma_deg, or raise "
+                             "QualityLimits::max_heading_mean_deg");
   // The rotation keeps lengths: intensity and scale pass.
   CHECK(r.find("intensity_diff")->passed);
   CHECK(r.find("scale_max")->passed);
@@ -270,7 +271,8 @@ TEMPLATE_TEST_CASE("a field-magnitude mismatch fails intensity_diff with its mes
   CHECK(c->value == Approx(0.15 * 55.1).margin(0.2));
   CHECK(c->message == "calibrated field intensity differs from the model by " + fmt1("%.1f", c->value) +
                           " µT > 5 µT allowed; check the model date and location and the magnetometer unit, "
-                          "recalibrate away from steel structures, or raise --max-intensity-diff or --local-field-sigma");
+                          "recalibrate away from steel structures, or raise QualityLimits::max_intensity_diff_uT or "
+                          "CalibrationPrior::local_horizontal_sigma_uT/local_vertical_sigma_uT");
   // Direction is kept: heading and inclination pass, so does the scale range.
   CHECK(r.find("heading_mean_abs")->passed);
   CHECK(r.find("inclination_diff")->passed);
@@ -310,12 +312,12 @@ TEMPLATE_TEST_CASE("fit figures are checked when given and left out when not", "
   REQUIRE(sig);
   CHECK(res->reason == QualityReason::residual_too_large);
   CHECK(res->message == "fit residual RMS 3.40 µT > 3 µT allowed; the error model does not explain the data: try "
-                        "the affine fit, recalibrate away from steel structures, or raise --max-residual-rms");
+                        "the affine fit, recalibrate away from steel structures, or raise QualityLimits::max_residual_rms_uT");
   CHECK(sig->reason == QualityReason::heading_uncertainty_too_large);
   // The limit is 2° or the data's per-sample heading noise, whichever is larger (here 2.1°).
   CHECK(sig->message.rfind("predicted heading uncertainty of the calibration at tilts up to 20° 2.60° > 2.1", 0) == 0);
   CHECK(sig->message.find("allowed; turn through a wider heading range and tilt more while calibrating, or raise "
-                          "--max-heading-sigma (limit 2° raised to the per-sample heading noise") != std::string::npos);
+                          "QualityLimits::max_heading_sigma_deg (limit 2° raised to the per-sample heading noise") != std::string::npos);
   CHECK(r.failed_count() == 2);
   const QualityReport r2 = check_quality(right_calibration<S>(sensor), walk);
   CHECK(r2.find("residual_rms") == nullptr);

@@ -10,6 +10,7 @@
 #include "sample_spool.hpp"
 #include "time_offset_option.hpp"
 
+#include <magcal/calibrate.hpp>
 #include <magcal/calibration_fit.hpp>
 #include <magcal/heading.hpp>
 #include <magcal/mounting.hpp>
@@ -42,9 +43,6 @@ std::string fmt(const char* f, double v) {
 
 std::string deg(double v) { return fmt("%.0f°", v); }
 
-/// Scalar RMS over the three axes: sqrt(mean_i rms_i²).
-double rms3(const Eigen::Vector3d& v) { return std::sqrt(v.squaredNorm() / 3.0); }
-
 CheckDoc to_doc(const QualityCheck& c) {
   CheckDoc d;
   d.name = c.name;
@@ -54,13 +52,6 @@ CheckDoc to_doc(const QualityCheck& c) {
   d.code = c.passed ? "ok" : c.code();
   d.message = c.message;
   return d;
-}
-
-/// Is a non-ok fit status explained by coverage (so the coverage checks already say it)?
-bool coverage_caused(const FitResult<double>& r, bool by_uncertainty) {
-  if (r.status == Status::insufficient_coverage) return true;
-  if (r.status == Status::too_few_samples) return by_uncertainty || r.reason == r.coverage.reason;
-  return false;
 }
 
 /// The --robust sample set: every k-th sample of the spool (k = ceil(records / robust_max_samples)).
@@ -118,28 +109,29 @@ QualityAccumulator<double> quality_pass(SampleSpool& spool, const Calibration<do
   return first;
 }
 
-/// The tilt envelope of a fit: ring tilts, the calibration-only σ up to the
-/// hand-held tilt, and the largest tilt up to which every ring is within the limit.
-struct Envelope {
-  std::vector<double> tilt_deg;
-  double core_sigma_deg{0};   ///< RMS over the attitudes with tilt ≤ core_tilt_deg
-  double core_tilt_deg{0};
-  double trusted_tilt_deg{-1};  ///< -1: not even level
-};
-
-Envelope envelope_of(const FitResult<double>& r, const EvaluationAttitudes<double>& ev, const QualityLimits<double>& l) {
-  Envelope e;
-  const std::vector<double>& s = r.heading_sigma_by_ring_deg;
-  bool trusted = true;
-  for (std::size_t i = 0; i < s.size(); ++i) {
-    const double tilt = ev.ring_tilt_deg(static_cast<int>(i));
-    e.tilt_deg.push_back(tilt);
-    if (tilt <= l.heading_sigma_tilt_deg + 1e-6) e.core_tilt_deg = tilt;
-    trusted = trusted && s[i] <= l.max_heading_sigma_deg;
-    if (trusted) e.trusted_tilt_deg = tilt;
+/// The option that changes a setting named by a remedy (QualitySetting, quality.hpp).
+const char* option_name(QualitySetting s) {
+  switch (s) {
+    case QualitySetting::min_samples: return "--min-samples";
+    case QualitySetting::min_heading_span: return "--min-heading-span";
+    case QualitySetting::min_pitch_span: return "--min-pitch-span";
+    case QualitySetting::min_roll_span: return "--min-roll-span";
+    case QualitySetting::fit_kind: return "--fit";
+    case QualitySetting::max_heading_sigma: return "--max-heading-sigma";
+    case QualitySetting::min_scale: return "--min-scale";
+    case QualitySetting::max_scale: return "--max-scale";
+    case QualitySetting::max_bias: return "--max-bias";
+    case QualitySetting::reference_heading_sigma: return "--reference-heading-sigma";
+    case QualitySetting::max_heading_mean: return "--max-heading-mean";
+    case QualitySetting::max_heading_p95: return "--max-heading-p95";
+    case QualitySetting::max_intensity_diff: return "--max-intensity-diff";
+    case QualitySetting::max_inclination_diff: return "--max-inclination-diff";
+    case QualitySetting::local_field_sigma: return "--local-field-sigma";
+    case QualitySetting::max_horizontal_diff: return "--max-horizontal-diff";
+    case QualitySetting::max_vertical_diff: return "--max-vertical-diff";
+    case QualitySetting::max_residual_rms: return "--max-residual-rms";
   }
-  e.core_sigma_deg = heading_sigma_up_to_tilt_deg(r, ev, l.heading_sigma_tilt_deg);
-  return e;
+  return nullptr;
 }
 
 void print_report(std::ostream& out, const CalibrateOptions& o, const ParamsDoc& doc, const FitResult<double>& r,
@@ -221,45 +213,6 @@ double LogMedian::median() const {
     if (cum >= need) return log_median_min * std::pow(log_median_step, b + 0.5);
   }
   return 0.0;
-}
-
-QualityReport coverage_checks(const CoverageReport<double>& c, const CoverageThresholds<double>& t,
-                              bool by_uncertainty, double core_sigma_deg, double sigma_limit_deg,
-                              double core_tilt_deg) {
-  QualityReport q;
-  const double n = static_cast<double>(c.n_samples);
-  q.add(make_external_check("coverage_samples", n, static_cast<double>(t.min_samples), CheckBound::minimum,
-                            "samples", "too_few_samples",
-                            c.samples_ok ? std::to_string(c.n_samples) + " samples"
-                                         : std::to_string(c.n_samples) + " samples < " +
-                                               std::to_string(t.min_samples) +
-                                               " required; record longer or lower --min-samples"));
-  if (by_uncertainty) return q;
-  const bool rescued = core_sigma_deg >= 0 && core_sigma_deg <= sigma_limit_deg;
-  // The heading span stays the paper's rule (the turn separates the horizontal hard
-  // iron from the field); a short pitch or roll span is rescued by the uncertainty.
-  auto span = [&](const char* name, const char* what, double v, double lim, const char* remedy, const char* opt,
-                  bool rescuable) {
-    const bool ok = v >= lim;
-    std::string msg = std::string(what) + " span " + deg(v) + (ok ? " ≥ " : " < ") + deg(lim) + " required";
-    if (!ok && rescued && rescuable) {
-      msg = std::string(what) + " span " + deg(v) + " < " + deg(lim) + " (the paper's rule), accepted: the predicted "
-            "heading uncertainty is " + fmt("%.2f", core_sigma_deg) + "° ≤ " + fmt("%g", sigma_limit_deg) +
-            "° at tilts up to " + deg(core_tilt_deg) + " (see the envelope)";
-    } else if (!ok) {
-      msg += std::string("; ") + remedy + " or lower " + opt;
-    }
-    QualityCheck ch = make_external_check(name, v, lim, CheckBound::minimum, "deg", std::string(name) + "_too_small", msg);
-    if (!ok && rescued && rescuable) { ch.passed = true; ch.reason = QualityReason::ok; }
-    q.add(std::move(ch));
-  };
-  span("heading_span", "heading", c.heading_span_deg, t.min_heading_span_deg, "turn further",
-       "--min-heading-span", false);
-  span("pitch_span", "pitch", c.pitch_span_deg, t.min_pitch_span_deg, "tilt the device further up and down",
-       "--min-pitch-span", true);
-  span("roll_span", "roll", c.roll_span_deg, t.min_roll_span_deg, "tilt the device further left and right",
-       "--min-roll-span", true);
-  return q;
 }
 
 void setup_calibrate(CLI::App& app) {
@@ -407,28 +360,28 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   // One CSV pass: the later passes read the spool (the bar counts CSV bytes).
   ReadProgress progress(o.quiet || !o.progress, "calibrate", file_size_bytes(o.input));
 
-  // The fit options, first: they decide which models pass 1 accumulates.
-  FitOptions<double> fo;
+  // The settings, first: the fit options decide which models pass 1 accumulates.
+  CalibrateConfig<double> config;
+  FitOptions<double>& fc = config.fit;
   if (o.fit != "auto") {
     FitKind k{};
     if (!parse_fit_kind(o.fit.c_str(), k)) throw CliError(exit_usage, "--fit: unknown model '" + o.fit + "'");
-    fo.kind = k;
+    fc.kind = k;
   }
-  fo.coverage = o.coverage;
-  fo.coverage_by_uncertainty = o.coverage_by_uncertainty;
-  fo.max_predicted_heading_sigma_deg = o.limits.max_heading_sigma_deg;
-  fo.robust = o.robust;
-  fo.prior = o.prior;
+  fc.coverage = o.coverage;
+  fc.coverage_by_uncertainty = o.coverage_by_uncertainty;
+  fc.robust = o.robust;
+  fc.prior = o.prior;
   if (o.local_field_sigma_uT.size() == 2) {
-    fo.prior.local_horizontal_sigma_uT = o.local_field_sigma_uT[0];
-    fo.prior.local_vertical_sigma_uT = o.local_field_sigma_uT[1];
+    fc.prior.local_horizontal_sigma_uT = o.local_field_sigma_uT[0];
+    fc.prior.local_vertical_sigma_uT = o.local_field_sigma_uT[1];
   }
-  const bool local_field = fo.prior.enabled && fo.prior.estimate_local_field;
-  if (local_field && !(fo.prior.local_horizontal_sigma_uT > 0 && fo.prior.local_vertical_sigma_uT > 0))
+  const bool local_field = fc.prior.enabled && fc.prior.estimate_local_field;
+  if (local_field && !(fc.prior.local_horizontal_sigma_uT > 0 && fc.prior.local_vertical_sigma_uT > 0))
     throw CliError(exit_usage, "--local-field-sigma: both sigmas must be > 0 (use --no-local-field for none)");
-  QualityLimits<double> limits = o.limits;
-  limits.local_horizontal_sigma_uT = local_field ? fo.prior.local_horizontal_sigma_uT : 0.0;
-  limits.local_vertical_sigma_uT = local_field ? fo.prior.local_vertical_sigma_uT : 0.0;
+  config.limits = o.limits;
+  config.limits.setting_name = option_name;  // remedies name this command's options
+  const FitOptions<double> fo = config.fit_options();
 
   // --time-offset (time_offset_option.hpp): the offset pass 1 applies (auto: from a pre-pass).
   TimeOffsetRun toff = plan_time_offset(o.time_offset, o.input, o.log, model, o.model);
@@ -462,46 +415,19 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   if (const std::string m = mounting_message(mounting.evaluate()); !m.empty())
     std::cerr << "magcal: warning: " << o.input << ": " << m << "\n";
 
-  // Solve.
-  FitResult<double> r;
-  if (o.robust) {
-    const std::vector<Sample<double>> set = robust_set(spool, summary.records);
-    r = fit_calibration(set, fo);
-  } else {
-    r = acc.solve(fo);
-  }
+  // Solve and judge: coverage, the fit, then quality over every record (pass 3).
+  const auto quality = [&](const Calibration<double>& c, const Eigen::Vector3d& offset_ned_uT) {
+    return quality_pass(spool, c, offset_ned_uT, o.reader_thread);
+  };
+  const CalibrationVerdict<double> verdict =
+      o.robust ? judge_fit(fit_calibration(robust_set(spool, summary.records), fo), fo, config.quality_limits(), quality)
+               : calibrate(acc, config, quality);
+  const FitResult<double>& r = verdict.fit;
   const Calibration<double>& cal = r.calibration;
-
-  // The calibration's own heading σ where a hand-held device is used (tilts up to
-  // limits.heading_sigma_tilt_deg): the quality limit and the coverage rescue.
-  const Envelope env = envelope_of(r, fo.evaluation, limits);
-
-  // Checks: coverage, the fit itself, then quality over every record (pass 3).
-  QualityReport checks = coverage_checks(r.coverage, o.coverage, o.coverage_by_uncertainty,
-                                         r.has_covariance ? env.core_sigma_deg : -1.0, limits.max_heading_sigma_deg,
-                                         env.core_tilt_deg);
-  if (!r.ok()) {
-    if (coverage_caused(r, o.coverage_by_uncertainty)) {
-      if (o.coverage_by_uncertainty)
-        checks.add(make_external_check("coverage", 0, 1, CheckBound::minimum, "", to_string(r.status),
-                                       r.reason +
-                                           "; record a longer walk with more turning and tilting, or raise "
-                                           "--max-heading-sigma"));
-    } else {
-      checks.add(make_external_check("fit", 0, 1, CheckBound::minimum, "", to_string(r.status),
-                                     "the fit failed: " + r.reason +
-                                         "; record a walk with more turning and tilting, or choose a simpler --fit"));
-    }
-  }
-  const QualityAccumulator<double> qacc = quality_pass(spool, cal, r.local_field_offset_ned_uT, o.reader_thread);
-  FitSummary<double> fs;
-  if (r.ok() || coverage_caused(r, o.coverage_by_uncertainty)) {
-    fs.residual_rms_uT = rms3(r.residual_rms_uT);
-    if (r.has_covariance) fs.heading_sigma_deg = env.core_sigma_deg;
-  }
-  for (QualityCheck& c : evaluate_quality(qacc, fs, limits).checks) checks.add(std::move(c));
-  const bool passed = checks.passed();
-  const HeadingBudget budget = heading_budget(qacc.stats(), limits);
+  const CalibrationEnvelope& env = verdict.envelope;
+  const QualityReport checks = verdict.checks();
+  const bool passed = verdict.passed();
+  const HeadingBudget& budget = verdict.budget;
 
   // The params document.
   ParamsDoc doc;

@@ -15,6 +15,9 @@
 //  3. the spool into a QualityAccumulator (quality.hpp) with the fitted
 //     calibration: the post-calibration checks are computed on every record;
 //     --plot reads the spool once more.
+// The verdict (coverage, the fit's cause, quality) is calibrate() / judge_fit() of
+// <magcal/calibrate.hpp>, with pass 3 as its quality pass; this command reads the
+// log, calls it, and writes the params file and the report.
 // The results are those of re-reading the CSV (the same samples, bit for bit).
 #include "log_options.hpp"
 #include "model_options.hpp"
@@ -81,17 +84,6 @@ class LogMedian {
   std::array<std::uint32_t, bins> counts_{};
   std::uint64_t n_{0};
 };
-
-/// Coverage as uniform checks ("heading_span", "pitch_span", "roll_span",
-/// "coverage_samples"), each with the remedy, e.g. "heading span 41° < 70°
-/// required; turn further or lower --min-heading-span". With by_uncertainty the
-/// angle checks are left out (the predicted heading uncertainty decides). A pitch or
-/// roll span below the paper's threshold still passes when the fit's predicted heading σ at
-/// tilts up to core_tilt_deg (core_sigma_deg ≥ 0) is within sigma_limit_deg: the
-/// data determine the calibration where it is used, and the envelope says how far.
-QualityReport coverage_checks(const CoverageReport<double>& coverage, const CoverageThresholds<double>& t,
-                              bool by_uncertainty, double core_sigma_deg = -1, double sigma_limit_deg = 0,
-                              double core_tilt_deg = 0);
 
 /// Registers the calibrate subcommand.
 void setup_calibrate(CLI::App& app);

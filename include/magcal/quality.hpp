@@ -10,7 +10,10 @@
 /// limits (QualityLimits). check_quality() does both for a vector of samples.
 /// The result is a QualityReport: a list of named checks, each with its value,
 /// limit, pass/fail, a reason code (enum + stable string) and a plain-words message
-/// that names the remedy. Checks computed elsewhere (e.g. the solver's attitude
+/// that names the remedy. A remedy that relaxes a setting names it through
+/// QualityLimits::setting_name (a QualitySetting code → text): by default the C++
+/// field (e.g. "QualityLimits::max_bias_uT"); a command-line tool passes its option
+/// names instead, so the library itself never names a CLI flag. Checks computed elsewhere (e.g. the solver's attitude
 /// coverage) can be appended with QualityReport::add() so that a caller prints
 /// them all the same way.
 ///
@@ -132,8 +135,8 @@ struct QualityCheck {
   QualityReason reason{QualityReason::ok};  ///< ok when passed
   /// For reason == external: the caller's stable code (e.g. "heading_span_too_small").
   std::string external_code;
-  /// Plain words: the finding and, for a failure, the remedy (the option that
-  /// relaxes the limit is named as the CLI spells it).
+  /// Plain words: the finding and, for a failure, the remedy (a setting that
+  /// relaxes the limit is named by QualityLimits::setting_name).
   std::string message;
 
   /// The stable reason string: external_code for external checks, else to_string(reason).
@@ -193,8 +196,60 @@ inline QualityCheck make_external_check(std::string name, double value, double l
   return c;
 }
 
+/// A setting that a remedy may tell the user to change (coverage thresholds, the
+/// fit model, the quality limits, the local-field allowance). Stable: a caller maps
+/// each to its own name for it (QualityLimits::setting_name), e.g. a CLI to its flags.
+enum class QualitySetting {
+  min_samples,              ///< CoverageThresholds::min_samples
+  min_heading_span,         ///< CoverageThresholds::min_heading_span_deg
+  min_pitch_span,           ///< CoverageThresholds::min_pitch_span_deg
+  min_roll_span,            ///< CoverageThresholds::min_roll_span_deg
+  fit_kind,                 ///< FitOptions::kind (a simpler model)
+  max_heading_sigma,        ///< QualityLimits::max_heading_sigma_deg
+  min_scale,                ///< QualityLimits::min_scale
+  max_scale,                ///< QualityLimits::max_scale
+  max_bias,                 ///< QualityLimits::max_bias_uT
+  reference_heading_sigma,  ///< QualityLimits::reference_heading_sigma_deg
+  max_heading_mean,         ///< QualityLimits::max_heading_mean_deg
+  max_heading_p95,          ///< QualityLimits::max_heading_p95_deg
+  max_intensity_diff,       ///< QualityLimits::max_intensity_diff_uT
+  max_inclination_diff,     ///< QualityLimits::max_inclination_diff_deg
+  local_field_sigma,        ///< CalibrationPrior::local_horizontal_sigma_uT / local_vertical_sigma_uT
+  max_horizontal_diff,      ///< QualityLimits::max_horizontal_diff_uT
+  max_vertical_diff,        ///< QualityLimits::max_vertical_diff_uT
+  max_residual_rms,         ///< QualityLimits::max_residual_rms_uT
+};
+
+/// The library's name of a setting: the C++ field it is, e.g. "QualityLimits::max_bias_uT".
+inline const char* to_string(QualitySetting s) {
+  switch (s) {
+    case QualitySetting::min_samples: return "CoverageThresholds::min_samples";
+    case QualitySetting::min_heading_span: return "CoverageThresholds::min_heading_span_deg";
+    case QualitySetting::min_pitch_span: return "CoverageThresholds::min_pitch_span_deg";
+    case QualitySetting::min_roll_span: return "CoverageThresholds::min_roll_span_deg";
+    case QualitySetting::fit_kind: return "FitOptions::kind";
+    case QualitySetting::max_heading_sigma: return "QualityLimits::max_heading_sigma_deg";
+    case QualitySetting::min_scale: return "QualityLimits::min_scale";
+    case QualitySetting::max_scale: return "QualityLimits::max_scale";
+    case QualitySetting::max_bias: return "QualityLimits::max_bias_uT";
+    case QualitySetting::reference_heading_sigma: return "QualityLimits::reference_heading_sigma_deg";
+    case QualitySetting::max_heading_mean: return "QualityLimits::max_heading_mean_deg";
+    case QualitySetting::max_heading_p95: return "QualityLimits::max_heading_p95_deg";
+    case QualitySetting::max_intensity_diff: return "QualityLimits::max_intensity_diff_uT";
+    case QualitySetting::max_inclination_diff: return "QualityLimits::max_inclination_diff_deg";
+    case QualitySetting::local_field_sigma: return "CalibrationPrior::local_horizontal_sigma_uT/local_vertical_sigma_uT";
+    case QualitySetting::max_horizontal_diff: return "QualityLimits::max_horizontal_diff_uT";
+    case QualitySetting::max_vertical_diff: return "QualityLimits::max_vertical_diff_uT";
+    case QualitySetting::max_residual_rms: return "QualityLimits::max_residual_rms_uT";
+  }
+  return "unknown";
+}
+
+/// Maps a setting to the caller's name for it (a plain function: no allocation, no state).
+using SettingNamer = const char* (*)(QualitySetting);
+
 /// Limits of the post-calibration check. Defaults and their justification: see the
-/// file comment. The CLI option that overrides each is named in its comment.
+/// file comment. The magcal CLI option that overrides each is named in its comment.
 template <class Scalar> struct QualityLimits {
   Scalar min_scale{Scalar(0.5)};             ///< smallest allowed scale factor γ (--min-scale)
   Scalar max_scale{Scalar(2)};               ///< largest allowed scale factor γ (--max-scale)
@@ -240,6 +295,15 @@ template <class Scalar> struct QualityLimits {
   /// The reference heading σ (°) explicit heading limits are meant for.
   static constexpr double nominal_reference_heading_sigma_deg = 1.0;
   std::size_t min_samples{1};                ///< fewest valid samples for the data checks
+  /// How remedy texts name a setting (QualitySetting); nullptr: to_string(), the
+  /// C++ field. The magcal CLI passes its option names ("--max-bias").
+  SettingNamer setting_name{nullptr};
+
+  /// The name of `s` in remedy texts (setting_name, else to_string(s)).
+  const char* name_of(QualitySetting s) const {
+    const char* n = setting_name ? setting_name(s) : nullptr;
+    return n ? n : to_string(s);
+  }
 };
 
 namespace detail {
@@ -558,7 +622,7 @@ template <class... Args> std::string format(const char* fmt, Args... args) {
 /// printf format of the value (e.g. "%.1f"); the limit is printed with %g.
 inline QualityCheck make_check(const char* name, double value, double limit, CheckBound bound,
                                const char* unit, const char* unit_sym, QualityReason fail_reason,
-                               const char* what, const char* fmt_value, const char* remedy) {
+                               const char* what, const char* fmt_value, const std::string& remedy) {
   QualityCheck c;
   c.name = name;
   const bool finite = std::isfinite(value) && std::isfinite(limit);
@@ -577,7 +641,7 @@ inline QualityCheck make_check(const char* name, double value, double limit, Che
   } else if (c.passed) {
     c.message = format("%s %s%s %s %g%s", what, vbuf, unit_sym, ok_op, c.limit, unit_sym);
   } else {
-    c.message = format("%s %s%s %s %g%s allowed; %s", what, vbuf, unit_sym, bad_op, c.limit, unit_sym, remedy);
+    c.message = format("%s %s%s %s %g%s allowed; %s", what, vbuf, unit_sym, bad_op, c.limit, unit_sym, remedy.c_str());
   }
   return c;
 }
@@ -651,12 +715,12 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
     } else {
       r.checks.push_back(make_check("scale_min", 1.0 / sv(0), L(limits.min_scale), CheckBound::minimum, "", "",
                                     QualityReason::scale_too_small, "smallest scale factor", "%.3f",
-                                    "check the unit of the magnetometer column (µT, not mG or nT) or raise "
-                                    "--min-scale"));
+                                    std::string("check the unit of the magnetometer column (µT, not mG or nT) or raise ") +
+                                        limits.name_of(QualitySetting::min_scale)));
       r.checks.push_back(make_check("scale_max", 1.0 / sv(2), L(limits.max_scale), CheckBound::maximum, "", "",
                                     QualityReason::scale_too_large, "largest scale factor", "%.3f",
-                                    "check the unit of the magnetometer column (µT, not mG or nT) or raise "
-                                    "--max-scale"));
+                                    std::string("check the unit of the magnetometer column (µT, not mG or nT) or raise ") +
+                                        limits.name_of(QualitySetting::max_scale)));
       // det > 0 required (a proper rotation-like map); the limit is 0 and det ≠ 0 here.
       r.checks.push_back(make_check("soft_iron_handedness", det, 0.0, CheckBound::minimum, "", "",
                                     QualityReason::soft_iron_reflection, "soft-iron determinant", "%.3f",
@@ -667,8 +731,9 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
   r.checks.push_back(make_check("bias", static_cast<double>(cal.bias.template cast<double>().norm()),
                                 L(limits.max_bias_uT), CheckBound::maximum, "uT", " µT",
                                 QualityReason::bias_too_large, "hard-iron bias magnitude", "%.1f",
-                                "check the magnetometer unit, move the sensor away from magnets or steel "
-                                "on the device, or raise --max-bias"));
+                                std::string("check the magnetometer unit, move the sensor away from magnets or steel "
+                                            "on the device, or raise ") +
+                                    limits.name_of(QualitySetting::max_bias)));
 
   const bool have = st.samples >= limits.min_samples && st.samples > 0;
   const bool have_heading = st.heading_samples > 0;
@@ -683,14 +748,16 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
     r.checks.push_back(make_check("heading_mean_abs", st.heading_mean_abs_deg, mean_limit,
                                   CheckBound::maximum, "deg", "°", QualityReason::heading_mean_too_large,
                                   "calibrated heading mean error", "%.1f",
-                                  "check the reference heading for a bias, recalibrate away from steel "
-                                  "structures, state a noisier reference with --reference-heading-sigma, "
-                                  "or raise --max-heading-mean"));
+                                  std::string("check the reference heading for a bias, recalibrate away from steel "
+                                              "structures, state a noisier reference with ") +
+                                      limits.name_of(QualitySetting::reference_heading_sigma) + ", or raise " +
+                                      limits.name_of(QualitySetting::max_heading_mean)));
     r.checks.push_back(make_check("heading_p95", st.heading_p95_deg, p95_limit,
                                   CheckBound::maximum, "deg", "°", QualityReason::heading_p95_too_large,
                                   "calibrated heading p95 error", "%.1f",
-                                  "recalibrate away from steel structures, state a noisier reference with "
-                                  "--reference-heading-sigma, or raise --max-heading-p95"));
+                                  std::string("recalibrate away from steel structures, state a noisier reference with ") +
+                                      limits.name_of(QualitySetting::reference_heading_sigma) + ", or raise " +
+                                      limits.name_of(QualitySetting::max_heading_p95)));
     const std::string budget = detail::format(
         " (error budget: per-sample sigma %.2f° = reference %.2f° (+) field %.2f° [along-field residual %.2f uT "
         "over H %.1f uT], plus %.1f° allowed for the calibration)",
@@ -719,13 +786,17 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
     r.checks.push_back(make_check("intensity_diff", std::abs(st.intensity_diff_uT), il,
                                   CheckBound::maximum, "uT", " µT", QualityReason::intensity_mismatch,
                                   "calibrated field intensity differs from the model by", "%.1f",
-                                  "check the model date and location and the magnetometer unit, recalibrate "
-                                  "away from steel structures, or raise --max-intensity-diff or --local-field-sigma"));
+                                  std::string("check the model date and location and the magnetometer unit, recalibrate "
+                                              "away from steel structures, or raise ") +
+                                      limits.name_of(QualitySetting::max_intensity_diff) + " or " +
+                                      limits.name_of(QualitySetting::local_field_sigma)));
     r.checks.push_back(make_check("inclination_diff", std::abs(st.inclination_diff_deg), nl,
                                   CheckBound::maximum, "deg", "°", QualityReason::inclination_mismatch,
                                   "calibrated field inclination differs from the model by", "%.1f",
-                                  "check pitch/roll (axis mapping, accelerometer alignment), recalibrate away "
-                                  "from steel structures, or raise --max-inclination-diff or --local-field-sigma"));
+                                  std::string("check pitch/roll (axis mapping, accelerometer alignment), recalibrate away "
+                                              "from steel structures, or raise ") +
+                                      limits.name_of(QualitySetting::max_inclination_diff) + " or " +
+                                      limits.name_of(QualitySetting::local_field_sigma)));
     if (sF > 0) {
       const std::string note = detail::format(
           " (limits %g µT and %g° widened for a local field allowance of %g µT horizontal, %g µT down: 3 sigma "
@@ -745,8 +816,9 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
     r.checks.push_back(make_check("horizontal_diff_rms", st.horizontal_diff_rms_uT, L(limits.max_horizontal_diff_uT),
                                   CheckBound::maximum, "uT", " µT", QualityReason::horizontal_mismatch,
                                   "RMS north/east difference between the calibrated field and the model", "%.1f",
-                                  "check the reference heading and the model's declination, recalibrate away "
-                                  "from steel structures, or raise --max-horizontal-diff"));
+                                  std::string("check the reference heading and the model's declination, recalibrate away "
+                                              "from steel structures, or raise ") +
+                                      limits.name_of(QualitySetting::max_horizontal_diff)));
   } else {
     r.checks.push_back(missing_check("horizontal_diff_rms", L(limits.max_horizontal_diff_uT), "uT",
                                      have ? QualityReason::no_reference_heading : QualityReason::too_few_samples,
@@ -756,8 +828,9 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
     r.checks.push_back(make_check("vertical_diff_rms", st.vertical_diff_rms_uT, L(limits.max_vertical_diff_uT),
                                   CheckBound::maximum, "uT", " µT", QualityReason::vertical_mismatch,
                                   "RMS down difference between the calibrated field and the model", "%.1f",
-                                  "check pitch/roll and the model date and location, recalibrate away from "
-                                  "steel structures, or raise --max-vertical-diff"));
+                                  std::string("check pitch/roll and the model date and location, recalibrate away from "
+                                              "steel structures, or raise ") +
+                                      limits.name_of(QualitySetting::max_vertical_diff)));
   } else {
     r.checks.push_back(missing_check("vertical_diff_rms", L(limits.max_vertical_diff_uT), "uT",
                                      QualityReason::too_few_samples, no_samples));
@@ -766,8 +839,9 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
     r.checks.push_back(make_check("residual_rms", L(*fit.residual_rms_uT), L(limits.max_residual_rms_uT),
                                   CheckBound::maximum, "uT", " µT", QualityReason::residual_too_large,
                                   "fit residual RMS", "%.2f",
-                                  "the error model does not explain the data: try the affine fit, recalibrate "
-                                  "away from steel structures, or raise --max-residual-rms"));
+                                  std::string("the error model does not explain the data: try the affine fit, recalibrate "
+                                              "away from steel structures, or raise ") +
+                                      limits.name_of(QualitySetting::max_residual_rms)));
   }
   if (fit.heading_sigma_deg) {
     // The calibration's own σ may reach the per-sample noise of the data (it then
@@ -778,8 +852,8 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
     r.checks.push_back(make_check("heading_sigma", L(*fit.heading_sigma_deg), lim, CheckBound::maximum, "deg", "°",
                                   QualityReason::heading_uncertainty_too_large,
                                   "predicted heading uncertainty of the calibration at tilts up to 20°", "%.2f",
-                                  "turn through a wider heading range and tilt more while calibrating, or raise "
-                                  "--max-heading-sigma"));
+                                  std::string("turn through a wider heading range and tilt more while calibrating, or raise ") +
+                                      limits.name_of(QualitySetting::max_heading_sigma)));
     if (lim > L(limits.max_heading_sigma_deg))
       r.checks.back().message += detail::format(" (limit %g° raised to the per-sample heading noise %.2f° of these data)",
                                                 L(limits.max_heading_sigma_deg), ps);
