@@ -36,8 +36,9 @@
 /// the monitor is ok; once the attitude bins a user visits are full, no further
 /// solve happens, so the steady-state monitoring path never allocates.
 ///
-/// **Better**: a candidate replaces the current calibration when it passes every
-/// quality check on the stored samples and (a) there is no current calibration, or
+/// **Better**: a candidate replaces the current calibration when it passes the
+/// batch verdict (judge_fit() of calibrate.hpp: coverage, the fit's cause and every
+/// quality check) on the stored samples and (a) there is no current calibration, or
 /// (b) the current one fails the data checks on the same samples (the environment
 /// changed), or (c) both have a predicted heading σ and the candidate's is at most
 /// improvement_ratio (0.9) times the current one, or (d) the current one has no
@@ -65,6 +66,7 @@
 /// Frames and units: frames.hpp (NED; body x fwd, y right, z down); µT; seconds.
 /// O(1) memory in the number of samples; never throws (no exceptions in the core).
 
+#include "magcal/calibrate.hpp"
 #include "magcal/calibration.hpp"
 #include "magcal/calibration_fit.hpp"
 #include "magcal/environment_monitor.hpp"
@@ -366,13 +368,21 @@ template <class Scalar> class OnlineCalibrator {
     last_solve_s_ = t;
     have_last_solve_ = true;
     new_since_solve_ = 0;
-    const FitResult<Scalar> fit = acc_.solve(cfg_.fit);
+    // The batch verdict (calibrate.hpp) on the stored samples: coverage, the fit's
+    // cause, the quality checks.
+    const CalibrationVerdict<Scalar> verdict =
+        judge_fit(acc_.solve(cfg_.fit), cfg_.fit, cfg_.limits,
+                  [this](const Calibration<Scalar>& cal, const Vector3<Scalar>& offset_ned_uT) {
+                    QualityAccumulator<Scalar> q(cal, offset_ned_uT);
+                    for (const Sample<Scalar>& s : store_) q.add(s);
+                    return q;
+                  });
+    const FitResult<Scalar>& fit = verdict.fit;
     OnlineEvent<Scalar>& ev = next_event(OnlineEventKind::rejected, t);
     // The calibration's own σ where it is used hand-held (quality.hpp heading_sigma).
-    const Scalar core_sigma = heading_sigma_up_to_tilt_deg(fit, cfg_.fit.evaluation, cfg_.limits.heading_sigma_tilt_deg);
+    const Scalar core_sigma = static_cast<Scalar>(verdict.envelope.core_sigma_deg);
     // A span below the paper's rule is no refusal when that σ is within its limit.
-    const bool usable = fit.ok() || (fit.status == Status::insufficient_coverage && fit.has_covariance &&
-                                     cfg_.fit.prior.enabled && core_sigma <= cfg_.limits.max_heading_sigma_deg);
+    const bool usable = verdict.fit_usable();
     ev.calibration = fit.calibration;
     ev.has_calibration = usable;
     ev.heading_sigma_deg = core_sigma;
@@ -383,22 +393,17 @@ template <class Scalar> class OnlineCalibrator {
       drop_if_refining();
       return;
     }
-    QualityAccumulator<Scalar> qa(fit.calibration, fit.local_field_offset_ned_uT);
-    for (const Sample<Scalar>& s : store_) qa.add(s);
-    FitSummary<Scalar> summary;
-    summary.residual_rms_uT = ev.residual_rms_uT;
-    if (fit.has_covariance) summary.heading_sigma_deg = core_sigma;
-    const QualityReport rep = evaluate_quality(qa, summary, cfg_.limits);
-    if (!rep.passed()) {
+    const QualityReport& rep = verdict.quality;
+    if (!verdict.passed()) {
       std::string why;
-      for (const QualityCheck& c : rep.checks)
+      for (const QualityCheck& c : verdict.checks().checks)
         if (!c.passed) why += (why.empty() ? "" : "; ") + c.message;
-      set_reason(ev, "%s candidate failed %zu quality check(s): %s", to_string(fit.kind), rep.failed_count(),
+      set_reason(ev, "%s candidate failed %zu quality check(s): %s", to_string(fit.kind), verdict.failed_count(),
                  why.c_str());
       drop_if_refining();
       return;
     }
-    const QualityStats cand = qa.stats();
+    const QualityStats& cand = verdict.stats;
     const char* why_better = nullptr;
     char buf[160];
     if (!has_cal_) {
