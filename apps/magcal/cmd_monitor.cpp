@@ -173,6 +173,11 @@ void run_monitor(const MonitorOptions& o) {
   OnlineConfig<double> cfg;
   cfg.refine = !o.no_refine;
   cfg.limits.reference_heading_sigma_deg = o.reference_heading_sigma_deg;
+  // Candidates' remedies name this command's option where it has one (quality.hpp QualitySetting);
+  // the other limits are the library's (monitor has no flag for them).
+  cfg.limits.setting_name = [](QualitySetting s) -> const char* {
+    return s == QualitySetting::reference_heading_sigma ? "--reference-heading-sigma" : nullptr;
+  };
   cfg.monitor.reference_heading_sigma_deg = o.reference_heading_sigma_deg;
   std::unique_ptr<OnlineCalibrator<double>> oc;
   ModelOptions model_opts = o.model;
