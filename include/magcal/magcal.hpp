@@ -14,6 +14,7 @@
 #include "magcal/field_cache.hpp"
 #include "magcal/simulate.hpp"
 #include "magcal/quality.hpp"
+#include "magcal/calibrate.hpp"
 #include "magcal/environment_monitor.hpp"
 #include "magcal/stream_merge.hpp"
 #include "magcal/online_calibrator.hpp"
