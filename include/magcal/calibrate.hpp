@@ -284,6 +284,7 @@ CalibrationVerdict<Scalar> calibrate(const CalibrationAccumulator<Scalar>& acc, 
 /// Fits samples in memory (fit_calibration(): config.fit.robust applies) and
 /// judges the fit over the same samples.
 /// @param samples calibration samples (mag_raw µT body, q_nb, field_ned µT)
+/// @param config fit options and limits
 template <class Scalar>
 CalibrationVerdict<Scalar> calibrate(const std::vector<Sample<Scalar>>& samples, const CalibrateConfig<Scalar>& config) {
   const FitOptions<Scalar> fo = config.fit_options();
