@@ -36,14 +36,13 @@ TEMPLATE_TEST_CASE("MAP fit from little tilt keeps the z gain at its prior", "[p
   const FitResult<S> map = fit_calibration(walk, o);
   REQUIRE(map.ok());
   CHECK(map.prior_used);
-  // Known limitation (docs/design/priors.md, open work): with the local field free
-  // the mean gain is held (tr M = 3), and a weakly observed z gain takes up the
-  // sensor's mean-gain deviation: here 1.33 against a true 1.14, with a stated σ
-  // far too small. The bound records today's state; the heading near level (the
-  // texting envelope, checked below) is not affected.
+  // The z gain is barely observed from ±6° of tilt: it stays near its prior, and
+  // its stated σ covers its error (the raw-unit residual, docs/design/priors.md;
+  // the calibrated-unit one held the mean gain and gave 1.33 ± 0.008 here).
   const double zt = sen.truth().soft_iron(2, 2);
   INFO("z gain " << map.calibration.soft_iron(2, 2) << " truth " << zt << " sigma " << map.stddev(8));
-  CHECK(std::abs(double(map.calibration.soft_iron(2, 2)) - zt) < 0.25);
+  CHECK(std::abs(double(map.calibration.soft_iron(2, 2)) - zt) < 3 * double(map.stddev(8)));
+  CHECK(double(map.stddev(8)) < 0.05);  // and the data narrowed it below the prior's 0.05
   // The uncertainty says where the data are thin: far larger at 60° than level.
   REQUIRE(map.heading_sigma_by_ring_deg.size() == 4);
   CHECK(map.heading_sigma_by_ring_deg[3] > 3 * map.heading_sigma_by_ring_deg[0]);

@@ -294,6 +294,8 @@ template <class Scalar> class CalibrationAccumulator {
   /// `p`: the data rows of prior_rows stacked with one prior row per unknown, the
   /// data weighted by their residual σ inflated for correlation (calibration_prior.hpp).
   /// Status invalid_input if prior_rows were not accumulated or p is invalid.
+  /// The residual is in raw units (the raw noise is in the observation, not in a
+  /// regressor), so no errors-in-variables correction is needed.
   detail::ModelFit<Scalar> solve_map(FitKind k, const CalibrationPrior<Scalar>& p,
                                      Scalar rank_tolerance = default_rank_tolerance<Scalar>()) const;
 
@@ -341,51 +343,59 @@ template <class Scalar> class CalibrationAccumulator {
   detail::ModelFit<Scalar> from_affine_form(FitKind k, const Matrix3<Scalar>& M, const Vector3<Scalar>& c,
                                             const Eigen::Matrix<Scalar, 12, 12>& cov_phi) const;
 
-  // The MAP data rows: per body axis i, the residual of axis i is
-  //   m_iᵀu − c̃_i − B(i,:)·g − v_i, with u, v normalised (see the file comment), B = R_b←NED
-  // and g = δF/s0, i.e. the row [uᵀ, −1, −B(i,:)] against v_i (7 unknowns: row i of M,
-  // c̃_i, g). The three axes' QRs stacked give the square-root information of the 15
-  // unknowns (M row-major, c̃, g). The differenced rows (sample minus previous one)
-  // give Σ(Δr)² for the residuals' lag-1 autocorrelation.
+  // The MAP data, in raw units: the residual of body axis i is
+  //   e_i = u_i − b̃_i − A(i,:)·(v + B·g),
+  // with u, v normalised (see the file comment), B = R_b←NED, A = soft_iron⁻¹,
+  // b̃ = (bias − o)/s0 and g = δF/s0. It is linear in the per-sample vector
+  // z = [B row-major (9), v (3), 1, u (3)], e_i = c_i(θ)ᵀz, so the QR of the rows z
+  // (R with RᵀR = Σ w zzᵀ) gives Σe_i² = |R c_i(θ)|² at any θ: the fit iterates
+  // Gauss-Newton over these 16 columns. The same for the differences of z to the
+  // previous sample and over about kCorrelationLag_s (residual correlation).
+  static Eigen::Matrix<Scalar, 16, 1> map_row(const Matrix3<Scalar>& B, const Vector3<Scalar>& u,
+                                               const Vector3<Scalar>& v, Scalar one) {
+    // Element by element: GCC 12 -Warray-bounds misfires on Eigen's comma initialiser of float vectors.
+    Eigen::Matrix<Scalar, 16, 1> z;
+    for (int j = 0; j < 3; ++j) {
+      for (int k = 0; k < 3; ++k) z(3 * j + k) = B(j, k);
+      z(9 + j) = v(j);
+      z(13 + j) = u(j);
+    }
+    z(12) = one;
+    return z;
+  }
   void add_prior_rows(const Sample<Scalar>& s, const Vector3<Scalar>& u, const Vector3<Scalar>& v, Scalar weight) {
     const Matrix3<Scalar> B = s.q_nb.normalized().conjugate().toRotationMatrix();
-    // Element by element: GCC 12 -Warray-bounds misfires on Eigen's comma initialiser of float vectors here.
-    const auto row = [](const Vector3<Scalar>& uu, Scalar one, const Matrix3<Scalar>& BB, int i) {
-      Eigen::Matrix<Scalar, 7, 1> a;
-      for (int k = 0; k < 3; ++k) {
-        a(k) = uu(k);
-        a(4 + k) = -BB(i, k);
-      }
-      a(3) = one;
-      return a;
-    };
-    for (int i = 0; i < 3; ++i) local_[i].add_row(row(u, Scalar(-1), B, i), Eigen::Matrix<Scalar, 1, 1>(v(i)), weight);
+    const Eigen::Matrix<Scalar, 1, 1> zero = Eigen::Matrix<Scalar, 1, 1>::Zero();
+    local_.add_row(map_row(B, u, v, Scalar(1)), zero, weight);
     const Scalar dt = s.time_s - prev_map_t_;
     if (have_prev_map_ && dt > Scalar(0) && dt < Scalar(1)) {
-      const Matrix3<Scalar> dB = B - prev_map_B_;
-      const Vector3<Scalar> du = u - prev_map_u_, dv = v - prev_map_v_;
-      for (int i = 0; i < 3; ++i)
-        dlocal_[i].add_row(row(du, Scalar(0), dB, i), Eigen::Matrix<Scalar, 1, 1>(dv(i)), weight);
+      dlocal_.add_row(map_row(B - prev_map_B_, u - prev_map_u_, v - prev_map_v_, Scalar(0)), zero, weight);
       map_duration_s_ += dt;
     }
-    // Differences over about kCorrelationLag_s (one row pair per lag): the residuals'
-    // correlation at that lag tells motion-following errors from white noise.
-    const Scalar dl = s.time_s - lag_t_;
-    if (!have_lag_ || !(dl >= Scalar(0)) || dl > Scalar(3) * kCorrelationLag_s) {
-      have_lag_ = true;
-      lag_t_ = s.time_s;
-      lag_B_ = B;
-      lag_u_ = u;
-      lag_v_ = v;
-    } else if (dl >= kCorrelationLag_s) {
-      const Matrix3<Scalar> dB = B - lag_B_;
-      const Vector3<Scalar> du = u - lag_u_, dv = v - lag_v_;
-      for (int i = 0; i < 3; ++i)
-        llocal_[i].add_row(row(du, Scalar(0), dB, i), Eigen::Matrix<Scalar, 1, 1>(dv(i)), weight);
-      lag_t_ = s.time_s;
-      lag_B_ = B;
-      lag_u_ = u;
-      lag_v_ = v;
+    // Differences over about kCorrelationLag_s: the residuals' correlation at that
+    // lag tells motion-following errors from white noise. kLagAnchors anchors,
+    // staggered by lag/kLagAnchors, each pair the sample with the one about a lag
+    // earlier: kLagAnchors pairs per lag, for a correlation estimate that is not
+    // noise on short logs.
+    if (!have_prev_map_ || !(dt >= Scalar(0)) || dt > kCorrelationLag_s) {  // start, or after a gap
+      lag_origin_t_ = s.time_s;
+      for (LagAnchor& an : lag_) an.set = false;
+    }
+    for (int k = 0; k < kLagAnchors; ++k) {
+      LagAnchor& an = lag_[k];
+      const Scalar dl = s.time_s - an.t;
+      if (!an.set) {
+        if (!(s.time_s - lag_origin_t_ >= kCorrelationLag_s * Scalar(k) / Scalar(kLagAnchors))) continue;
+      } else if (dl >= kCorrelationLag_s && dl <= Scalar(3) * kCorrelationLag_s) {
+        llocal_.add_row(map_row(B - an.B, u - an.u, v - an.v, Scalar(0)), zero, weight);
+      } else if (dl < kCorrelationLag_s) {
+        continue;  // not a lag yet
+      }
+      an.set = true;
+      an.t = s.time_s;
+      an.B = B;
+      an.u = u;
+      an.v = v;
     }
     have_prev_map_ = true;
     prev_map_t_ = s.time_s;
@@ -401,12 +411,18 @@ template <class Scalar> class CalibrationAccumulator {
   IncrementalQR<Scalar, 4, 1> sphere_;
   IncrementalQR<Scalar, 9, 1> ellipsoid_;
   // MAP data rows, their differences to the previous sample and over ~kCorrelationLag_s.
-  IncrementalQR<Scalar, 7, 1> local_[3], dlocal_[3], llocal_[3];
+  IncrementalQR<Scalar, 16, 1> local_, dlocal_, llocal_;
   static constexpr Scalar kCorrelationLag_s = Scalar(1);
-  bool have_prev_map_{false}, have_lag_{false};
-  Scalar prev_map_t_{0}, map_duration_s_{0}, lag_t_{0};
-  Matrix3<Scalar> lag_B_{Matrix3<Scalar>::Identity()};
-  Vector3<Scalar> lag_u_{Vector3<Scalar>::Zero()}, lag_v_{Vector3<Scalar>::Zero()};
+  static constexpr int kLagAnchors = 8;
+  struct LagAnchor {
+    bool set{false};
+    Scalar t{0};
+    Matrix3<Scalar> B{Matrix3<Scalar>::Identity()};
+    Vector3<Scalar> u{Vector3<Scalar>::Zero()}, v{Vector3<Scalar>::Zero()};
+  };
+  LagAnchor lag_[kLagAnchors];
+  bool have_prev_map_{false};
+  Scalar prev_map_t_{0}, map_duration_s_{0}, lag_origin_t_{0};
   Matrix3<Scalar> prev_map_B_{Matrix3<Scalar>::Identity()};
   Vector3<Scalar> prev_map_u_{Vector3<Scalar>::Zero()}, prev_map_v_{Vector3<Scalar>::Zero()};
   CoverageAccumulator<Scalar> coverage_;
@@ -653,9 +669,11 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
   if (!(models_ & prior_rows) || !reference_aided(k))
     return fail(Status::invalid_input, "MAP rows not accumulated (CalibrationAccumulator built without prior_rows)");
   if (!p.valid()) return fail(Status::invalid_input, "invalid prior (every sigma must be finite and > 0)");
-  // Unknowns θ = (M row-major 0–8, c̃ 9–11, g = δF/s0 12–14). Unknowns not in the
-  // model are held at their prior mean (diagonal: cross terms 0; bias: M = I).
+  // Unknowns θ = (A = soft_iron⁻¹ row-major 0–8, b̃ 9–11, g = δF/s0 12–14). Unknowns
+  // not in the model are held at their prior mean (diagonal: cross terms 0; bias: A = I).
   constexpr int NP = 15;
+  using VecP = Eigen::Matrix<Scalar, NP, 1>;
+  using Vec16 = Eigen::Matrix<Scalar, 16, 1>;
   bool free[NP];
   for (int j = 0; j < NP; ++j) {
     const bool diag = j < 9 && j % 4 == 0;
@@ -665,110 +683,113 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
   for (bool b : free) nfree += b ? 1 : 0;
   if (n_ref_ * 3 < nfree) return fail(Status::too_few_samples, std::to_string(n_ref_) + " samples with reference heading");
   if (!(mean_field_norm() > 0)) return fail(Status::invalid_input, "model field is zero");
-  Eigen::Matrix<Scalar, NP, 1> mu = Eigen::Matrix<Scalar, NP, 1>::Zero();
+  VecP mu = VecP::Zero();
   mu(0) = mu(4) = mu(8) = Scalar(1);
-  mu.template segment<3>(9) = -o_ / s0_;  // c̃ = M (bias − o)/s0 with bias 0, M = I
-  const int cols[3][7] = {{0, 1, 2, 9, 12, 13, 14}, {3, 4, 5, 10, 12, 13, 14}, {6, 7, 8, 11, 12, 13, 14}};
-  // Row r of axis i's QR as a row over θ.
-  const auto data_row = [&](const IncrementalQR<Scalar, 7, 1>& q, int i, int r, Eigen::Matrix<Scalar, NP, 1>& a) {
-    a.setZero();
-    for (int c = 0; c < 7; ++c) a(cols[i][c]) = q.r()(r, c);
-  };
-  // Σr² at θ from the QRs: Σ_i |R_i θ_i − z_i|² + rss_i (the same for the differenced rows).
-  const auto sum_sq = [&](const IncrementalQR<Scalar, 7, 1>& q, int i, const Eigen::Matrix<Scalar, NP, 1>& th) {
-    Eigen::Matrix<Scalar, 7, 1> ti;
-    for (int c = 0; c < 7; ++c) ti(c) = th(cols[i][c]);
-    return (q.r() * ti - q.qty()).squaredNorm() + q.rss()(0);
-  };
-  const auto sum_sq3 = [&](const IncrementalQR<Scalar, 7, 1>* q, const Eigen::Matrix<Scalar, NP, 1>& th) {
-    return sum_sq(q[0], 0, th) + sum_sq(q[1], 1, th) + sum_sq(q[2], 2, th);
-  };
-  // Prior row j over θ (a, y): diagonal gains, cross terms, c̃ (the bias), g.
-  const auto prior_row = [&](int j, Eigen::Matrix<Scalar, NP, 1>& a, Scalar& y) {
-    a.setZero();
-    Scalar sd;
-    if (j < 9) sd = j % 4 == 0 ? p.scale_sigma : p.cross_sigma;
-    else if (j < 12) sd = p.bias_sigma_uT / s0_;
-    else sd = (j < 14 ? p.local_horizontal_sigma_uT : p.local_vertical_sigma_uT) / s0_;
-    a(j) = Scalar(1) / sd;
-    y = mu(j) / sd;
-  };
-  Eigen::Matrix<Scalar, NP, 1> theta = mu;
-  LsqSolution<Scalar, NP, 1> sol;
-  Scalar neff = Scalar(n_ref_), sig_row = std::max(p.min_data_sigma_uT, Scalar(1)) / s0_;  // first guess: 1 µT
-  const Scalar wmean = local_[0].rows() > 0 ? local_[0].weight_sum() / Scalar(local_[0].rows()) : Scalar(1);
-  // The stacked system at data-row σ `sig`, with the unknowns in `fr` free.
-  // With the local field free, the mean gain is fixed: tr M = 3, i.e. M_zz = 3 −
-  // M_xx − M_yy is eliminated from every row. An overall gain and the local field's
-  // intensity cannot be told apart, and the data are homogeneous in (M, c̃, F + δF):
-  // left free, least squares would shrink the gains and the field together. The
-  // factory trim sets the mean gain; the local intensity goes to δF.
-  const auto eliminate = [](Eigen::Matrix<Scalar, NP, 1>& a, Scalar& y) {
-    y -= Scalar(3) * a(8);
-    a(0) -= a(8);
-    a(4) -= a(8);
-    a(8) = 0;
-  };
-  const auto solve_at = [&](Scalar sig, const bool* fr, bool tr3) {
-    IncrementalQR<Scalar, NP, 1> q;
-    Eigen::Matrix<Scalar, NP, 1> a;
-    for (int i = 0; i < 3; ++i)
-      for (int r = 0; r < 7; ++r) {
-        data_row(local_[i], i, r, a);
-        Scalar y = local_[i].qty()(r, 0);
-        for (int j = 0; j < NP; ++j)
-          if (!fr[j]) { y -= a(j) * mu(j); a(j) = 0; }
-        if (tr3) eliminate(a, y);
-        q.add_row(a / sig, Eigen::Matrix<Scalar, 1, 1>(y / sig));
-      }
-    for (int j = 0; j < NP; ++j) {
-      Scalar y = mu(j);  // a held unknown: one unit row pins it to its prior mean
-      if (fr[j]) prior_row(j, a, y);
-      else { a.setZero(); a(j) = 1; }
-      if (tr3 && j != 8) eliminate(a, y);
-      else if (tr3) {  // the prior of M_zz, on 3 − M_xx − M_yy; a unit row keeps column 8 determined
-        const Scalar w = Scalar(1) / p.scale_sigma;
-        Eigen::Matrix<Scalar, NP, 1> b = Eigen::Matrix<Scalar, NP, 1>::Zero();
-        b(0) = b(4) = -w;
-        q.add_row(b, Eigen::Matrix<Scalar, 1, 1>((mu(8) - Scalar(3)) * w));
-        a.setZero();
-        a(8) = 1;
-        y = mu(8);
-      }
-      q.add_row(a, Eigen::Matrix<Scalar, 1, 1>(y));
+  mu.template segment<3>(9) = -o_ / s0_;  // bias 0
+  VecP sd;  // prior σ in θ's units
+  for (int j = 0; j < NP; ++j)
+    sd(j) = j < 9 ? (j % 4 == 0 ? p.scale_sigma : p.cross_sigma)
+                  : j < 12 ? p.bias_sigma_uT / s0_
+                           : (j < 14 ? p.local_horizontal_sigma_uT : p.local_vertical_sigma_uT) / s0_;
+  // c_i(θ) (e_i = c_iᵀz) and its Jacobian over θ.
+  const auto coef = [](const VecP& th, int i) {
+    Vec16 c = Vec16::Zero();
+    for (int j = 0; j < 3; ++j) {
+      const Scalar a = th(3 * i + j);
+      for (int m = 0; m < 3; ++m) c(3 * j + m) = -a * th(12 + m);
+      c(9 + j) = -a;
     }
-    return q.solve(tol);
+    c(12) = -th(9 + i);
+    c(13 + i) = 1;
+    return c;
   };
-  // Phase 1, the local field held at the model: the data-row σ from the residuals
-  // and their correlation. It is measured there because with the field free the
-  // data alone are homogeneous in (M, c̃, F + δF): scaling all three down shrinks
-  // the residual, and a σ re-estimated from it would let the fit collapse.
-  bool phase1[NP];
-  for (int j = 0; j < NP; ++j) phase1[j] = free[j] && j < 12;
+  const auto jac = [](const VecP& th, int i) {
+    Eigen::Matrix<Scalar, 16, NP> J = Eigen::Matrix<Scalar, 16, NP>::Zero();
+    for (int j = 0; j < 3; ++j) {
+      for (int m = 0; m < 3; ++m) {
+        J(3 * j + m, 3 * i + j) = -th(12 + m);
+        J(3 * j + m, 12 + m) = -th(3 * i + j);
+      }
+      J(9 + j, 3 * i + j) = -1;
+    }
+    J(12, 9 + i) = -1;
+    return J;
+  };
+  // Σ_i e_i² at θ over the rows of a QR (plain or differenced).
+  const auto sum_sq3 = [&](const IncrementalQR<Scalar, 16, 1>& q, const VecP& th) {
+    Scalar t = 0;
+    for (int i = 0; i < 3; ++i) t += (q.r() * coef(th, i)).squaredNorm();
+    return t;
+  };
+  VecP theta = mu;
+  LsqSolution<Scalar, NP, 1> sol;
+  // Gauss-Newton at data-row σ `sig` from θ: the three axes' rows R·J_i Δ = −R·c_i,
+  // one prior row per free unknown, a unit row (Δ = 0) per held one.
+  const auto solve_at = [&](Scalar sig, VecP& th) {
+    LsqSolution<Scalar, NP, 1> s;
+    for (int it = 0; it < 30; ++it) {
+      IncrementalQR<Scalar, NP, 1> q;
+      for (int i = 0; i < 3; ++i) {
+        const Eigen::Matrix<Scalar, 16, NP> RJ = local_.r() * jac(th, i);
+        const Vec16 Rc = local_.r() * coef(th, i);
+        for (int r = 0; r < 16; ++r) {
+          VecP a = RJ.row(r).transpose() / sig;
+          for (int j = 0; j < NP; ++j)
+            if (!free[j]) a(j) = 0;
+          q.add_row(a, Eigen::Matrix<Scalar, 1, 1>(-Rc(r) / sig));
+        }
+      }
+      for (int j = 0; j < NP; ++j) {
+        VecP a = VecP::Zero();
+        if (free[j]) {
+          a(j) = Scalar(1) / sd(j);
+          q.add_row(a, Eigen::Matrix<Scalar, 1, 1>((mu(j) - th(j)) / sd(j)));
+        } else {
+          a(j) = 1;
+          q.add_row(a, Eigen::Matrix<Scalar, 1, 1>(Scalar(0)));
+        }
+      }
+      s = q.solve(tol);
+      if (!s.ok()) return s;
+      const VecP d = s.x.col(0);
+      th += d;
+      if (!detail::all_finite(th)) {
+        s.status = Status::rank_deficient;
+        s.reason = "MAP iteration diverged";
+        return s;
+      }
+      if (d.template head<9>().cwiseAbs().maxCoeff() < Scalar(1e-7) &&
+          d.template tail<6>().cwiseAbs().maxCoeff() < Scalar(1e-6))
+        break;
+    }
+    return s;
+  };
+  Scalar neff = Scalar(n_ref_), sig_row = std::max(p.min_data_sigma_uT, Scalar(1)) / s0_;  // first guess: 1 µT
+  const Scalar wmean = local_.rows() > 0 ? local_.weight_sum() / Scalar(local_.rows()) : Scalar(1);
+  // The data-row σ from the residuals and their correlation, re-estimated until settled.
   for (int it = 0; it < 5; ++it) {
-    sol = solve_at(sig_row, phase1, false);
+    sol = solve_at(sig_row, theta);
     if (!sol.ok()) return fail(sol.status, sol.reason);
-    theta = sol.x.col(0);
     // Residual σ per row and the residuals' lag-1 autocorrelation at this θ.
-    const Scalar rows = Scalar(3 * local_[0].rows());
+    const Scalar rows = Scalar(3 * local_.rows());
     const Scalar s2 = sum_sq3(local_, theta) / (wmean * std::max(Scalar(1), rows - Scalar(nfree)));
     Scalar rho = 0;
-    if (dlocal_[0].rows() > 10 && s2 > 0) {
-      const Scalar d2 = sum_sq3(dlocal_, theta) / (wmean * Scalar(3 * dlocal_[0].rows()));
+    if (dlocal_.rows() > 10 && s2 > 0) {
+      const Scalar d2 = sum_sq3(dlocal_, theta) / (wmean * Scalar(3 * dlocal_.rows()));
       rho = std::min(Scalar(0.999), std::max(Scalar(0), Scalar(1) - d2 / (Scalar(2) * s2)));
     }
     neff = Scalar(n_ref_) * (Scalar(1) - rho) / (Scalar(1) + rho);
     // The residuals' correlation at the 1 s lag, ρ_L: errors that follow the motion
     // (time lag, misalignment, field gradients along the path) stay correlated for
     // seconds, white noise does not. Model: a white part plus a slow part of
-    // variance fraction `slow` (ρ_L less its 2σ sampling noise, ≈ 1/√(3 n_L) each)
+    // variance fraction `slow` (ρ_L less twice its sampling σ √(2/(3 n_L)) for white residuals)
     // and correlation time T = −L/ln ρ_L; the variance of a mean over the log is then
     // s²·((1 − slow)/N + slow·2T/duration), i.e. N_eff = 1 / ((1 − slow)/N + slow·2T/duration).
     bool motion_errors = true;  // until the 1 s correlation says otherwise
-    if (llocal_[0].rows() >= 5 && s2 > 0 && map_duration_s_ > 0) {
-      const Scalar dL = sum_sq3(llocal_, theta) / (wmean * Scalar(3 * llocal_[0].rows()));
+    if (llocal_.rows() >= 5 && s2 > 0 && map_duration_s_ > 0) {
+      const Scalar dL = sum_sq3(llocal_, theta) / (wmean * Scalar(3 * llocal_.rows()));
       const Scalar rhoL = std::min(Scalar(0.999), Scalar(1) - dL / (Scalar(2) * s2));
-      const Scalar slow = rhoL - Scalar(2) / std::sqrt(Scalar(3 * llocal_[0].rows()));
+      const Scalar slow = rhoL - Scalar(2) * std::sqrt(Scalar(2) / Scalar(3 * llocal_.rows()));
       motion_errors = slow > 0;
       if (slow > 0) {
         const Scalar T = -kCorrelationLag_s / std::log(rhoL);
@@ -786,31 +807,40 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
     sig_row = next;
     if (settled) break;
   }
-  // Phase 2: the local field free, at that σ.
-  const bool tr3 = free[12] && free[0] && free[4] && free[8];
-  sol = solve_at(sig_row, free, tr3);
+  sol = solve_at(sig_row, theta);
   if (!sol.ok()) return fail(sol.status, sol.reason);
-  theta = sol.x.col(0);
-  if (tr3) {  // back to M_zz and its covariance: θ_8 = 3 − θ_0 − θ_4
-    theta(8) = Scalar(3) - theta(0) - theta(4);
-    Eigen::Matrix<Scalar, NP, NP> J = Eigen::Matrix<Scalar, NP, NP>::Identity();
-    J(8, 8) = 0;
-    J(8, 0) = J(8, 4) = Scalar(-1);
-    sol.cov_unit = (J * sol.cov_unit * J.transpose()).eval();
-  }
-  Eigen::Matrix<Scalar, 12, 12> cov_phi = sol.cov_unit.template topLeftCorner<12, 12>();
-  for (int j = 0; j < 12; ++j)
-    if (!free[j]) { cov_phi.row(j).setZero(); cov_phi.col(j).setZero(); }
-  Matrix3<Scalar> M;
+  // Back to the affine form of calibration.hpp: M = A⁻¹, c̃ = M b̃, and the
+  // covariance through dM = −M dA M, dc̃ = −M dA c̃ + M db̃.
+  Matrix3<Scalar> A;
   for (int i = 0; i < 3; ++i)
-    for (int c = 0; c < 3; ++c) M(i, c) = theta(3 * i + c);
-  f = from_affine_form(k, M, theta.template segment<3>(9), cov_phi);
+    for (int c = 0; c < 3; ++c) A(i, c) = theta(3 * i + c);
+  Eigen::FullPivLU<Matrix3<Scalar>> lu(A);
+  if (!lu.isInvertible()) return fail(Status::rank_deficient, "fitted distortion is singular");
+  const Matrix3<Scalar> M = lu.inverse();
+  const Vector3<Scalar> c = M * theta.template segment<3>(9);
+  Eigen::Matrix<Scalar, 12, 12> G = Eigen::Matrix<Scalar, 12, 12>::Zero();
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      for (int a2 = 0; a2 < 3; ++a2)
+        for (int b2 = 0; b2 < 3; ++b2) {
+          G(3 * i + j, 3 * a2 + b2) = -M(i, a2) * M(b2, j);  // ∂M_ij/∂A_ab
+          if (j == 0) G(9 + i, 3 * a2 + b2) = -M(i, a2) * c(b2);  // ∂c̃_i/∂A_ab
+        }
+  G.template bottomRightCorner<3, 3>() = M;
+  Eigen::Matrix<Scalar, 12, 12> cov_a = sol.cov_unit.template topLeftCorner<12, 12>();
+  for (int j = 0; j < 12; ++j)
+    if (!free[j]) { cov_a.row(j).setZero(); cov_a.col(j).setZero(); }
+  const Eigen::Matrix<Scalar, 12, 12> cov_phi = G * cov_a * G.transpose();
+  f = from_affine_form(k, M, c, cov_phi);
   f.n = n_ref_;
   if (f.status != Status::ok) return f;
-  for (int i = 0; i < 3; ++i) {
-    const Scalar rss = sum_sq(local_[i], i, theta);
-    f.rms(i) = local_[i].weight_sum() > 0 ? std::sqrt(rss / local_[i].weight_sum()) * s0_ : Scalar(0);
-  }
+  // Calibrated residual RMS per axis: M·e, from the residuals' cross sums.
+  Matrix3<Scalar> E;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) E(i, j) = (local_.r() * coef(theta, i)).dot(local_.r() * coef(theta, j));
+  const Matrix3<Scalar> Ec = M * E * M.transpose();
+  for (int i = 0; i < 3; ++i)
+    f.rms(i) = local_.weight_sum() > 0 ? std::sqrt(std::max(Scalar(0), Ec(i, i)) / local_.weight_sum()) * s0_ : Scalar(0);
   f.prior = true;
   if (p.estimate_local_field) {
     f.dF = theta.template tail<3>() * s0_;

@@ -88,10 +88,10 @@ template <class Scalar> struct HeadingComparison {
 /// wrap_two_pi(ψ_ref + error), i.e. heading_from_field(field, q_nb, D).
 /// Rows whose q_nb carries only a trustworthy tilt (no reference heading): the
 /// raw and calibrated headings are still right (the heading of q_nb cancels
-/// out of ψ_ref + error), reference_rad and the errors mean nothing.
-/// @param calibrated_body, raw_body body-frame fields (same unit, any unit)
-/// Never NaN for finite input (a field without horizontal part in NED gives
-/// error 0); does not throw.
+/// out of ψ_ref + error), reference_rad and the errors mean nothing. Never NaN for
+/// finite input (a field without horizontal part in NED gives error 0); does not throw.
+/// @param calibrated_body,raw_body body-frame fields (same unit, any unit) @param q_nb reference attitude, body→NED
+/// @param declination_rad D (rad, east positive)
 template <class Scalar>
 HeadingComparison<Scalar> compare_heading(const Vector3<Scalar>& calibrated_body, const Vector3<Scalar>& raw_body,
                                           const Quaternion<Scalar>& q_nb, Scalar declination_rad) {
