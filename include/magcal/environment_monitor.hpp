@@ -3,86 +3,10 @@
 /// @brief Periodic check while running (after a calibration): is the magnetic
 /// environment still the one the calibration was made in?
 ///
-/// Fed one sample at a time: the *calibrated* body field, the attitude q_nb (its
-/// tilt is always used, its heading only when the sample says the reference
-/// heading is valid), the model field (NED) and the time. It watches the total
-/// intensity, the inclination (dip) and, with a reference heading, the heading
-/// residual, and reports one of three states:
-/// - `ok`: the field agrees with the model;
-/// - `disturbed`: a deviation right now — don't trust the magnetometer heading now
-///   (walking past a car, a door frame);
-/// - `environment_changed`: the field sits steadily at a new level — entering an
-///   elevator, a new device case, a moved region.
-/// Events are emitted on state transitions, with the time, a reason, and the
-/// measured deviations; describe() turns an event into words.
-///
-/// **Deviation.** Per sample, the calibrated field is rotated into NED,
-/// h_n = R_b^l · h_cal, and compared with the model m: e = h_n − m (µT). Without a
-/// reference heading the heading of h_n is unknown, so h_n is first rotated about
-/// the vertical onto the model's magnetic north: e then holds only the observable
-/// part (horizontal magnitude and vertical component; equivalently intensity and
-/// dip). The same deviation is also kept in the body frame, e_b = R_l^b · e.
-/// Samples are averaged into time blocks of `block_s` (0.1 s); decisions are taken
-/// once per block, from a ring of the last block means (fixed capacity, no heap).
-///
-/// **The timing rules and why they need two mechanisms.** Targets: (a) a persistent
-/// 10 µT change is reported as environment_changed within 2 s; (b) a transient
-/// shorter than 3 s never triggers a recalibration; (c) clean data never raise
-/// environment_changed. For a constant box-shaped transient, (a) and "a 2.9 s
-/// transient never raises environment_changed" contradict each other: its first
-/// 2.9 s are identical to a persistent step's, and no causal detector can tell
-/// them apart at 2 s. So:
-/// 1. `environment_changed` is not a matter of duration but of *steadiness*: the
-///    last `confirm_s` (1.2 s) of block means all deviate, their mean exceeds
-///    `enter_uT`, and every block lies within `steady_tol_uT + steady_rel·|mean|`
-///    of that mean — either in NED (a change fixed in the world: a region, a
-///    structure, an elevator) or in the body frame (a change fixed on the device: a
-///    new case, a magnetised part). A 10 µT step is confirmed ≈1.3 s after its onset.
-///    A passing car (any real transient) varies over time and is not steady: it
-///    raises only `disturbed`.
-/// 2. The *recalibration* decision is separate and duration based:
-///    recalibration_requested() turns true (with a `recalibration_requested` event)
-///    only in environment_changed and only after every block for at least
-///    `min_recal_duration_s` (3 s) plus two blocks deviated without a break (the two
-///    blocks absorb partially filled blocks at either end). A deviation of any shape
-///    lasting less than `min_recal_duration_s` therefore never requests a
-///    recalibration; if it ends, the state returns to `ok`.
-/// 3. A deviation that is never steady but lasts (every block's vector deviation
-///    above exit_uT for min_recal_duration_s + 2 blocks, and the detection-window
-///    deviation above enter_uT now) also becomes environment_changed (reason
-///    persistent_deviation), together with the recalibration request: without a
-///    reference heading a device-fixed offset on a swinging device is steady in no
-///    observable frame, and must not stay "disturbed" for ever. This cannot fire
-///    for deviations shorter than min_recal_duration_s either.
-///    A heading residual alone (vector deviation below enter_uT) never raises
-///    environment_changed: it may be the reference heading that is off (a GNSS
-///    course while side-stepping); it keeps the state `disturbed`.
-/// So a persistent step gives environment_changed at ≈1.3 s and a recalibration
-/// request at ≈3.2 s; a varying transient gives disturbed only; a box-shaped
-/// steady transient of 1.3–3 s gives environment_changed, then ok, but no
-/// recalibration (the bench shows all three).
-///
-/// **Hysteresis.** disturbed is entered when the mean of the last `detect_window_s`
-/// (0.3 s) of blocks deviates by more than `enter_uT` (4 µT), or, with a reference
-/// heading, its heading residual exceeds `heading_enter_deg` (6°). Any non-ok state
-/// returns to ok only after that mean stayed below `exit_uT` (2.5 µT) and
-/// `heading_exit_deg` (4°) for `clear_s` (0.5 s). environment_changed never falls
-/// back to disturbed. The two heading limits assume a 1° reference heading; a
-/// stated `reference_heading_sigma_deg` σ > 1° multiplies them by σ/1° (a lab or
-/// GNSS-course reference of 3° RMS would otherwise trip 6° on its own errors).
-///
-/// **Defaults.** With 0.3 µT magnetometer noise, 0.5° tilt noise (≈0.48 µT across
-/// a 55 µT field) and 1° heading noise (≈0.28 µT across a 16 µT horizontal field),
-/// a 0.3 s mean deviates by ≈0.15 µT per axis (1σ), and a 0.1 s block by ≈0.3 µT:
-/// enter 4 µT and the steadiness tolerance 1.5 µT leave room for the few µT of
-/// orientation-dependent calibration error that a passing calibration may keep
-/// (quality.hpp allows 3 µT residual RMS), while every 10 µT step exceeds
-/// enter_uT in the deviation norm (with a reference heading, in any direction;
-/// without one, the change must show in intensity or dip). The heading limit 6°
-/// is ≈4× the per-sample heading floor of 1.55° (ANCHORS.md).
-///
 /// Frames and units: frames.hpp (NED; body x fwd, y right, z down); µT, seconds,
 /// degrees in the reported deviations.
+///
+/// Design notes (how it works, defaults and their reasons): docs/design/environment_monitor.md.
 
 #include "magcal/frames.hpp"
 #include "magcal/heading.hpp"
@@ -180,7 +104,7 @@ template <class Scalar> struct MonitorEvents {
   const MonitorEvent<Scalar>* end() const { return events.data() + count; }  ///< one past the last valid event
 };
 
-/// Monitor settings; defaults and their reasons: see the file comment.
+/// Monitor settings; defaults and their reasons: docs/design/environment_monitor.md.
 template <class Scalar> struct MonitorConfig {
   Scalar block_s{Scalar(0.1)};            ///< averaging block (s), in (0, 1]
   Scalar detect_window_s{Scalar(0.3)};    ///< window of the level used for disturbed/clear (s)
@@ -249,7 +173,7 @@ template <class Scalar> struct MonitorSample {
   bool heading_valid{false};  ///< the heading of q_nb is a reference heading (GNSS/INS)
 };
 
-/// The environment monitor (see the file comment). O(1) time and memory per
+/// The environment monitor (docs/design/environment_monitor.md). O(1) time and memory per
 /// sample, no heap allocation, never throws.
 template <class Scalar> class EnvironmentMonitor {
  public:
@@ -310,7 +234,7 @@ template <class Scalar> class EnvironmentMonitor {
 
   /// The current state.
   MonitorState state() const { return state_; }
-  /// True once environment_changed persisted long enough (see the file comment);
+  /// True once environment_changed persisted long enough (docs/design/environment_monitor.md);
   /// cleared by reset() or when the state returns to ok.
   bool recalibration_requested() const { return recal_requested_; }
   /// Magnetometer heading trustworthy now: state ok.

@@ -5,41 +5,7 @@
 /// the model field rotated by the reference attitude, from streaming sufficient
 /// statistics (O(1) memory; all 24 candidates are scored at the end).
 ///
-/// Convention (as ArduPilot's board/compass orientation): a sensor mounted with
-/// rotation Rm reads x such that the body-frame field is Rm·x; Rm =
-/// Rz(yaw)·Ry(pitch)·Rx(roll) of the name's angles (ROLL_180 = diag(1, −1, −1),
-/// YAW_90: (x, y) → (−y, x)). Frames: frames.hpp.
-///
-/// For each candidate Rm two least-squares fits of h = field_body() (µT) from the
-/// raw reading x (µT), both with one common scale s ≥ 0 (a unit or gain error must
-/// not hide the rotation; a common scale cannot turn one proper rotation into
-/// another, since −Rm is improper):
-///   - with bias:    h ≈ s·Rm·x − b. Needs rotation: a static log fits every Rm.
-///   - without bias: h ≈ s·Rm·x. For readings already calibrated (an autopilot's
-///                   output, like PX4's vehicle_magnetometer): decides even from a
-///                   static log, but a phone's hard iron makes every Rm fit badly.
-/// With centred moments C = Σ x̃ h̃ᵀ, Sxx = Σ|x̃|², Shh = Σ|h̃|² (uncentred for the
-/// fit without bias), t = Σ h̃ᵀ Rm x̃ = Σ_ij Rm_ij C_ji, s = max(0, t/Sxx) and
-/// RSS = Shh − s·t; the residual RMS per axis is sqrt(RSS / 3n).
-///
-/// Criterion (MountingConfig), applied to the fit with bias first, then without:
-/// the best candidate R* ≠ NONE is named when
-///   - it fits: RMS(R*) ≤ 0.15·|F| (soft iron of 0.8–1.2 and local-field anomalies
-///     leave up to ~0.1·|F|; measured with bias on the 24 undisturbed Inria
-///     recordings: 0.03–0.065·|F|; the raw noise, ~0.01·|F|, is far below),
-///   - the identity does not: RMS(NONE) ≥ 0.2·|F| (above what a fit may leave)
-///     and RMS(NONE) ≥ 3·RMS(R*). A walk with ±30° of tilt mounted ROLL_90 leaves
-///     0.25·|F| at the identity (rotations about an axis near the field move
-///     little of it), so 0.3 would miss it,
-///   - it is unique: the second best has RMS ≥ 1.5·RMS(R*),
-///   - its scale s ∈ [0.5, 2] (a unit mistake is unit_check.hpp's business),
-///   - (fit without bias only) the fit with bias does not contradict it:
-///     RMS_bias(R*) ≤ 1.5·RMS_bias(NONE) (with enough rotation, a wrong R* is
-///     exposed there).
-/// Measured: the 42 Inria recordings (correctly mounted phones, hard iron 300–620
-/// µT, 18 with magnets) name nothing (without bias: best 0.29–0.41·|F|, second
-/// within 1.32×); the shared PX4 log (static, misconfigured external compass) has
-/// ROLL_90_PITCH_270 at 0.07·|F|, the identity at 0.57·|F|, the second best 2.4×.
+/// Design notes (how it works, defaults and their reasons): docs/design/mounting.md.
 
 #include "magcal/frames.hpp"
 #include "magcal/lsq_solver.hpp"
@@ -119,7 +85,7 @@ inline std::string axis_map_text(const AxisRotation& r) {
   return s;
 }
 
-/// Thresholds of the mounting diagnosis (file comment).
+/// Thresholds of the mounting diagnosis (docs/design/mounting.md).
 template <class Scalar> struct MountingConfig {
   Scalar max_fit_rms{Scalar(0.15)};       ///< the named rotation: RMS ≤ this × |F|
   Scalar min_identity_rms{Scalar(0.2)};   ///< the identity: RMS ≥ this × |F|
@@ -184,7 +150,7 @@ template <class Scalar> class MountingCheck {
     shh_ += dh.dot(dh2);
   }
 
-  /// Scores the 24 rotations and applies the criterion of the file comment.
+  /// Scores the 24 rotations and applies the criterion of docs/design/mounting.md.
   MountingResult<Scalar> evaluate(const MountingConfig<Scalar>& cfg = MountingConfig<Scalar>()) const {
     MountingResult<Scalar> r;
     r.samples = n_;

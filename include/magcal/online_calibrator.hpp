@@ -5,66 +5,10 @@
 /// last good calibration until a better one passes, and watches the environment
 /// (environment_monitor.hpp) on every sample, recalibrating when it changed.
 ///
-/// **States** (OnlineState, to_string()):
-/// - `collecting`: no calibration yet; samples are selected and accumulated;
-/// - `monitoring`: calibrated, the field agrees with the model (heading trusted);
-/// - `disturbed`: calibrated, but the monitor reports a deviation now (disturbed or
-///   environment_changed before it persisted): heading not trusted;
-/// - `recalibrating`: the monitor requested a recalibration (the change persisted);
-///   a new calibration is collected from the samples after the request while the
-///   old one is kept (heading not trusted). If the field returns to the old
-///   calibration's model first, the state goes back to `monitoring`.
-///
-/// **Sample selection** (so that one orientation cannot dominate the fit): the
-/// attitude space is cut into bins of bin_deg (15°) in heading × pitch × roll
-/// (24 × 12 × 24 = 6912 bins, a fixed table allocated at construction); a sample is
-/// accepted into the fit only while its bin holds fewer than
-/// max_samples_per_bin (20) accepted samples. A hand held still for a minute thus
-/// adds 20 samples, not 3000. A fixed-capacity store (store_capacity, 512) keeps a
-/// uniform reservoir sample of the accepted samples (deterministic generator), on
-/// which each candidate calibration — and, for comparison, the current one — is
-/// checked with QualityAccumulator / evaluate_quality().
-///
-/// **Solve cadence**: a candidate is solved (CalibrationAccumulator::solve(), the
-/// incremental QR of calibration_fit.hpp) at most once per solve_interval_s (2 s of
-/// sample time) and only when at least min_new_samples (10) samples were accepted
-/// since the previous attempt, at least min_accepted_samples (200) were accepted in
-/// this collection, and the attitude spans meet FitOptions::coverage
-/// (checked without allocating). Solving and the quality report allocate (their
-/// reason strings); every other update does not allocate. In `monitoring` the
-/// calibration keeps being refined (refine, default true) from samples taken while
-/// the monitor is ok; once the attitude bins a user visits are full, no further
-/// solve happens, so the steady-state monitoring path never allocates.
-///
-/// **Better**: a candidate replaces the current calibration when it passes the
-/// batch verdict (judge_fit() of calibrate.hpp: coverage, the fit's cause and every
-/// quality check) on the stored samples and (a) there is no current calibration, or
-/// (b) the current one fails the data checks on the same samples (the environment
-/// changed), or (c) both have a predicted heading σ and the candidate's is at most
-/// improvement_ratio (0.9) times the current one, or (d) the current one has no
-/// σ (an initial calibration) and the candidate's mean |heading error| on the
-/// stored samples is lower.
-///
-/// **Reference accuracy**: the candidate's heading checks (quality.hpp) compare
-/// the calibrated heading with the reference heading, with limits meant for a 1°
-/// reference. A worse reference must be stated in
-/// OnlineConfig::limits.reference_heading_sigma_deg, which widens those two limits
-/// by the excess reference error; otherwise no candidate can pass. Example: on the
-/// real BROAD trial 02 (optical reference ≈3° RMS against the magnetometer) every
-/// candidate fails heading_p95 (5.9–7.1° > 5°) under the defaults, and so does the
-/// offline fit of the whole trial; with reference_heading_sigma_deg = 3 the first
-/// candidate is accepted (tests/test_online_calibrator.cpp).
-///
-/// **Events** (OnlineEvent, at most max_events per update, fixed storage, reason as
-/// a fixed char buffer so that emitting one does not allocate): calibrated (first),
-/// refined (better while monitoring), recalibrated (after a recalibration request),
-/// rejected (a candidate failed its checks or was not better; emitted while
-/// collecting or recalibrating, only counted while refining), disturbed,
-/// environment_changed, recalibrating (the monitor's recalibration request),
-/// cleared (the field agrees again).
-///
 /// Frames and units: frames.hpp (NED; body x fwd, y right, z down); µT; seconds.
 /// O(1) memory in the number of samples; never throws (no exceptions in the core).
+///
+/// Design notes (how it works, defaults and their reasons): docs/design/online_calibrator.md.
 
 #include "magcal/calibrate.hpp"
 #include "magcal/calibration.hpp"
@@ -88,7 +32,7 @@
 
 namespace magcal {
 
-/// States of the online calibrator (see the file comment).
+/// States of the online calibrator (docs/design/online_calibrator.md).
 enum class OnlineState {
   collecting,     ///< no calibration yet
   monitoring,     ///< calibrated, environment ok: heading trusted
@@ -165,7 +109,7 @@ template <class Scalar> struct OnlineEvents {
   const OnlineEvent<Scalar>* end() const { return events.data() + count; }  ///< one past the last valid event
 };
 
-/// Settings; defaults and their reasons: see the file comment.
+/// Settings; defaults and their reasons: docs/design/online_calibrator.md.
 template <class Scalar> struct OnlineConfig {
   /// Fit options. Defaults: automatic model choice, coverage thresholds of
   /// coverage.hpp (heading 70°, pitch 20°, roll 20°, 20 samples) on the selected samples.
@@ -186,7 +130,7 @@ template <class Scalar> struct OnlineConfig {
   Vector3<Scalar> field_ned_uT{Vector3<Scalar>::Zero()};
 };
 
-/// The online calibrator (see the file comment). All allocation happens in the
+/// The online calibrator (docs/design/online_calibrator.md). All allocation happens in the
 /// constructor, in solve attempts (at most one per solve_interval_s) and in
 /// nothing else. Not thread-safe; one per sensor.
 template <class Scalar> class OnlineCalibrator {

@@ -4,54 +4,12 @@
 /// calibration samples themselves, to say whether the result is usable and, if not,
 /// why and what to do about it.
 ///
-/// Flow: feed every calibration sample to a QualityAccumulator (streaming, O(1)
-/// memory, no heap allocation), then call evaluate_quality() with the fit's own
-/// figures (FitSummary: residual RMS, predicted heading uncertainty) and the
-/// limits (QualityLimits). check_quality() does both for a vector of samples.
-/// The result is a QualityReport: a list of named checks, each with its value,
-/// limit, pass/fail, a reason code (enum + stable string) and a plain-words message
-/// that names the remedy. A remedy that relaxes a setting names it through
-/// QualityLimits::setting_name (a QualitySetting code → text): by default the C++
-/// field (e.g. "QualityLimits::max_bias_uT"); a command-line tool passes its option
-/// names instead, so the library itself never names a CLI flag. Checks computed elsewhere (e.g. the solver's attitude
-/// coverage) can be appended with QualityReport::add() so that a caller prints
-/// them all the same way.
-///
 /// Frames and units: frames.hpp (NED; body x fwd, y right, z down); fields in µT;
 /// angles in the checks in degrees. The heading error is heading_error() of
 /// heading.hpp (magnetometer heading − reference heading, well defined at any pitch);
 /// the declination used is that of the sample's model field.
 ///
-/// Default limits (QualityLimits) and why, from /work/shared/ANCHORS.md:
-/// - scale factors γ in [0.5, 2]: between ArduPilot's diagonal gate 0.2–5 and its
-///   WMM-radius scale gate [1/1.5, 1.5]; real sensors are 0.85–1.15, so anything
-///   outside a factor of 2 is a wrong unit or a degenerate fit.
-/// - |bias| ≤ 200 µT: ArduPilot rejects offsets above 1800 mG (180 µT); simulated
-///   phone hard iron is 10–60 µT. Rounded up to 200 µT.
-/// - heading mean |error| ≤ 3°, p95 ≤ 5°: the per-sample heading-error floor with
-///   0.5° tilt noise and 1° reference noise is ≈1.55° mean (≈3.8° p95 for a
-///   normal error with that mean), so a good calibration passes with margin while
-///   a heading-biased one (a reference bias passes almost 1:1 into the fit) fails.
-///   These two limits are for a reference heading of 1° (1σ); a worse reference is
-///   stated in QualityLimits::reference_heading_sigma_deg and widens them by its
-///   excess error in quadrature (effective_heading_mean_limit_deg /
-///   effective_heading_p95_limit_deg). The calibration's own heading quality is
-///   still gated by the predicted heading uncertainty (below), which the reference
-///   noise enters only through the fit residuals. Example: the BROAD lab reference
-///   (optical heading aligned once to the magnetometer, ≈3° RMS against a good
-///   calibration) fails p95 ≤ 5° with every fit, offline ones included.
-/// - |mean intensity difference| ≤ 5 µT (≈10 % of a 50 µT field, ¼ of PX4's
-///   EKF2 ±0.2 G strength gate) and |mean inclination difference| ≤ 5° (¼ of PX4's
-///   ±20° gate; 5° of dip is ≈4.8 µT of displacement in a 55 µT field, matching
-///   the intensity limit).
-/// - NED difference RMS: horizontal ≤ 5 µT, vertical ≤ 10 µT: half of ArduPilot's
-///   arming gate (100 mG horizontal / 200 mG vertical vs WMM); the calibration
-///   data were fitted to the model, so they should agree better than in flight.
-/// - fit residual RMS ≤ 3 µT: MotionCal's "fit error < 5 %" of a 55 µT field
-///   (ArduPilot's 16 mG = 1.6 µT is for a sphere fit without attitude noise;
-///   0.5° of tilt noise alone is ≈0.5 µT per axis here).
-/// - predicted heading uncertainty ≤ 2°: the paper's diagonal model reaches
-///   0.8–1.2° on good walks and 3–6° in a trousers pocket, which should fail.
+/// Design notes (how it works, defaults and their reasons): docs/design/quality.md.
 
 #include "magcal/calibration.hpp"
 #include "magcal/frames.hpp"
@@ -248,8 +206,8 @@ inline const char* to_string(QualitySetting s) {
 /// Maps a setting to the caller's name for it (a plain function: no allocation, no state).
 using SettingNamer = const char* (*)(QualitySetting);
 
-/// Limits of the post-calibration check. Defaults and their justification: see the
-/// file comment. The magcal CLI option that overrides each is named in its comment.
+/// Limits of the post-calibration check. Defaults and their justification: each
+/// field's comment and docs/design/quality.md; the magcal CLI option that overrides each is named too.
 template <class Scalar> struct QualityLimits {
   Scalar min_scale{Scalar(0.5)};             ///< smallest allowed scale factor γ (--min-scale)
   Scalar max_scale{Scalar(2)};               ///< largest allowed scale factor γ (--max-scale)
@@ -667,7 +625,7 @@ inline QualityCheck missing_check(const char* name, double limit, const char* un
 /// @param acc the accumulator that saw the calibration samples (its calibration is checked)
 /// @param fit residual RMS (µT) and predicted heading uncertainty (°) from the solver;
 ///        a missing figure leaves its check out
-/// @param limits the limits (defaults: see the file comment)
+/// @param limits the limits (defaults: docs/design/quality.md)
 /// @return the report; checks in this order: samples, scale_min, scale_max,
 ///         soft_iron_handedness, bias, heading_mean_abs, heading_p95, intensity_diff,
 ///         inclination_diff, horizontal_diff_rms, vertical_diff_rms, [residual_rms],

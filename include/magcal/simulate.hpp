@@ -4,45 +4,7 @@
 /// an external reference attitude: the data source of magcal's tests, accuracy
 /// benchmarks and sample logs.
 ///
-/// Frames and angle conventions: frames.hpp (NED; body x forward, y right, z
-/// down; quaternions body → NED, Hamilton, scalar first). Units: field in µT,
-/// angles in degrees where a name says `_deg`, time in seconds.
-///
-/// **Sensor model.** With h_b the true field in the body frame (earth field plus
-/// any injected disturbance),
-///
-///     raw = D · h_b + b + n,     D = diag(γ) · M · S,     n ~ N(0, σ² I)
-///
-/// where b is the hard iron (µT), γ the per-axis scale, S = I + E the symmetric
-/// soft-iron matrix (E symmetric, zero diagonal), and M the non-orthogonality
-/// (misalignment) matrix whose row i is the unit sensing direction of axis i in
-/// the body frame (x exact; y in the x–y plane tilted by ρ; z tilted by φ, λ).
-///
-/// **Truth as a Calibration.** magcal's calibration form is
-/// calibrated = soft_iron · (raw − bias) (calibration.hpp). The truth that
-/// inverts the sensor model is `SensorErrors::calibration()`:
-///     soft_iron = D⁻¹,   bias = b,   fit = FitKind::affine
-/// (fit = FitKind::diagonal when S = M = I; then soft_iron = diag(1/γ) and
-/// Calibration::scale() = γ, the paper's per-axis model h = (h' − b)/γ).
-///
-/// **Determinism.** The random numbers come from xoshiro256** seeded through
-/// splitmix64 and normal deviates from Marsaglia's polar method, both written
-/// out here, so the integer stream is identical on every platform and compiler
-/// (std::normal_distribution is implementation-defined and not used). The
-/// floating-point results additionally depend on the C library's log, sin and
-/// cos, which agree to the last bit or so across common platforms; at the
-/// CLI's printed precision (1e-6 µT, 1e-6°, 1e-9) logs are byte-identical in
-/// practice. The sensor errors, sensor noise and reference errors use separate
-/// streams derived from the seed, so e.g. changing the duration does not change
-/// the drawn sensor errors.
-///
-/// **Truth attitudes** are built as quaternion products (Rz(ψ)·Ry(θ)·Rx(φ)
-/// with θ allowed beyond ±90°, e.g. in the pocket); the truth never goes
-/// through an Euler-angle extraction.
-///
-/// The simulator is double precision (it produces test data; the math under
-/// test is templated). It does not throw and does not allocate beyond the
-/// output vector.
+/// Design notes (how it works, defaults and their reasons): docs/design/simulate.md.
 
 #include "magcal/calibration.hpp"
 #include "magcal/frames.hpp"
@@ -142,7 +104,7 @@ class SimRng {
 // Sensor and reference errors
 // ---------------------------------------------------------------------------
 
-/// The magnetometer's errors; see the file comment for the model
+/// The magnetometer's errors; docs/design/simulate.md for the model
 /// raw = D · h_b + b + n with D = diag(γ) · M · S.
 struct SensorErrors {
   Eigen::Vector3d hard_iron_uT{Eigen::Vector3d::Zero()};   ///< b, body frame (µT)
@@ -485,7 +447,7 @@ enum SimStream : std::uint64_t { sim_stream_sensor = 0, sim_stream_noise = 1, si
 /// D·(field_body + disturbances) + b + N(0, σ²), q_ref = reference_attitude(q_true, t).
 /// @param config trajectory, sensor errors (or their ranges), reference errors and disturbances
 /// @param field_ned_uT the earth field [hN, hE, hD] (µT), constant over the walk
-/// @param seed every random draw derives from it (see the file comment)
+/// @param seed every random draw derives from it (docs/design/simulate.md)
 /// @return the log; status invalid_input with no samples (and the reason) if
 ///   duration_s or rate_hz is not finite and positive, the field or any
 ///   trajectory, reference-error or disturbance number is not finite, or there

@@ -5,42 +5,7 @@
 /// estimate_time_offset) and applying it by re-pairing each magnetometer reading
 /// with the attitude interpolated at its shifted time (AttitudeShifter).
 ///
-/// **Sign convention.** The offset δ (seconds) is defined by: the magnetometer
-/// reading stamped t reflects the attitude of time t + δ. δ < 0: the magnetometer
-/// *lags* the reference by −δ (the Nexus 5 of the Inria benchmark: δ ≈ −27 ms);
-/// δ > 0: it leads. Applying δ pairs each reading at t with the attitude at t + δ,
-/// which is what the `best_extra_shift_s` of that benchmark's trials.json means.
-///
-/// **Model.** With an affine calibration C(h') = M h' − c and the reference field
-/// in the body frame h(t) = R_l^b(q(t)) · h_ned (Sample::field_body(), frames.hpp),
-///     C(h'(t)) = h(t + δ) + noise ≈ h(t) + δ · ḣ(t) + noise,
-/// so the residual r(t) = C(h'(t)) − h(t) ≈ δ · ḣ(t): a time offset shows as a
-/// residual along the field's rate of change in the body frame (a heading-rate-
-/// correlated residual: ḣ = −ω × h for a body rate ω). ḣ comes from central
-/// differences of consecutive samples, ḣ_i = (h_{i+1} − h_{i−1}) / (t_{i+1} − t_{i−1}),
-/// skipped where either interval is ≤ 0 or longer than max_interval_s (a gap).
-///
-/// **Estimate.** δ is fitted jointly with the 12 affine parameters (M, c), one
-/// linear least-squares problem with 13 unknowns over the 3 axes of every sample,
-///     h_i = M h'_i − c − δ ḣ_i,
-/// so the calibration cannot absorb the offset and the offset cannot absorb a
-/// calibration error (this is the offset minimising the affine-fit residual, to
-/// first order). The accumulator keeps sufficient statistics only (O(1) memory,
-/// no allocation per sample). Given a calibration (the second pass), it also
-/// forms the residual form δ_r = Σ r·ḣ / Σ |ḣ|² and the standard error of δ from
-/// blocks of block_s seconds (batch means: the residuals of a walk are correlated
-/// over seconds — the hall's field anomaly along the path, unmodelled soft iron —
-/// so the white-noise σ is 2–8× too small on real recordings), inflated by the
-/// joint fit's variance inflation of δ (how much the affine parameters share
-/// with δ: large for a steady turn, where a constant heading rotation and an
-/// offset look alike).
-///
-/// **First order.** The linearisation h(t+δ) ≈ h(t) + δḣ underestimates |δ| in
-/// fast motions (by 2–3 ms of 30 ms on the Inria Nexus 5 recordings);
-/// estimate_time_offset() therefore re-pairs the samples with the estimate and
-/// estimates the remainder (options.iterations, default 1 re-estimate).
-///
-/// No exceptions; results carry a Status and a reason.
+/// Design notes (how it works, defaults and their reasons): docs/design/time_offset.md.
 
 #include "magcal/calibration.hpp"
 #include "magcal/lsq_solver.hpp"
@@ -83,7 +48,7 @@ template <class Scalar> struct TimeOffsetOptions {
   int iterations{1};
 };
 
-/// A time-offset estimate (see the file comment for the sign convention).
+/// A time-offset estimate (docs/design/time_offset.md for the sign convention).
 template <class Scalar> struct TimeOffsetEstimate {
   Status status{Status::invalid_input};  ///< ok, or why no estimate exists
   std::string reason;       ///< why not ok, or why not determined (empty when determined)

@@ -4,38 +4,7 @@
 /// check that hard iron cannot trip: it judges the field's magnitude about the
 /// readings' centre, never |raw| itself.
 ///
-/// Evidence, in order of preference (frames: frames.hpp; all fields in µT as read):
-///  1. Field change (needs a reference attitude). Hard iron b is body-fixed, so
-///     for two samples i, j the raw difference h'_i − h'_j = A·(h_i − h_j) does not
-///     contain b (h = R_bn·F, the model field in the body frame, A the soft iron /
-///     scale). The check pairs each sample with the last "anchor" sample once the
-///     reference field has turned by |h_i − h_anchor| ≥ 0.3·|F| (≈ 17° of rotation:
-///     the raw noise of a phone, ~0.5 µT, is then ~4 % of the difference) and takes
-///     the median of ρ = |h'_i − h'_anchor| / |h_i − h_anchor| over the pairs (a log
-///     histogram, 2 % bins). The median is robust to magnets passing by and to
-///     time offsets between the magnetometer and the reference.
-///  2. Sphere fit (no reference heading, or too few pairs): |h' − c|² = r², linear
-///     in (c, r² − |c|²) as the sphere model of calibration_fit.hpp, ρ = r/|F|.
-///     Used only when r is determined: σ_r/r ≤ 5 % from the fit covariance, a
-///     radial residual RMS ≤ 25 % of r (soft iron of ±20 % leaves ≤ ~10 %; a static
-///     log's noise cloud fits a "sphere" of radius √3·σ with a formally small σ_r
-///     but a radial residual comparable to r: the shared PX4 log, static, gave r =
-///     1.2 µT, which read as a log in G) and at least 50 samples. On real phones the sphere is much less reliable than (1):
-///     partial coverage and soft iron give r/|F| = 0.52–0.89 on the 24 undisturbed
-///     Inria recordings and magnets 1.0–5.5 on the 18 disturbed ones.
-///  3. Otherwise the result is undetermined: say nothing rather than a false hint.
-///     Little rotation leaves the unit unobservable (|raw| is dominated by the
-///     hard iron, up to 1000 µT and more on phones).
-///
-/// Band for a correct unit (UnitCheckConfig): field change ρ ∈ [0.5, 2]. Derivation:
-/// per-axis scale factors of real magnetometers are 0.8–1.2, so |A·Δh|/|Δh| ∈
-/// [0.8, 1.2]; a local field off the model by up to ±30 % (indoors, vehicles) scales
-/// Δh alike: [0.8·0.7, 1.2·1.3] = [0.56, 1.56], widened to [0.5, 2]. Measured on
-/// the 42 shared Inria recordings (disturbed ones included): 0.75–1.21. The unit
-/// mistakes are factors 10 (mG read as µT), 1000 (nT), 0.01 (G) and their
-/// combinations; the band f·[0.5, 2] of each is 2.5× or more away from [0.5, 2]
-/// (2 → 5 for mG), so a ratio is never in two bands. Sphere band: [0.25, 10] (the
-/// real spread above × 2), used only to name nT or G (mG overlaps it).
+/// Design notes (the evidence, the bands and their derivation, measurements): docs/design/unit_check.md.
 
 #include "magcal/lsq_solver.hpp"
 #include "magcal/sample.hpp"
@@ -73,7 +42,7 @@ inline const char* to_string(UnitVerdict v) {
   return "undetermined";
 }
 
-/// Thresholds of UnitCheck (the file comment derives them).
+/// Thresholds of UnitCheck (docs/design/unit_check.md derives them).
 template <class Scalar> struct UnitCheckConfig {
   Scalar pair_min_change{Scalar(0.3)};     ///< a pair needs |Δh| ≥ this × |F| (≈ 17° of rotation)
   long min_pairs{10};              ///< fewest pairs for the field-change evidence
@@ -151,7 +120,7 @@ template <class Scalar> class UnitCheck {
     ++hist_[static_cast<std::size_t>(b)];
   }
 
-  /// Evaluates the evidence (file comment). `factors`: the candidate unit
+  /// Evaluates the evidence (docs/design/unit_check.md). `factors`: the candidate unit
   /// mistakes as ratio factors, e.g. {10, 1000, 0.01} for data in mG, nT, G read
   /// as µT; result.match is the index of the factor f whose band f·[low, high]
   /// contains the ratio.
