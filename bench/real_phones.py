@@ -562,13 +562,19 @@ def main():
         sigma = prm.get("heading_std_deg")
         exp = expected_accuracy(prm)
         bound = None if sigma is None else 3 * sigma + 3
+        # The oracle on the same evaluation recording is the hall's floor there: the error
+        # above it is what the calibration itself adds.
+        excess = worst["default"] - worst["oracle"]
         wrows.append((worst["default"], [s["rec"].phone, s["kind"], s["label"], worst["eval"].motion, fmt(worst["default"]),
                       fmt(sigma), "%s %s" % (exp[0], fmt(exp[1])) if exp else "—", fmt(bound),
-                      "—" if bound is None else ("yes" if worst["default"] <= bound else "**no**")]))
+                      "—" if bound is None else ("yes" if worst["default"] <= bound else "**no**"),
+                      fmt(worst["oracle"]), fmt(excess),
+                      "—" if bound is None else ("yes" if excess <= bound else "**no**")]))
     wrows.sort(key=lambda x: -x[0])
     table("Accepted calibrations: worst evaluation against 3σ + 3°", command,
           ["phone", "set", "calibration", "worst evaluation", "error", "stated σ (heading_std_deg)",
-           "expected accuracy", "3σ + 3°", "within"], [w[1] for w in wrows] or [["—"] * 9])
+           "expected accuracy", "3σ + 3°", "within", "oracle (floor)", "error − oracle", "excess within"],
+          [w[1] for w in wrows] or [["—"] * 12])
 
     over = [(p["forced"], p["set"]["forced"]["params"].get("heading_std_deg")) for p in pairs
             if p["forced"] is not None and p["set"]["forced"]["params"].get("heading_std_deg") is not None]
@@ -600,7 +606,8 @@ def main():
     # Targets (issue 13, item 5).
     W, Wn = summarize("whole"), summarize("window")
     on_mag_os = [(o["magcal"], o["os"]) for o in ok_online if o["os"] is not None]
-    worst_ok = [w for w in wrows if w[1][-1] == "**no**"]
+    worst_ok = [w for w in wrows if w[1][8] == "**no**"]
+    excess_bad = [w for w in wrows if w[1][-1] == "**no**"]
 
     def verdict(ok):
         return "—" if ok is None else ("met" if ok else "**not met**")
@@ -618,6 +625,8 @@ def main():
          verdict(None if Wn["acc_os"] is None or Wn["acc_magcal_os"] is None else Wn["acc_magcal_os"] <= Wn["acc_os"])],
         ["no accepted calibration off by more than 3σ + 3°", "%d of %d accepted exceed it" % (len(worst_ok), len(wrows)),
          verdict(None if not wrows else not worst_ok)],
+        ["(the same for the error above the evaluation recording's oracle floor)",
+         "%d of %d accepted exceed it" % (len(excess_bad), len(wrows)), verdict(None if not wrows else not excess_bad)],
         ["online: mean ≤ phone OS on the same samples",
          "%s vs OS %s" % (fmt(mean([x for x, _ in on_mag_os])), fmt(mean([y for _, y in on_mag_os]))),
          verdict(None if not on_mag_os else mean([x for x, _ in on_mag_os]) <= mean([y for _, y in on_mag_os]))],

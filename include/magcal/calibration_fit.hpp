@@ -758,8 +758,11 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
         s.reason = "MAP iteration diverged";
         return s;
       }
-      if (d.template head<9>().cwiseAbs().maxCoeff() < Scalar(1e-7) &&
-          d.template tail<6>().cwiseAbs().maxCoeff() < Scalar(1e-6))
+      // Converged when the step is below 1e-7 (gains) / 1e-6 (bias and field, in
+      // units of s0), or at the Scalar's resolution (float: ~1e-5).
+      const Scalar floor = Scalar(100) * std::numeric_limits<Scalar>::epsilon();
+      if (d.template head<9>().cwiseAbs().maxCoeff() < std::max(Scalar(1e-7), floor) &&
+          d.template tail<6>().cwiseAbs().maxCoeff() < std::max(Scalar(1e-6), floor))
         break;
     }
     return s;
