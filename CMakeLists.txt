@@ -39,6 +39,20 @@ if(MAGCAL_SANITIZE)
   target_link_options(magcal_warnings INTERFACE -fsanitize=address,undefined)
 endif()
 
+# ---- the precompiled instances (optional) --------------------------------------
+# magcal::precompiled: the float and double instances of the calibration fit, the
+# quality checks and verdict, the environment monitor and the online calibrator,
+# compiled once (include/magcal/precompiled.hpp). Linking it defines
+# MAGCAL_PRECOMPILED: a file that includes the headers then takes those instances
+# from the library instead of compiling them (docs/performance.md, compile time).
+add_library(magcal_precompiled STATIC
+  src/fit_double.cpp src/fit_float.cpp src/verdict_double.cpp src/verdict_float.cpp
+  src/online_double.cpp src/online_float.cpp)
+add_library(magcal::precompiled ALIAS magcal_precompiled)
+set_target_properties(magcal_precompiled PROPERTIES EXPORT_NAME precompiled POSITION_INDEPENDENT_CODE ON)
+target_compile_definitions(magcal_precompiled PUBLIC MAGCAL_PRECOMPILED)
+target_link_libraries(magcal_precompiled PUBLIC magcal PRIVATE $<BUILD_INTERFACE:magcal_warnings>)
+
 # Where the model files live: the installed data dir, and the source tree's
 # data/ for binaries run from the build tree.
 set(MAGCAL_INSTALL_DATADIR "${CMAKE_INSTALL_DATADIR}/magcal")
@@ -102,7 +116,7 @@ install(CODE "
   configure_file(\"${PROJECT_BINARY_DIR}/version.hpp.install.in\" \"${PROJECT_BINARY_DIR}/install/magcal/version.hpp\" @ONLY)
   file(INSTALL DESTINATION \"\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_INCLUDEDIR}/magcal\" TYPE FILE
        FILES \"${PROJECT_BINARY_DIR}/install/magcal/version.hpp\")")
-install(TARGETS magcal EXPORT magcalTargets)
+install(TARGETS magcal magcal_precompiled EXPORT magcalTargets)
 install(EXPORT magcalTargets NAMESPACE magcal:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal)
 if(TARGET magcal_json)
   install(TARGETS magcal_json EXPORT magcalJsonTargets)
@@ -114,7 +128,7 @@ configure_package_config_file(cmake/magcalConfig.cmake.in
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal
   PATH_VARS MAGCAL_INSTALL_MODELDIR)
 write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/magcalConfigVersion.cmake"
-  COMPATIBILITY SameMajorVersion ARCH_INDEPENDENT)
+  COMPATIBILITY SameMajorVersion)
 configure_file(cmake/magcal.pc.in "${CMAKE_CURRENT_BINARY_DIR}/magcal.pc" @ONLY)
 install(FILES "${CMAKE_CURRENT_BINARY_DIR}/magcal.pc" DESTINATION ${CMAKE_INSTALL_DATADIR}/pkgconfig)
 install(FILES "${CMAKE_CURRENT_BINARY_DIR}/magcalConfig.cmake"

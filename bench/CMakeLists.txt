@@ -1,9 +1,9 @@
 # One executable per benchmark; each prints a table and the command that made it.
 add_executable(bench_monitor bench_monitor.cpp)
-target_link_libraries(bench_monitor PRIVATE magcal::magcal magcal_warnings)
+target_link_libraries(bench_monitor PRIVATE magcal::precompiled magcal_warnings)
 
 add_executable(bench_field_cache bench_field_cache.cpp)
-target_link_libraries(bench_field_cache PRIVATE magcal::magcal magcal_warnings)
+target_link_libraries(bench_field_cache PRIVATE magcal::precompiled magcal_warnings)
 
 if(TARGET magcal_app)
   add_executable(bench_csv_throughput csv_throughput.cpp)
@@ -16,7 +16,7 @@ endif()
 # Accuracy: heading error after calibration on a different (validation) walk.
 find_package(Threads REQUIRED)
 add_executable(bench_accuracy bench_accuracy.cpp)
-target_link_libraries(bench_accuracy PRIVATE magcal::magcal magcal_warnings Threads::Threads)
+target_link_libraries(bench_accuracy PRIVATE magcal::precompiled magcal_warnings Threads::Threads)
 target_compile_definitions(bench_accuracy PRIVATE MAGCAL_SOURCE_DATA_DIR="${MAGCAL_SOURCE_DATA_DIR}")
 if(MAGCAL_BUILD_TESTS)
   # Smoke run only (checks that it runs; no accuracy or timing thresholds).
@@ -27,6 +27,6 @@ endif()
 find_package(benchmark QUIET)
 if(benchmark_FOUND)
   add_executable(bench_online bench_online.cpp)
-  target_link_libraries(bench_online PRIVATE magcal::magcal magcal_warnings benchmark::benchmark)
+  target_link_libraries(bench_online PRIVATE magcal::precompiled magcal_warnings benchmark::benchmark)
   target_compile_definitions(bench_online PRIVATE MAGCAL_BENCH_DATA_DIR="${MAGCAL_SOURCE_DATA_DIR}")
 endif()

@@ -52,14 +52,14 @@
 //   --quick: 3 seeds, 4 rows and 1 disturbance row (a smoke run); results do not
 //   depend on --threads.
 //   --auto-gate G: also print "auto-gate", a PROTOTYPE of the automatic choice with
-//   the model-error significance gate G instead of calibration_fit.hpp's 3.
+//   the model-error significance gate G instead of model_choice.hpp's 3.
 //   --disturbed-only: only the second table; --row R: only its row R (0-based:
 //   dangling, handheld, pocket, tumble); --detail: per-seed lines of the second
 //   table (model kinds, errors, the "oracle" fit of the clean walk without the
 //   disturbed slots, fits with the kind fixed to the clean choice, noise σ, IRLS
 //   iterations, down-weighted and missed disturbed samples).
 //   --sites-only: only the third table (--quick: the dangling walk only).
-#include "magcal/calibration_fit.hpp"
+#include "magcal/robust_fit.hpp"
 #include "magcal/heading.hpp"
 #include "magcal/quality.hpp"
 #include "magcal/reference_field.hpp"
@@ -109,7 +109,7 @@ struct SeedResult {
   FitKind proto_kind{FitKind::affine};
 };
 
-/// PROTOTYPE of a change to the automatic choice (calibration_fit.hpp is not
+/// PROTOTYPE of a change to the automatic choice (model_choice.hpp is not
 /// edited here): the same score as CalibrationAccumulator::solve (predicted
 /// variance + model-error bias² against every richer fit), but the bias² counts
 /// when Δ² > gate·(var_ref − var_m) instead of the fixed 3. gate = 3 reproduces
@@ -300,7 +300,7 @@ DisturbedResult run_disturbed(const Row& row, std::uint64_t seed, const Eigen::V
     // Disturbed samples the final robust fit would not cut at 5σ.
     Eigen::Matrix<double, Eigen::Dynamic, 3> res(static_cast<Eigen::Index>(ds.size()), 3);
     for (std::size_t i = 0; i < ds.size(); ++i)
-      res.row(static_cast<Eigen::Index>(i)) = (ds[i].field_body() - fr.calibration.apply(ds[i].mag_raw)).transpose();
+      res.row(static_cast<Eigen::Index>(i)) = (ds[i].field_body_uT() - fr.calibration.apply(ds[i].mag_raw_uT)).transpose();
     const std::vector<double> e = standardized_residuals<double, 3>(res);
     for (std::size_t i = 0; i < ds.size(); ++i)
       if (disturbed.samples[i].disturbance_body_uT.squaredNorm() > 0 && e[i] <= 5.0) ++r.missed;

@@ -50,7 +50,7 @@ template <class S> void BM_update_monitoring(benchmark::State& state) {
   S offset = 0;
   for (auto _ : state) {
     const Sample<S>& s = v[i];
-    benchmark::DoNotOptimize(oc.update(s.time_s + offset, s.mag_raw, s.q_nb, true));
+    benchmark::DoNotOptimize(oc.update(s.time_s + offset, s.mag_raw_uT, s.q_nb, true));
     if (++i == v.size()) { i = 0; offset += S(130); }
   }
   state.counters["state_monitoring"] = oc.state() == OnlineState::monitoring ? 1 : 0;
@@ -71,7 +71,7 @@ template <class S> void BM_update_collecting(benchmark::State& state) {
   S offset = 0;
   for (auto _ : state) {
     const Sample<S>& s = v[i];
-    benchmark::DoNotOptimize(oc.update(s.time_s + offset, s.mag_raw, s.q_nb, true));
+    benchmark::DoNotOptimize(oc.update(s.time_s + offset, s.mag_raw_uT, s.q_nb, true));
     if (++i == v.size()) { i = 0; offset += S(130); }
   }
   state.counters["accepted_fraction"] = double(oc.accepted_samples()) / double(oc.samples());
@@ -90,7 +90,7 @@ template <class S> void BM_update_collecting_binned(benchmark::State& state) {
   S offset = 0;
   for (auto _ : state) {
     const Sample<S>& s = v[i];
-    benchmark::DoNotOptimize(oc.update(s.time_s + offset, s.mag_raw, s.q_nb, true));
+    benchmark::DoNotOptimize(oc.update(s.time_s + offset, s.mag_raw_uT, s.q_nb, true));
     if (++i == v.size()) { i = 0; offset += S(130); }
   }
   state.counters["accepted_fraction"] = double(oc.accepted_samples()) / double(oc.samples());
@@ -141,12 +141,12 @@ BENCHMARK_TEMPLATE(BM_qr_row, 1, 3)->Name("BM_qr_row/bias_1x3");
 BENCHMARK_TEMPLATE(BM_qr_row, 4, 1)->Name("BM_qr_row/sphere_4x1");
 BENCHMARK_TEMPLATE(BM_qr_row, 9, 1)->Name("BM_qr_row/ellipsoid_9x1");
 
-// One rotation of the model field into the body frame (Sample::field_body()).
+// One rotation of the model field into the body frame (Sample::field_body_uT()).
 void BM_rotation(benchmark::State& state) {
   const std::vector<Sample<double>>& v = samples<double>();
   std::size_t i = 0;
   for (auto _ : state) {
-    benchmark::DoNotOptimize(v[i].field_body());
+    benchmark::DoNotOptimize(v[i].field_body_uT());
     if (++i == v.size()) i = 0;
   }
 }

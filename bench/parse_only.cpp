@@ -18,7 +18,7 @@
 #include "log_reader.hpp"
 #include "log_samples.hpp"
 
-#include <magcal/calibration_fit.hpp>
+#include <magcal/calibration_accumulator.hpp>
 #include <magcal/quality.hpp>
 
 #include <cstdio>
@@ -72,7 +72,7 @@ int main(int argc, char** argv) {
           acc.add(ls.sample);
         else if (stage == "quality")
           qacc.add(ls.sample);
-        sum += ls.sample.field_ned.x();
+        sum += ls.sample.field_ned_uT.x();
       }
       if (stage == "accumulate") sum += acc.mean_field_norm();
       n = reader.summary().records;

@@ -27,13 +27,13 @@ int main(int argc, char** argv) {
       const FieldValue& f = field.evaluate(r.decimal_year, r.lat_deg, r.lon_deg, r.alt_m);
       Sample<double> s;
       s.time_s = r.time_s;
-      s.mag_raw = Eigen::Vector3d(r.mag_uT[0], r.mag_uT[1], r.mag_uT[2]);  // µT
+      s.mag_raw_uT = Eigen::Vector3d(r.mag_uT[0], r.mag_uT[1], r.mag_uT[2]);  // µT
       s.q_nb = Eigen::Quaterniond(r.q_wxyz[0], r.q_wxyz[1], r.q_wxyz[2], r.q_wxyz[3]);
-      s.field_ned = f.ned_nT / 1000.0;  // nT → µT
+      s.field_ned_uT = f.ned_nT / 1000.0;  // nT → µT
       for (const OnlineEvent<double>& e : calibrator.update(s))
         std::printf("%6.2f s %-12s %.90s\n", e.time_s, to_string(e.kind), e.reason());
       if (calibrator.heading_trusted()) {
-        const double e = heading_error(calibrator.apply(s.mag_raw), s.q_nb, deg_to_rad(f.declination_deg));
+        const double e = heading_error(calibrator.apply(s.mag_raw_uT), s.q_nb, deg_to_rad(f.declination_deg));
         sum2 += e * e;
         ++trusted;
       }

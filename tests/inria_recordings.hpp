@@ -12,8 +12,8 @@
 namespace magcal::test {
 
 /// The samples of recording `file` (e.g. "Thibaud_Nexus5_NoDist_AR.csv") with the model field
-/// `field_ned` (µT; trials.json model_field NED_uT). Empty if the file cannot be read.
-inline std::vector<Sample<double>> read_inria(const std::string& file, const Vector3<double>& field_ned) {
+/// `field_ned_uT` (µT; trials.json model_field NED_uT). Empty if the file cannot be read.
+inline std::vector<Sample<double>> read_inria(const std::string& file, const Vector3<double>& field_ned_uT) {
   std::ifstream in(shared_dir() / "data/real/inria-phones" / file);
   std::string line;
   std::getline(in, line);  // header
@@ -28,9 +28,9 @@ inline std::vector<Sample<double>> read_inria(const std::string& file, const Vec
     }
     Sample<double> s;
     s.time_s = x[0];
-    s.mag_raw = Vector3<double>(x[1], x[2], x[3]);
+    s.mag_raw_uT = Vector3<double>(x[1], x[2], x[3]);
     s.q_nb = Quaternion<double>(x[4], x[5], x[6], x[7]).normalized();
-    s.field_ned = field_ned;
+    s.field_ned_uT = field_ned_uT;
     v.push_back(s);
   }
   return v;

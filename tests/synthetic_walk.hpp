@@ -74,14 +74,14 @@ inline EulerAngles<double> walk_attitude(const WalkSpec& w, int i) {
 /// Generates calibration samples (in Scalar) of a walk with noise.
 template <class Scalar>
 std::vector<Sample<Scalar>> make_walk(const WalkSpec& w, const SyntheticSensor& sensor, std::mt19937& rng,
-                                      const Vector3<double>& field_ned = calgary_field_ned()) {
+                                      const Vector3<double>& field_ned_uT = calgary_field_ned()) {
   std::normal_distribution<double> nm(0, w.mag_noise_uT), nh(0, w.heading_noise_deg * M_PI / 180),
       nt(0, w.tilt_noise_deg * M_PI / 180);
   std::vector<Sample<Scalar>> out;
   out.reserve(static_cast<std::size_t>(w.n));
   for (int i = 0; i < w.n; ++i) {
     const EulerAngles<double> e = walk_attitude(w, i);
-    const Vector3<double> h = rotation_ned_to_body(e) * field_ned;
+    const Vector3<double> h = rotation_ned_to_body(e) * field_ned_uT;
     Vector3<double> raw = sensor.T * h + sensor.b;
     for (int k = 0; k < 3; ++k) raw(k) += w.mag_noise_uT > 0 ? nm(rng) : 0.0;
     EulerAngles<double> er = e;
@@ -89,9 +89,9 @@ std::vector<Sample<Scalar>> make_walk(const WalkSpec& w, const SyntheticSensor& 
     if (w.tilt_noise_deg > 0) { er.pitch_rad += nt(rng); er.roll_rad += nt(rng); }
     Sample<Scalar> s;
     s.time_s = Scalar(0.02 * i);
-    s.mag_raw = raw.cast<Scalar>();
+    s.mag_raw_uT = raw.cast<Scalar>();
     s.q_nb = quaternion_from_euler(er).cast<Scalar>();
-    s.field_ned = field_ned.cast<Scalar>();
+    s.field_ned_uT = field_ned_uT.cast<Scalar>();
     out.push_back(s);
   }
   return out;
@@ -101,9 +101,9 @@ std::vector<Sample<Scalar>> make_walk(const WalkSpec& w, const SyntheticSensor& 
 /// validation walk: 8 headings (0°, 45°, ...), each with a ±10° pitch/roll swing.
 template <class Scalar>
 double validation_heading_error_deg(const Calibration<Scalar>& cal, const SyntheticSensor& sensor,
-                                    const Vector3<double>& field_ned = calgary_field_ned()) {
+                                    const Vector3<double>& field_ned_uT = calgary_field_ned()) {
   const Calibration<double> c = cal.template cast<double>();
-  const double D = declination_of(field_ned);
+  const double D = declination_of(field_ned_uT);
   double sum = 0;
   int n = 0;
   for (int k = 0; k < 8; ++k)
@@ -111,7 +111,7 @@ double validation_heading_error_deg(const Calibration<Scalar>& cal, const Synthe
       const double t = i / 50.0;
       const EulerAngles<double> e{k * M_PI / 4, 10 * M_PI / 180 * std::sin(2 * M_PI * 3 * t),
                                   10 * M_PI / 180 * std::sin(2 * M_PI * 2 * t + 0.5)};
-      const Vector3<double> raw = sensor.T * (rotation_ned_to_body(e) * field_ned) + sensor.b;
+      const Vector3<double> raw = sensor.T * (rotation_ned_to_body(e) * field_ned_uT) + sensor.b;
       sum += std::abs(heading_error(c.apply(raw), quaternion_from_euler(e), D));
       ++n;
     }

@@ -1,4 +1,4 @@
-#include "magcal/calibration_fit.hpp"
+#include "magcal/robust_fit.hpp"
 #include "synthetic_walk.hpp"
 #include "test_support.hpp"
 
@@ -135,7 +135,7 @@ TEMPLATE_TEST_CASE("degenerate data give the right status and finite output", "[
   o.kind.reset();
   CHECK(fit_calibration(std::vector<Sample<S>>(), o).status == Status::too_few_samples);
   std::vector<Sample<S>> bad(5);
-  for (auto& s : bad) s.mag_raw.x() = std::numeric_limits<S>::quiet_NaN();
+  for (auto& s : bad) s.mag_raw_uT.x() = std::numeric_limits<S>::quiet_NaN();
   CalibrationAccumulator<S> acc;
   for (const auto& s : bad) acc.add(s);
   CHECK(acc.rejected() == 5);
@@ -168,7 +168,7 @@ TEMPLATE_TEST_CASE("Huber IRLS suppresses 10% outliers of 20 uT", "[fit]", float
   w.n = 800;
   auto samples = make_walk<S>(w, sen, rng);
   std::uniform_int_distribution<int> ax(0, 2);
-  for (std::size_t i = 0; i < samples.size(); i += 10) samples[i].mag_raw(ax(rng)) += S(20);
+  for (std::size_t i = 0; i < samples.size(); i += 10) samples[i].mag_raw_uT(ax(rng)) += S(20);
   FitOptions<S> o;
   o.prior.enabled = false;  // the plain least-squares fits (the MAP fit: test_calibration_prior.cpp)
   o.kind = FitKind::affine;

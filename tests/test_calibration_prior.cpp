@@ -1,7 +1,7 @@
 // The MAP fit (calibration_prior.hpp, CalibrationAccumulator::solve_map): little
 // tilt does not invent the unobservable directions, the local field is estimated,
 // the uncertainty grows where the data say nothing, and real phones calibrate.
-#include "magcal/calibration_fit.hpp"
+#include "magcal/robust_fit.hpp"
 #include "synthetic_walk.hpp"
 #include "inria_recordings.hpp"
 #include "test_support.hpp"
@@ -61,7 +61,7 @@ TEST_CASE("MAP fit estimates a local field anomaly instead of bending the soft i
     WalkSpec w;
     w.n = 3000;
     std::vector<Sample<double>> walk = make_walk<double>(w, sen, rng, model + dF);
-    for (auto& s : walk) s.field_ned = model;  // the fit only knows the model
+    for (auto& s : walk) s.field_ned_uT = model;  // the fit only knows the model
     FitOptions<double> o;
     o.kind = FitKind::affine;
     const FitResult<double> local = fit_calibration(walk, o);
@@ -132,7 +132,7 @@ std::vector<Sample<double>> inria(const std::string& name) {
 double mean_heading_error_deg(const std::vector<Sample<double>>& e, const Calibration<double>& c) {
   double sum = 0;
   const double D = deg_to_rad(1.50);
-  for (const auto& s : e) sum += std::abs(heading_error(c.apply(s.mag_raw), s.q_nb, D));
+  for (const auto& s : e) sum += std::abs(heading_error(c.apply(s.mag_raw_uT), s.q_nb, D));
   return rad_to_deg(sum / double(e.size()));
 }
 }  // namespace

@@ -7,6 +7,8 @@
 #include "log_reader.hpp"
 
 #include <magcal/date.hpp>
+#include <magcal/axis_map.hpp>
+#include <magcal/date.hpp>
 #include <magcal/stream_merge.hpp>
 
 #include <cmath>

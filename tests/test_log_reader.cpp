@@ -280,8 +280,8 @@ TEST_CASE("log: unit check messages name the unit, never overrule an explicit --
     const double yaw = 0.01 * i, roll = 0.3 * std::sin(0.037 * i);
     Sample<double> s;
     s.q_nb = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX());
-    s.field_ned = field;
-    s.mag_raw = 10.0 * (s.field_body() + hard_iron);
+    s.field_ned_uT = field;
+    s.mag_raw_uT = 10.0 * (s.field_body_uT() + hard_iron);
     check.add(s);
   }
   LogOptions opts;

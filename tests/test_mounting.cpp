@@ -62,7 +62,7 @@ TEMPLATE_TEST_CASE("MountingCheck: a rotated sensor on a walk is named, a correc
       const Matrix3<TestType> Rt = rotation_matrix<TestType>(rots[k]).transpose();
       MountingCheck<TestType> m;
       for (Sample<TestType> s : walk) {
-        s.mag_raw = Rt * s.mag_raw;
+        s.mag_raw_uT = Rt * s.mag_raw_uT;
         m.add(s);
       }
       const MountingResult<TestType> r = m.evaluate();
@@ -92,9 +92,9 @@ TEST_CASE("MountingCheck: static log: calibrated readings are named without bias
     const Matrix3<double> Rt = rotation_matrix<double>(rots[k]).transpose();
     MountingCheck<double> m, biased;
     for (Sample<double> s : walk) {
-      s.mag_raw = Rt * s.mag_raw;
+      s.mag_raw_uT = Rt * s.mag_raw_uT;
       m.add(s);
-      s.mag_raw += Vector3<double>(300, -200, 450);
+      s.mag_raw_uT += Vector3<double>(300, -200, 450);
       biased.add(s);
     }
     const MountingResult<double> r = m.evaluate();
@@ -127,9 +127,9 @@ TEST_CASE("MountingCheck: the shared PX4 log (misconfigured compass) is named RO
   MountingCheck<double> m;
   for (const cli::ImportedRow& row : rows) {
     Sample<double> s;
-    s.mag_raw = row.mag_uT;
+    s.mag_raw_uT = row.mag_uT;
     s.q_nb = row.q_nb;
-    s.field_ned = field;
+    s.field_ned_uT = field;
     m.add(s);
   }
   const MountingResult<double> r = m.evaluate();
@@ -162,9 +162,9 @@ TEST_CASE("MountingCheck: the 42 Inria phone recordings (correctly mounted) name
     MountingCheck<double> m;
     while (reader.next(rec)) {
       Sample<double> s;
-      s.mag_raw = rec.mag_uT;
+      s.mag_raw_uT = rec.mag_uT;
       s.q_nb = rec.q_nb;
-      s.field_ned = field;
+      s.field_ned_uT = field;
       m.add(s);
     }
     INFO(e.path().filename().string());

@@ -228,16 +228,16 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: no heap allocation per sample", "[online][
 TEMPLATE_TEST_CASE("OnlineCalibrator: invalid samples are ignored", "[online]", float, double) {
   OnlineCalibrator<TestType> oc;
   Sample<TestType> s;
-  s.mag_raw << TestType(NAN), 0, 0;
-  s.field_ned << 16, 1, 50;
+  s.mag_raw_uT << TestType(NAN), 0, 0;
+  s.field_ned_uT << 16, 1, 50;
   (void)oc.update(s);
-  s.mag_raw << 1, 2, 3;
-  s.field_ned.setZero();
+  s.mag_raw_uT << 1, 2, 3;
+  s.field_ned_uT.setZero();
   (void)oc.update(s);
   CHECK(oc.rejected_samples() == 2);
   CHECK(oc.samples() == 0);
   // One orientation held still: only max_samples_per_bin of it enter the fit.
-  s.field_ned << 16, 1, 50;
+  s.field_ned_uT << 16, 1, 50;
   for (int i = 0; i < 500; ++i) {
     s.time_s = TestType(i) / TestType(50);
     (void)oc.update(s);
@@ -248,7 +248,7 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: invalid samples are ignored", "[online]", 
 
 namespace {
 // Minimal reader for the BROAD CSV (columns documented in PROVENANCE.md).
-template <class S> std::vector<Sample<S>> read_broad(const std::string& path, const Vector3<S>& field_ned) {
+template <class S> std::vector<Sample<S>> read_broad(const std::string& path, const Vector3<S>& field_ned_uT) {
   std::ifstream in(path);
   std::string line;
   std::getline(in, line);
@@ -273,9 +273,9 @@ template <class S> std::vector<Sample<S>> read_broad(const std::string& path, co
     for (std::size_t i = 0; i < names.size() && std::getline(ss, c, ','); ++i) v[i] = std::stod(c);
     Sample<S> s;
     s.time_s = S(v[it]);
-    s.mag_raw = Vector3<S>(S(v[mx]), S(v[my]), S(v[mz]));
+    s.mag_raw_uT = Vector3<S>(S(v[mx]), S(v[my]), S(v[mz]));
     s.q_nb = Quaternion<S>(S(v[qw]), S(v[qx]), S(v[qy]), S(v[qz]));
-    s.field_ned = field_ned;
+    s.field_ned_uT = field_ned_uT;
     s.has_reference_heading = true;
     out.push_back(s);
   }
@@ -386,7 +386,7 @@ TEST_CASE("OnlineCalibrator: BROAD trial 02 is accepted with the stated 3 deg re
     long n = 0;
     for (const Sample<double>& s : t05) {
       if (std::abs(rad_to_deg(euler_from_quaternion(s.q_nb).pitch_rad)) >= 60.0) continue;
-      sum += std::abs(rad_to_deg(heading_error(cal.apply(s.mag_raw), s.q_nb, declination_of(field))));
+      sum += std::abs(rad_to_deg(heading_error(cal.apply(s.mag_raw_uT), s.q_nb, declination_of(field))));
       ++n;
     }
     return sum / double(n);

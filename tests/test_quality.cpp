@@ -57,9 +57,9 @@ std::vector<Sample<S>> make_walk(const Sensor& sensor, unsigned seed = 7,
         EulerAngles<double>{h + hn * n01(rng), p + tn * n01(rng), r + tn * n01(rng)});
     Sample<S> s;
     s.time_s = static_cast<S>(t);
-    s.mag_raw = raw.cast<S>();
+    s.mag_raw_uT = raw.cast<S>();
     s.q_nb = q_ref.cast<S>();
-    s.field_ned = m.cast<S>();
+    s.field_ned_uT = m.cast<S>();
     s.has_reference_heading = true;
     out.push_back(s);
   }
@@ -333,10 +333,10 @@ TEMPLATE_TEST_CASE("streaming accumulator equals the batch helper and skips bad 
   QualityAccumulator<S> acc(right_calibration<S>(sensor));
   for (const auto& s : walk) acc.add(s);
   Sample<S> bad = walk[0];
-  bad.mag_raw.x() = std::numeric_limits<S>::quiet_NaN();
+  bad.mag_raw_uT.x() = std::numeric_limits<S>::quiet_NaN();
   acc.add(bad);
   Sample<S> zero = walk[0];
-  zero.field_ned.setZero();
+  zero.field_ned_uT.setZero();
   acc.add(zero);
   const QualityStats st = acc.stats();
   CHECK(st.samples == walk.size());
@@ -424,8 +424,8 @@ TEMPLATE_TEST_CASE("a stated reference heading sigma widens the heading limits i
     Sample<S> s;
     s.q_nb = quaternion_from_euler(EulerAngles<S>{deg_to_rad(S(psi)), S(0), S(0)});
     const Quaternion<S> q_true = quaternion_from_euler(EulerAngles<S>{deg_to_rad(S(psi + 3.5)), S(0), S(0)});
-    s.mag_raw = q_true.conjugate() * F;
-    s.field_ned = F;
+    s.mag_raw_uT = q_true.conjugate() * F;
+    s.field_ned_uT = F;
     s.has_reference_heading = true;
     v.push_back(s);
   }
@@ -454,10 +454,10 @@ TEMPLATE_TEST_CASE("QualityAccumulator::merge of two halves equals one pass over
   using S = TestType;
   const Sensor sensor = make_sensor();
   std::vector<Sample<S>> walk = make_walk<S>(sensor);
-  walk[17].mag_raw.x() = std::numeric_limits<S>::quiet_NaN();  // rejected: counted in either half
+  walk[17].mag_raw_uT.x() = std::numeric_limits<S>::quiet_NaN();  // rejected: counted in either half
   walk[2500].has_reference_heading = false;
   // A second model field part-way (a moved device): the accumulator's model cache must follow it.
-  for (std::size_t i = 2000; i < walk.size(); ++i) walk[i].field_ned = (calgary<double>() * 1.01).cast<S>();
+  for (std::size_t i = 2000; i < walk.size(); ++i) walk[i].field_ned_uT = (calgary<double>() * 1.01).cast<S>();
   Calibration<S> cal = right_calibration<S>(sensor);
   cal.bias.x() += S(2);  // a visible heading error, so that the heading sums are not ~0
   QualityAccumulator<S> whole(cal), first(cal), second(cal);
@@ -488,7 +488,7 @@ TEMPLATE_TEST_CASE("QualityAccumulator::merge of two halves equals one pass over
   QualityAccumulator<S> unmoved(cal);
   for (std::size_t i = 0; i < walk.size(); ++i) {
     Sample<S> s = walk[i];
-    s.field_ned = calgary<S>();
+    s.field_ned_uT = calgary<S>();
     unmoved.add(s);
   }
   CHECK(std::abs(unmoved.stats().intensity_diff_uT - a.intensity_diff_uT) > 0.1);

@@ -8,7 +8,7 @@
 // Every 10th row is used (28.6 Hz instead of 285.7 Hz) to keep the test fast.
 // The reference heading is relative to this IMU's own magnetic north plus IGRF's
 // declination (PROVENANCE.md), so a constant heading offset is not measurable here.
-#include "magcal/calibration_fit.hpp"
+#include "magcal/robust_fit.hpp"
 #include "magcal/heading.hpp"
 #include "magcal/reference_field.hpp"
 
@@ -25,7 +25,7 @@ using namespace magcal;
 namespace {
 
 struct RealLog {
-  std::vector<Sample<double>> samples;  ///< mag_raw = the device-calibrated reading (µT)
+  std::vector<Sample<double>> samples;  ///< mag_raw_uT = the device-calibrated reading (µT)
   Eigen::Vector3d field_ned_uT{Eigen::Vector3d::Zero()};
 };
 
@@ -43,9 +43,9 @@ RealLog read_broad(const std::string& path, const ReferenceField& igrf, int step
       out.field_ned_uT = igrf.evaluate(rec.decimal_year, rec.lat_deg, rec.lon_deg, rec.alt_m).ned_nT / 1000.0;
     Sample<double> s;
     s.time_s = rec.time_s;
-    s.mag_raw = rec.mag_uT;
+    s.mag_raw_uT = rec.mag_uT;
     s.q_nb = rec.q_nb;
-    s.field_ned = out.field_ned_uT;
+    s.field_ned_uT = out.field_ned_uT;
     s.has_reference_heading = rec.has_heading;
     out.samples.push_back(s);
   }
@@ -81,7 +81,7 @@ HeadingStats heading_stats(const RealLog& log, const Calibration<double>& cal, c
   for (std::size_t i = 0; i < log.samples.size(); ++i) {
     const Sample<double>& s = log.samples[i];
     if (std::abs(rad_to_deg(euler_from_quaternion(s.q_nb).pitch_rad)) >= 60.0) continue;
-    const Eigen::Vector3d h = cal.apply(mag.empty() ? s.mag_raw : mag[i]);
+    const Eigen::Vector3d h = cal.apply(mag.empty() ? s.mag_raw_uT : mag[i]);
     sum += std::abs(rad_to_deg(heading_error(h, s.q_nb, D)));
     ++st.n;
   }
@@ -107,9 +107,9 @@ TEST_CASE("real BROAD data: calibration of a corrupted trial 02 matches the devi
   REQUIRE(val_log.samples.size() > 4000);
 
   const SyntheticError err;
-  for (Sample<double>& s : cal_log.samples) s.mag_raw = err.apply(s.mag_raw);
+  for (Sample<double>& s : cal_log.samples) s.mag_raw_uT = err.apply(s.mag_raw_uT);
   std::vector<Eigen::Vector3d> val_corrupted;
-  for (const Sample<double>& s : val_log.samples) val_corrupted.push_back(err.apply(s.mag_raw));
+  for (const Sample<double>& s : val_log.samples) val_corrupted.push_back(err.apply(s.mag_raw_uT));
 
   // The device's own calibration: the unmodified readings, no further correction.
   const HeadingStats device = heading_stats(val_log, Calibration<double>::identity(), {});

@@ -5,7 +5,7 @@
 // affine model towards two of them far enough that the 5σ cut-off kept them
 // (91 disturbed samples; calibration-only heading error 1.06° against 0.14°
 // clean and 0.18° without the disturbed slots).
-#include "magcal/calibration_fit.hpp"
+#include "magcal/robust_fit.hpp"
 #include "magcal/heading.hpp"
 #include "magcal/simulate.hpp"
 #include "test_support.hpp"
@@ -89,7 +89,7 @@ TEST_CASE("robust fit rejects transient bursts at high leverage", "[fit][robust]
   {
     Eigen::Matrix<double, Eigen::Dynamic, 3> res(static_cast<Eigen::Index>(ds.size()), 3);
     for (std::size_t i = 0; i < ds.size(); ++i)
-      res.row(static_cast<Eigen::Index>(i)) = (ds[i].field_body() - r.calibration.apply(ds[i].mag_raw)).transpose();
+      res.row(static_cast<Eigen::Index>(i)) = (ds[i].field_body_uT() - r.calibration.apply(ds[i].mag_raw_uT)).transpose();
     const std::vector<double> e = standardized_residuals<double, 3>(res);
     long kept = 0;
     for (std::size_t i = 0; i < ds.size(); ++i)

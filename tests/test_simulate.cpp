@@ -155,7 +155,7 @@ TEST_CASE("noise off: the rotated reference field through the truth model reprod
       const SimSample& x = log.samples[k];
       const Eigen::Vector3d h_b = rotation_ned_to_body(x.q_true) * kCalgary;
       max_raw = std::max(max_raw, (D * h_b + log.sensor.hard_iron_uT - x.mag_raw_uT).cwiseAbs().maxCoeff());
-      max_cal = std::max(max_cal, (cal.apply(x.mag_raw_uT) - samples[k].field_body()).cwiseAbs().maxCoeff());
+      max_cal = std::max(max_cal, (cal.apply(x.mag_raw_uT) - samples[k].field_body_uT()).cwiseAbs().maxCoeff());
       max_ref = std::max(max_ref, (x.q_ref.coeffs() - x.q_true.coeffs()).cwiseAbs().maxCoeff());
     }
     INFO(to_string(s));
@@ -328,11 +328,11 @@ TEST_CASE("to_samples carries raw, attitude and field", "[simulate]") {
   REQUIRE(ref.size() == log.samples.size());
   REQUIRE(tru.size() == log.samples.size());
   for (std::size_t k = 0; k < ref.size(); ++k) {
-    CHECK(ref[k].mag_raw == log.samples[k].mag_raw_uT);
+    CHECK(ref[k].mag_raw_uT == log.samples[k].mag_raw_uT);
     CHECK(ref[k].q_nb.coeffs() == log.samples[k].q_ref.coeffs());
-    CHECK(ref[k].field_ned == kCalgary);
+    CHECK(ref[k].field_ned_uT == kCalgary);
     CHECK(ref[k].time_s == log.samples[k].time_s);
-    CHECK((tru[k].field_body().cast<double>() - log.samples[k].field_body_uT).norm() < 1e-4);
+    CHECK((tru[k].field_body_uT().cast<double>() - log.samples[k].field_body_uT).norm() < 1e-4);
   }
 }
 

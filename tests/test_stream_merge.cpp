@@ -2,6 +2,8 @@
 // axis maps, ENU→NED and sensor→body attitude changes, Unix time → decimal year.
 #include "test_support.hpp"
 
+#include <magcal/axis_map.hpp>
+#include <magcal/date.hpp>
 #include <magcal/stream_merge.hpp>
 
 #include <cmath>

@@ -1,7 +1,7 @@
 // Tests of time_offset.hpp: the estimate of the magnetometer-to-reference time
 // offset (synthetic walks with a known shift; the Inria phone recordings against
 // their trials.json checks.mag_latency_check) and the re-pairing (AttitudeShifter).
-#include "magcal/calibration_fit.hpp"
+#include "magcal/calibration_accumulator.hpp"
 #include "magcal/simulate.hpp"
 #include "magcal/time_offset.hpp"
 #include "inria_recordings.hpp"
@@ -39,7 +39,7 @@ template <class Scalar> std::vector<Sample<Scalar>> shifted_walk(double offset_s
     const SimSample& s = log.samples[k];
     const Eigen::Quaterniond q = true_attitude(c.trajectory, s.time_s + offset_s).normalized();
     const Eigen::Vector3d noise = s.mag_raw_uT - D * s.field_body_uT - log.sensor.hard_iron_uT;
-    out[k].mag_raw = (D * (q.conjugate() * f) + log.sensor.hard_iron_uT + noise).template cast<Scalar>();
+    out[k].mag_raw_uT = (D * (q.conjugate() * f) + log.sensor.hard_iron_uT + noise).template cast<Scalar>();
   }
   return out;
 }
@@ -89,8 +89,8 @@ TEST_CASE("time offset: no rotation is rank deficient, too short is not determin
   std::vector<Sample<double>> still(500);
   for (std::size_t k = 0; k < still.size(); ++k) {
     still[k].time_s = 0.02 * double(k);
-    still[k].field_ned = Vector3<double>(20, 1, 40);
-    still[k].mag_raw = Vector3<double>(100, -50, 300) + Vector3<double>(0.01 * std::sin(double(k)), 0, 0);
+    still[k].field_ned_uT = Vector3<double>(20, 1, 40);
+    still[k].mag_raw_uT = Vector3<double>(100, -50, 300) + Vector3<double>(0.01 * std::sin(double(k)), 0, 0);
   }
   const TimeOffsetEstimate<double> e = estimate(still);
   CHECK_FALSE(e.ok());
@@ -209,8 +209,8 @@ std::vector<Sample<double>> repaired(const std::vector<Sample<double>>& v, doubl
 double mean_heading_error_deg(const std::vector<Sample<double>>& v, const Calibration<double>& cal) {
   double sum = 0;
   for (const auto& s : v) {
-    const Vector3<double> n = s.q_nb * cal.apply(s.mag_raw);
-    const double err = std::atan2(n.y(), n.x()) - std::atan2(s.field_ned.y(), s.field_ned.x());
+    const Vector3<double> n = s.q_nb * cal.apply(s.mag_raw_uT);
+    const double err = std::atan2(n.y(), n.x()) - std::atan2(s.field_ned_uT.y(), s.field_ned_uT.x());
     sum += std::abs(rad_to_deg(wrap_pi(err)));
   }
   return sum / double(v.size());

@@ -35,7 +35,7 @@ template <class Scalar>
 UnitCheckResult<Scalar> check_walk(const std::vector<Sample<Scalar>>& walk, double unit_factor, bool with_reference) {
   UnitCheck<Scalar> u;
   for (Sample<Scalar> s : walk) {
-    s.mag_raw *= Scalar(unit_factor);
+    s.mag_raw_uT *= Scalar(unit_factor);
     s.has_reference_heading = with_reference;
     u.add(s);
   }
@@ -123,7 +123,7 @@ TEST_CASE("UnitCheck: a magnet passing by in 20 % of the samples does not move t
   UnitCheck<double> u;
   for (std::size_t i = 0; i < walk.size(); ++i) {
     Sample<double> s = walk[i];
-    if ((i / 60) % 5 == 0) s.mag_raw += Vector3<double>(250.0, -150.0, 90.0) * std::sin(double(i) * 0.05);
+    if ((i / 60) % 5 == 0) s.mag_raw_uT += Vector3<double>(250.0, -150.0, 90.0) * std::sin(double(i) * 0.05);
     u.add(s);
   }
   const UnitCheckResult<double> r = u.evaluate(factors_uT);
@@ -154,13 +154,13 @@ TEST_CASE("UnitCheck: the 42 shared Inria phone recordings are consistent in uT 
     UnitCheck<double> uT, mG, nT;
     while (reader.next(rec)) {
       Sample<double> s;
-      s.mag_raw = rec.mag_uT;
+      s.mag_raw_uT = rec.mag_uT;
       s.q_nb = rec.q_nb;
-      s.field_ned = field;
+      s.field_ned_uT = field;
       uT.add(s);
-      s.mag_raw = rec.mag_uT * 10.0;  // the same numbers written in mG
+      s.mag_raw_uT = rec.mag_uT * 10.0;  // the same numbers written in mG
       mG.add(s);
-      s.mag_raw = rec.mag_uT * 1000.0;
+      s.mag_raw_uT = rec.mag_uT * 1000.0;
       nT.add(s);
     }
     INFO(path.filename().string());

@@ -11,7 +11,7 @@
 #include "time_offset_option.hpp"
 
 #include <magcal/calibrate.hpp>
-#include <magcal/calibration_fit.hpp>
+#include <magcal/robust_fit.hpp>
 #include <magcal/heading.hpp>
 #include <magcal/mounting.hpp>
 #include <magcal/unit_check.hpp>
@@ -42,17 +42,6 @@ std::string fmt(const char* f, double v) {
 }
 
 std::string deg(double v) { return fmt("%.0f°", v); }
-
-CheckDoc to_doc(const QualityCheck& c) {
-  CheckDoc d;
-  d.name = c.name;
-  d.value = c.value;
-  d.limit = c.limit;
-  d.passed = c.passed;
-  d.code = c.passed ? "ok" : c.code();
-  d.message = c.message;
-  return d;
-}
 
 /// The --robust sample set: every k-th sample of the spool (k = ceil(records / robust_max_samples)).
 std::vector<Sample<double>> robust_set(SampleSpool& spool, long records) {
@@ -472,7 +461,7 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   doc.auto_reason = r.auto_reason;
   doc.time_offset = time_offset_doc(toff);
   doc.passed = passed;
-  for (const QualityCheck& c : checks.checks) doc.checks.push_back(to_doc(c));
+  for (const QualityCheck& c : checks.checks) doc.checks.push_back(check_doc_of(c));
 
   const bool write = passed || o.force;
   // Build every output before writing any, so that a failure leaves none half-written.

@@ -5,7 +5,7 @@
 // (docs/params.schema.json).
 //
 // The CSV is parsed once; memory does not grow with the log:
-//  1. stream every record into a CalibrationAccumulator (calibration_fit.hpp) and a
+//  1. stream every record into a CalibrationAccumulator (calibration_accumulator.hpp) and a
 //     log-scale histogram of |mag| (the unit check), and copy each sample (full
 //     double precision) to a SampleSpool (sample_spool.hpp: an unlinked temporary
 //     file in $TMPDIR) that the later passes read instead of the CSV;

@@ -181,8 +181,8 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
       const EulerAngles<double> e = euler_from_quaternion(s.q_nb);  // for the pitch and roll columns
       const double pitch_deg = rad_to_deg(e.pitch_rad);
       const double roll_deg = rad_to_deg(e.roll_rad);
-      const Eigen::Vector3d h_cal = cal.apply(s.mag_raw);
-      const HeadingComparison<double> c = compare_heading(h_cal, s.mag_raw, s.q_nb, D);
+      const Eigen::Vector3d h_cal = cal.apply(s.mag_raw_uT);
+      const HeadingComparison<double> c = compare_heading(h_cal, s.mag_raw_uT, s.q_nb, D);
       if (!s.has_reference_heading) {
         // Only the tilt is a reference: the magnetometer headings, no error.
         ++no_heading;

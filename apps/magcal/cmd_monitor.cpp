@@ -244,9 +244,9 @@ void run_monitor(const MonitorOptions& o) {
       }
     }
     s.time_s = rec.time_s;
-    s.mag_raw = rec.mag_uT;
+    s.mag_raw_uT = rec.mag_uT;
     s.q_nb = rec.q_nb;
-    s.field_ned = fv.ned_nT * 1e-3;
+    s.field_ned_uT = fv.ned_nT * 1e-3;
     s.has_reference_heading = rec.has_heading;
     if (!units_done) {
       units.add(s);

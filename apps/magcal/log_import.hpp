@@ -8,6 +8,8 @@
 // The merge math lives in include/magcal/stream_merge.hpp. See docs/import.md.
 #include "log_options.hpp"
 
+#include <magcal/axis_map.hpp>
+#include <magcal/date.hpp>
 #include <magcal/stream_merge.hpp>
 
 #include <Eigen/Core>

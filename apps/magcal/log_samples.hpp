@@ -27,7 +27,7 @@ std::string validity_location(const std::string& file, const LogRecord& r, const
 /// One log row as a sample, with the model field it was paired with.
 struct LogSample {
   LogRecord record;          ///< the validated row (line, position, date, raw µT, q_nb)
-  Sample<double> sample;     ///< mag_raw µT body, q_nb body→NED, field_ned µT
+  Sample<double> sample;     ///< mag_raw_uT µT body, q_nb body→NED, field_ned_uT µT
   double declination_deg{0};  ///< model declination at the row (deg, east positive)
 };
 

@@ -265,15 +265,15 @@ std::string render_calibration_plot(const std::string& log_path, const std::func
     roll.add(t, roll_deg);
     roll_lo = std::min(roll_lo, roll_deg);
     roll_hi = std::max(roll_hi, roll_deg);
-    const Eigen::Vector3d h_cal = cal.apply(s.mag_raw);
+    const Eigen::Vector3d h_cal = cal.apply(s.mag_raw_uT);
     // Intensity does not depend on the attitude, inclination only on the tilt:
     // both are meaningful for rows without a reference heading too.
     total_cal.add(t, h_cal.norm());
-    total_model.add(t, s.field_ned.norm());
+    total_model.add(t, s.field_ned_uT.norm());
     incl_cal.add(t, rad_to_deg(inclination_of(Eigen::Vector3d(s.q_nb.normalized() * h_cal))));
-    incl_model.add(t, rad_to_deg(inclination_of(s.field_ned)));
-    f_sum += s.field_ned.norm();
-    h_sum += std::hypot(s.field_ned.x(), s.field_ned.y());
+    incl_model.add(t, rad_to_deg(inclination_of(s.field_ned_uT)));
+    f_sum += s.field_ned_uT.norm();
+    h_sum += std::hypot(s.field_ned_uT.x(), s.field_ned_uT.y());
     // Levelled with the tilt only: Ry(θ) Rx(φ) h_b (heading.hpp), whose horizontal part has length H at any heading.
     const double cp = std::cos(e.pitch_rad), sp = std::sin(e.pitch_rad), cr = std::cos(e.roll_rad),
                  sr = std::sin(e.roll_rad);
@@ -283,12 +283,12 @@ std::string render_calibration_plot(const std::string& log_path, const std::func
       v[2].add(b.y(), b.z());
       v[3].add(cp * b.x() + sp * (sr * b.y() + cr * b.z()), cr * b.y() - sr * b.z());
     };
-    add_views(view_raw, s.mag_raw);
+    add_views(view_raw, s.mag_raw_uT);
     add_views(view_cal, h_cal);
     no_ref.add(t, !s.has_reference_heading);
     if (!s.has_reference_heading) continue;
     heading.add(t, wrap_360_deg(rad_to_deg(e.heading_rad)));
-    const Eigen::Vector3d r = h_cal - s.field_body();
+    const Eigen::Vector3d r = h_cal - s.field_body_uT();
     for (int i = 0; i < 3; ++i) res[i].add(t, r(i));
   }
 

@@ -39,9 +39,9 @@ void SampleSpool::fail(const std::string& what, int err) const {
 }
 
 void SampleSpool::encode(const Sample<double>& s, unsigned char* p) {
-  const double v[12] = {s.time_s,     s.mag_raw.x(),   s.mag_raw.y(),   s.mag_raw.z(),
+  const double v[12] = {s.time_s,     s.mag_raw_uT.x(),   s.mag_raw_uT.y(),   s.mag_raw_uT.z(),
                         s.q_nb.w(),   s.q_nb.x(),      s.q_nb.y(),      s.q_nb.z(),
-                        s.field_ned.x(), s.field_ned.y(), s.field_ned.z(), s.has_reference_heading ? 1.0 : 0.0};
+                        s.field_ned_uT.x(), s.field_ned_uT.y(), s.field_ned_uT.z(), s.has_reference_heading ? 1.0 : 0.0};
   std::memcpy(p, v, sizeof v);
 }
 
@@ -49,9 +49,9 @@ void SampleSpool::decode(const unsigned char* p, Sample<double>& s) {
   double v[12];
   std::memcpy(v, p, sizeof v);
   s.time_s = v[0];
-  s.mag_raw = Eigen::Vector3d(v[1], v[2], v[3]);
+  s.mag_raw_uT = Eigen::Vector3d(v[1], v[2], v[3]);
   s.q_nb = Eigen::Quaterniond(v[4], v[5], v[6], v[7]);
-  s.field_ned = Eigen::Vector3d(v[8], v[9], v[10]);
+  s.field_ned_uT = Eigen::Vector3d(v[8], v[9], v[10]);
   s.has_reference_heading = v[11] != 0.0;
 }
 

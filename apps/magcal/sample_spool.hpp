@@ -26,7 +26,7 @@ namespace magcal::cli {
 /// be read at once on different threads.
 class SampleSpool {
  public:
-  /// Bytes per record on disk (12 doubles: time, mag_raw, q_nb w x y z, field_ned, flags).
+  /// Bytes per record on disk (12 doubles: time, mag_raw_uT, q_nb w x y z, field_ned_uT, flags).
   static constexpr std::size_t record_bytes = 12 * sizeof(double);
 
   /// Creates the temporary file.

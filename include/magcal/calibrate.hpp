@@ -1,7 +1,7 @@
 #pragma once
 /// @file calibrate.hpp
 /// @brief The batch calibration verdict: one call from the fit to "passed, or why
-/// not" — the fit (calibration_fit.hpp), its attitude coverage (coverage.hpp) as
+/// not" — the fit (calibration_accumulator.hpp), its attitude coverage (coverage.hpp) as
 /// checks, the cause of a failed fit, the post-calibration quality checks
 /// (quality.hpp) over every calibration sample, and the verdict.
 ///
@@ -39,9 +39,10 @@
 /// a CLI flag. Frames and units: frames.hpp; µT; degrees. Never throws (the caller's
 /// quality pass may); allocates (reports, strings).
 
-#include "magcal/calibration_fit.hpp"
 #include "magcal/coverage.hpp"
+#include "magcal/precompiled.hpp"
 #include "magcal/quality.hpp"
+#include "magcal/robust_fit.hpp"
 #include "magcal/sample.hpp"
 #include "magcal/status.hpp"
 
@@ -55,7 +56,7 @@ namespace magcal {
 
 /// Settings of a batch calibration.
 template <class Scalar> struct CalibrateConfig {
-  /// Fit options: model, coverage thresholds and mode, robust, prior (calibration_fit.hpp).
+  /// Fit options: model, coverage thresholds and mode, robust, prior (calibration_accumulator.hpp).
   /// max_predicted_heading_sigma_deg is replaced by limits.max_heading_sigma_deg (fit_options()).
   FitOptions<Scalar> fit{};
   /// Quality limits (quality.hpp), the reference heading σ and the remedy namer;
@@ -283,12 +284,19 @@ CalibrationVerdict<Scalar> calibrate(const CalibrationAccumulator<Scalar>& acc, 
 
 /// Fits samples in memory (fit_calibration(): config.fit.robust applies) and
 /// judges the fit over the same samples.
-/// @param samples calibration samples (mag_raw µT body, q_nb, field_ned µT)
+/// @param samples calibration samples (mag_raw_uT µT body, q_nb, field_ned_uT µT)
 /// @param config fit options and limits
 template <class Scalar>
 CalibrationVerdict<Scalar> calibrate(const std::vector<Sample<Scalar>>& samples, const CalibrateConfig<Scalar>& config) {
   const FitOptions<Scalar> fo = config.fit_options();
   return judge_fit(fit_calibration(samples, fo), fo, config.quality_limits(), quality_pass_over(samples));
 }
+
+/// This header's explicit instances for the scalar S (EXTERN: extern or empty; precompiled.hpp).
+#define MAGCAL_CALIBRATE_INSTANCES(EXTERN, S) \
+  EXTERN template CalibrationEnvelope envelope_of(const FitResult<S>&, const EvaluationAttitudes<S>&, const QualityLimits<S>&); \
+  EXTERN template QualityReport coverage_checks(const CoverageReport<S>&, const CoverageThresholds<S>&, bool, double, double, const QualityLimits<S>&); \
+  EXTERN template CalibrationVerdict<S> calibrate(const std::vector<Sample<S>>&, const CalibrateConfig<S>&);
+MAGCAL_EXTERN_INSTANCES(MAGCAL_CALIBRATE_INSTANCES)
 
 }  // namespace magcal

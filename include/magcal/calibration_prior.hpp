@@ -5,7 +5,7 @@
 ///
 /// The fit solves soft_iron·(raw − bias) = R_b←NED·(F_model + δF) in least squares
 /// with one extra row per unknown, (θ_j − μ_j)/σ_j, stacked into the same QR
-/// (calibration_fit.hpp). Directions the walk does not observe (the z scale and
+/// (calibration_accumulator.hpp). Directions the walk does not observe (the z scale and
 /// the cross terms under 5–15° of tilt, the z bias against the vertical field)
 /// then stay at the prior with the prior's uncertainty instead of being invented.
 /// δF is the local field's departure from the model (NED, µT), estimated with the

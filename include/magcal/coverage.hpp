@@ -295,14 +295,14 @@ template <class Scalar> struct EvaluationAttitudes {
 template <class Scalar> using CalibrationCovariance = Eigen::Matrix<Scalar, 12, 12>;
 
 /// Gradient of the heading error (radians) w.r.t. θ = (soft_iron row-major, bias)
-/// at attitude q_nb in field field_ned (µT), evaluated at the raw reading the
+/// at attitude q_nb in field field_ned_uT, evaluated at the raw reading the
 /// calibrated sensor would give there (h' = soft_iron⁻¹ h + bias). From
 /// heading_error(): ψ_err = D − atan2(n_y, n_x), n = R_b^l · soft_iron (h' − bias).
 template <class Scalar>
 Eigen::Matrix<Scalar, 12, 1> heading_gradient(const Calibration<Scalar>& cal, const Quaternion<Scalar>& q_nb,
-                                              const Vector3<Scalar>& field_ned) {
+                                              const Vector3<Scalar>& field_ned_uT) {
   const Matrix3<Scalar> Rnb = q_nb.normalized().toRotationMatrix();
-  const Vector3<Scalar> h = Rnb.transpose() * field_ned;
+  const Vector3<Scalar> h = Rnb.transpose() * field_ned_uT;
   const Vector3<Scalar> u = cal.soft_iron.inverse() * h;  // raw − bias
   const Vector3<Scalar> n = Rnb * h;
   const Scalar H2 = n.x() * n.x() + n.y() * n.y();
@@ -321,12 +321,12 @@ Eigen::Matrix<Scalar, 12, 1> heading_gradient(const Calibration<Scalar>& cal, co
 /// may be null) and returns their mean. Σ_θ in (dimensionless, µT) units of θ.
 template <class Scalar>
 Scalar predicted_heading_variance(const Calibration<Scalar>& cal, const CalibrationCovariance<Scalar>& cov,
-                                  const Vector3<Scalar>& field_ned, const EvaluationAttitudes<Scalar>& ev,
+                                  const Vector3<Scalar>& field_ned_uT, const EvaluationAttitudes<Scalar>& ev,
                                   Scalar* var_out = nullptr) {
   Scalar sum = 0;
   const int n = ev.count();
   for (int j = 0; j < n; ++j) {
-    const Eigen::Matrix<Scalar, 12, 1> g = heading_gradient(cal, ev.attitude(j), field_ned);
+    const Eigen::Matrix<Scalar, 12, 1> g = heading_gradient(cal, ev.attitude(j), field_ned_uT);
     const Scalar v = std::max(Scalar(0), Scalar(g.dot(cov * g)));
     if (var_out) var_out[j] = v;
     sum += v;
@@ -339,7 +339,7 @@ Scalar predicted_heading_variance(const Calibration<Scalar>& cal, const Calibrat
 /// values to sigma_out (caller-owned) from the parameter covariance.
 template <class Scalar>
 void predicted_heading_sigma_by_ring_deg(const Calibration<Scalar>& cal, const CalibrationCovariance<Scalar>& cov,
-                                         const Vector3<Scalar>& field_ned, const EvaluationAttitudes<Scalar>& ev,
+                                         const Vector3<Scalar>& field_ned_uT, const EvaluationAttitudes<Scalar>& ev,
                                          Scalar* sigma_out) {
   const int nr = ev.rings();
   for (int r = 0; r < nr; ++r) sigma_out[r] = 0;
@@ -347,7 +347,7 @@ void predicted_heading_sigma_by_ring_deg(const Calibration<Scalar>& cal, const C
   for (int j = 0; j < ev.count(); ++j) {
     const int r = ev.ring_of(j);
     if (r >= 16) continue;
-    const Eigen::Matrix<Scalar, 12, 1> g = heading_gradient(cal, ev.attitude(j), field_ned);
+    const Eigen::Matrix<Scalar, 12, 1> g = heading_gradient(cal, ev.attitude(j), field_ned_uT);
     sigma_out[r] += std::max(Scalar(0), Scalar(g.dot(cov * g)));
     ++counts[r];
   }
@@ -359,9 +359,9 @@ void predicted_heading_sigma_by_ring_deg(const Calibration<Scalar>& cal, const C
 /// parameter covariance (1σ); see predicted_heading_variance.
 template <class Scalar>
 Scalar predicted_heading_sigma_deg(const Calibration<Scalar>& cal, const CalibrationCovariance<Scalar>& cov,
-                                   const Vector3<Scalar>& field_ned,
+                                   const Vector3<Scalar>& field_ned_uT,
                                    const EvaluationAttitudes<Scalar>& ev = EvaluationAttitudes<Scalar>()) {
-  return rad_to_deg(std::sqrt(predicted_heading_variance(cal, cov, field_ned, ev)));
+  return rad_to_deg(std::sqrt(predicted_heading_variance(cal, cov, field_ned_uT, ev)));
 }
 
 /// Heading error (radians) of calibration `cal` at attitude q_nb when the sensor
@@ -369,10 +369,10 @@ Scalar predicted_heading_sigma_deg(const Calibration<Scalar>& cal, const Calibra
 /// the raw reading that `truth` maps onto the model field.
 template <class Scalar>
 Scalar heading_difference(const Calibration<Scalar>& cal, const Calibration<Scalar>& truth,
-                          const Quaternion<Scalar>& q_nb, const Vector3<Scalar>& field_ned) {
-  const Vector3<Scalar> h = q_nb.normalized().conjugate() * field_ned;
+                          const Quaternion<Scalar>& q_nb, const Vector3<Scalar>& field_ned_uT) {
+  const Vector3<Scalar> h = q_nb.normalized().conjugate() * field_ned_uT;
   const Vector3<Scalar> raw = truth.soft_iron.inverse() * h + truth.bias;
-  const Scalar D = declination_of(field_ned);
+  const Scalar D = declination_of(field_ned_uT);
   return heading_error(cal.apply(raw), q_nb, D);
 }
 

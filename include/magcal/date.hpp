@@ -1,12 +1,14 @@
 #pragma once
 /// @file date.hpp
-/// @brief Calendar dates to decimal years, the time argument of the magnetic models.
+/// @brief Calendar dates and Unix times to decimal years, the time argument of the
+/// magnetic models.
 ///
 /// A decimal year is year + (day of year − 1 + fraction of day) / days in year,
 /// the convention of NOAA's WMM software and GeographicLib's MagneticField tool
 /// (2025-01-01T00:00 is 2025.0; 2025-07-02T12:00 is 2025.5). No exceptions, no
 /// locale: parse_date() returns false on malformed text.
 
+#include <cmath>
 #include <cstddef>
 
 namespace magcal {
@@ -80,6 +82,40 @@ inline bool parse_iso_date(const char* text, std::size_t length, double& decimal
   if (p != end) return false;
   decimal_year_out = decimal_year(y, mo, d, sec);
   return true;
+}
+
+/// A UTC calendar date and time of day.
+struct CivilTime {
+  ///@{
+  /// Gregorian calendar date (UTC): year, month 1–12, day of the month 1–31.
+  int year{1970}, month{1}, day{1};
+  ///@}
+  double seconds_of_day{0};  ///< seconds since 00:00 UTC of that day, in [0, 86400)
+};
+
+/// UTC date of a Unix time (seconds since 1970-01-01T00:00Z, leap seconds not
+/// counted, as POSIX time and GNSS receivers' UTC output). Uses H. Hinnant's
+/// days-to-civil algorithm (exact for any proleptic Gregorian date).
+inline CivilTime civil_from_unix_seconds(double unix_s) {
+  const double days_f = std::floor(unix_s / 86400.0);
+  long long z = static_cast<long long>(days_f) + 719468;
+  const long long era = (z >= 0 ? z : z - 146096) / 146097;
+  const long long doe = z - era * 146097;
+  const long long yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365;
+  const long long doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+  const long long mp = (5 * doy + 2) / 153;
+  CivilTime c;
+  c.day = static_cast<int>(doy - (153 * mp + 2) / 5 + 1);
+  c.month = static_cast<int>(mp < 10 ? mp + 3 : mp - 9);
+  c.year = static_cast<int>(yoe + era * 400 + (c.month <= 2 ? 1 : 0));
+  c.seconds_of_day = unix_s - days_f * 86400.0;
+  return c;
+}
+
+/// Decimal year (date.hpp convention) of a Unix time in seconds (UTC).
+inline double decimal_year_from_unix_seconds(double unix_s) {
+  const CivilTime c = civil_from_unix_seconds(unix_s);
+  return decimal_year(c.year, c.month, c.day, c.seconds_of_day);
 }
 
 }  // namespace magcal

@@ -10,6 +10,7 @@
 
 #include "magcal/frames.hpp"
 #include "magcal/heading.hpp"
+#include "magcal/precompiled.hpp"
 #include "magcal/status.hpp"
 
 #include <array>
@@ -181,18 +182,7 @@ template <class Scalar> class EnvironmentMonitor {
 
   /// @param config settings; if validate(config) fails, the defaults are used
   ///        instead and config_status() reports why.
-  explicit EnvironmentMonitor(const MonitorConfig<Scalar>& config = {}) {
-    const char* why = "";
-    config_status_ = validate(config, &why);
-    config_reason_ = why;
-    cfg_ = config_status_ == Status::ok ? config : MonitorConfig<Scalar>{};
-    k_detect_ = blocks(cfg_.detect_window_s);
-    k_confirm_ = blocks(cfg_.confirm_s);
-    k_clear_ = blocks(cfg_.clear_s);
-    k_recal_ = static_cast<long>(std::ceil(cfg_.min_recal_duration_s / cfg_.block_s - Scalar(1e-3))) + 2;
-    heading_enter_deg_ = effective_heading_enter_deg(cfg_);
-    heading_exit_deg_ = effective_heading_exit_deg(cfg_);
-  }
+  explicit EnvironmentMonitor(const MonitorConfig<Scalar>& config = {});
 
   /// Status::ok, or invalid_input when the constructor's config was rejected.
   Status config_status() const { return config_status_; }
@@ -205,32 +195,7 @@ template <class Scalar> class EnvironmentMonitor {
   /// NaN/Inf values, a zero model field or a zero quaternion, or a time earlier than
   /// the previous sample, is ignored (counted in rejected()). A gap longer than two
   /// blocks restarts the windows (the state is kept).
-  MonitorEvents<Scalar> update(const MonitorSample<Scalar>& s) {
-    MonitorEvents<Scalar> out;
-    if (!std::isfinite(s.time_s) || !s.field_body_uT.allFinite() || !s.field_ned_uT.allFinite() ||
-        !s.q_nb.coeffs().allFinite() || s.q_nb.coeffs().squaredNorm() == Scalar(0) ||
-        s.field_ned_uT.squaredNorm() == Scalar(0) || (started_ && s.time_s < last_time_)) {
-      ++rejected_;
-      return out;
-    }
-    if (!started_) {
-      started_ = true;
-      t0_ = s.time_s;
-      block_index_ = 0;
-    }
-    // Block index in double, with 1e-4 of a block of slack so that a sample at a
-    // nominal boundary (k · block_s, rounded) opens the new block in float and double alike.
-    const long idx = static_cast<long>(
-        std::floor(static_cast<double>(s.time_s - t0_) / static_cast<double>(cfg_.block_s) + 1e-4));
-    if (idx != block_index_) {
-      if (cur_.n > 0) finish_block(out);
-      if (idx > block_index_ + 2) restart_windows();
-      block_index_ = idx;
-    }
-    last_time_ = s.time_s;
-    accumulate(s);
-    return out;
-  }
+  MonitorEvents<Scalar> update(const MonitorSample<Scalar>& s);
 
   /// The current state.
   MonitorState state() const { return state_; }
@@ -508,6 +473,46 @@ template <class Scalar> class EnvironmentMonitor {
   std::size_t rejected_{0};
 };
 
+template <class Scalar> MonitorEvents<Scalar> EnvironmentMonitor<Scalar>::update(const MonitorSample<Scalar>& s) {
+  MonitorEvents<Scalar> out;
+  if (!std::isfinite(s.time_s) || !s.field_body_uT.allFinite() || !s.field_ned_uT.allFinite() ||
+      !s.q_nb.coeffs().allFinite() || s.q_nb.coeffs().squaredNorm() == Scalar(0) ||
+      s.field_ned_uT.squaredNorm() == Scalar(0) || (started_ && s.time_s < last_time_)) {
+    ++rejected_;
+    return out;
+  }
+  if (!started_) {
+    started_ = true;
+    t0_ = s.time_s;
+    block_index_ = 0;
+  }
+  // Block index in double, with 1e-4 of a block of slack so that a sample at a
+  // nominal boundary (k · block_s, rounded) opens the new block in float and double alike.
+  const long idx = static_cast<long>(
+      std::floor(static_cast<double>(s.time_s - t0_) / static_cast<double>(cfg_.block_s) + 1e-4));
+  if (idx != block_index_) {
+    if (cur_.n > 0) finish_block(out);
+    if (idx > block_index_ + 2) restart_windows();
+    block_index_ = idx;
+  }
+  last_time_ = s.time_s;
+  accumulate(s);
+  return out;
+}
+
+template <class Scalar> EnvironmentMonitor<Scalar>::EnvironmentMonitor(const MonitorConfig<Scalar>& config) {
+  const char* why = "";
+  config_status_ = validate(config, &why);
+  config_reason_ = why;
+  cfg_ = config_status_ == Status::ok ? config : MonitorConfig<Scalar>{};
+  k_detect_ = blocks(cfg_.detect_window_s);
+  k_confirm_ = blocks(cfg_.confirm_s);
+  k_clear_ = blocks(cfg_.clear_s);
+  k_recal_ = static_cast<long>(std::ceil(cfg_.min_recal_duration_s / cfg_.block_s - Scalar(1e-3))) + 2;
+  heading_enter_deg_ = effective_heading_enter_deg(cfg_);
+  heading_exit_deg_ = effective_heading_exit_deg(cfg_);
+}
+
 /// An event in plain words, e.g. "t=12.3 s: ok -> environment_changed (world_offset):
 /// the field sits steadily 10.1 µT off the model since t=10.0 s (intensity +9.8 µT,
 /// inclination -0.3°, heading +1.2°); recalibrate". Allocates (call it on events, not per sample).
@@ -555,5 +560,10 @@ template <class Scalar> std::string describe(const MonitorEvent<Scalar>& ev) {
                 words, dev);
   return std::string(buf);
 }
+
+/// This header's explicit instances for the scalar S (EXTERN: extern or empty; precompiled.hpp).
+#define MAGCAL_ENVIRONMENT_MONITOR_INSTANCES(EXTERN, S) \
+  EXTERN template class EnvironmentMonitor<S>;
+MAGCAL_EXTERN_INSTANCES(MAGCAL_ENVIRONMENT_MONITOR_INSTANCES)
 
 }  // namespace magcal

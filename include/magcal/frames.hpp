@@ -1,6 +1,7 @@
 #pragma once
 /// @file frames.hpp
-/// @brief The frames and attitude conventions of magcal, defined once.
+/// @brief The frames and attitude conventions of magcal, defined once, with the
+/// rotations between them, slerp of attitudes and the ENU→NED change of world frame.
 ///
 /// **Local level frame (l): NED.** x north (true north), y east, z down.
 ///
@@ -136,6 +137,51 @@ template <class Scalar> EulerAngles<Scalar> euler_from_rotation(const Matrix3<Sc
 /// ZYX Euler angles of a body-to-NED quaternion (see euler_from_rotation).
 template <class Scalar> EulerAngles<Scalar> euler_from_quaternion(const Quaternion<Scalar>& q_nb) {
   return euler_from_rotation<Scalar>(q_nb.normalized().toRotationMatrix());
+}
+
+/// Spherical linear interpolation between unit quaternions a (t = 0) and b (t = 1)
+/// along the shorter arc (b is negated when a·b < 0, since q and −q are the same
+/// rotation). The rotation angle grows linearly in t: the result rotates by
+/// t·angle(a⁻¹b) away from a about the fixed axis of a⁻¹b.
+/// The arc angle is computed as Ω = 2·atan2(|a − b|, |a + b|), accurate for tiny
+/// and large arcs alike (acos of the dot product loses half the digits near 0).
+/// @param a the rotation at t = 0 (unit quaternion)
+/// @param b the rotation at t = 1 (unit quaternion; either sign)
+/// @param t fraction in [0, 1] (values outside extrapolate along the same arc).
+/// @return a unit quaternion; a when a and b are the same rotation.
+/// Preconditions: a and b are unit quaternions (normalise first).
+template <class Scalar>
+Quaternion<Scalar> slerp(const Quaternion<Scalar>& a, Quaternion<Scalar> b, Scalar t) {
+  using std::atan2;
+  using std::sin;
+  if (a.coeffs().dot(b.coeffs()) < Scalar(0)) b.coeffs() = -b.coeffs();
+  const Scalar omega = Scalar(2) * atan2((a.coeffs() - b.coeffs()).norm(), (a.coeffs() + b.coeffs()).norm());
+  Quaternion<Scalar> q;
+  if (omega <= Eigen::NumTraits<Scalar>::epsilon()) {
+    q.coeffs() = (Scalar(1) - t) * a.coeffs() + t * b.coeffs();  // sin(kΩ)/sin(Ω) → k
+  } else {
+    const Scalar s = sin(omega);
+    q.coeffs() = (sin((Scalar(1) - t) * omega) / s) * a.coeffs() + (sin(t * omega) / s) * b.coeffs();
+  }
+  q.normalize();
+  return q;
+}
+
+/// The quaternion of T = [[0,1,0],[1,0,0],[0,0,−1]], which takes ENU coordinates
+/// to NED coordinates (N = y_ENU, E = x_ENU, D = −z_ENU): a half turn about
+/// (1, 1, 0)/√2, q = (0, √½, √½, 0).
+template <class Scalar> Quaternion<Scalar> quaternion_ned_from_enu() {
+  const Scalar h = Scalar(0.70710678118654752440084436210484903928L);
+  return Quaternion<Scalar>(Scalar(0), h, h, Scalar(0));
+}
+
+/// Converts an attitude q_enu_a (frame a → ENU) into q_ned_a (frame a → NED):
+/// q_ned_a = q(T) ⊗ q_enu_a. Result normalised, scalar ≥ 0.
+template <class Scalar> Quaternion<Scalar> ned_from_enu(const Quaternion<Scalar>& q_enu_a) {
+  Quaternion<Scalar> q = quaternion_ned_from_enu<Scalar>() * q_enu_a;
+  q.normalize();
+  if (q.w() < Scalar(0)) q.coeffs() = -q.coeffs();
+  return q;
 }
 
 }  // namespace magcal

@@ -25,6 +25,7 @@
 ///
 /// No exceptions; no heap allocation in IncrementalQR::add_row (fixed-size Eigen).
 
+#include "magcal/robust_statistics.hpp"
 #include "magcal/status.hpp"
 
 #include <Eigen/Core>
@@ -86,6 +87,44 @@ template <class Derived> bool all_finite(const Eigen::MatrixBase<Derived>& m) {
   return ((m.array() - m.array()).array() == (m.array() - m.array()).array()).all();
 }
 
+/// The rank-revealing core of finish_least_squares, on dynamic sizes: the SVD is
+/// then compiled once per scalar instead of once per problem size (it runs once per
+/// solve, never per sample). Rs is the equilibrated R (P×P), z (P×K).
+template <class Scalar> struct SvdCore {
+  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> x;         ///< P×K, Rs⁺ z
+  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> cov_unit;  ///< P×P, (Rsᵀ Rs)⁺
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> dropped_rss;            ///< K: |Uᵀz|² in the dropped directions
+  int rank{0};                                                     ///< singular values kept
+  Scalar condition{0};                                             ///< σ_max / σ_min of Rs (∞ if σ_min = 0)
+};
+
+template <class Scalar>
+SvdCore<Scalar> svd_core(const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>& Rs,
+                         const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>& z, Scalar rank_tolerance) {
+  using MatX = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  using VecX = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
+  const Eigen::Index P = Rs.rows();
+  SvdCore<Scalar> c;
+  // Rs is square: no QR preconditioner (what the fixed-size square case does anyway).
+  const Eigen::JacobiSVD<MatX, Eigen::NoQRPreconditioner> svd(Rs, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const VecX& sv = svd.singularValues();  // descending
+  const Scalar smax = sv(0);
+  VecX sinv = VecX::Zero(P);
+  for (Eigen::Index j = 0; j < P; ++j)
+    if (smax > 0 && sv(j) > rank_tolerance * smax) {
+      sinv(j) = Scalar(1) / sv(j);
+      ++c.rank;
+    }
+  c.condition = sv(P - 1) > 0 ? smax / sv(P - 1) : std::numeric_limits<Scalar>::infinity();
+  const MatX uz = svd.matrixU().transpose() * z;
+  c.x = svd.matrixV() * (sinv.asDiagonal() * uz);
+  const MatX VS = svd.matrixV() * sinv.asDiagonal();
+  c.cov_unit = VS * VS.transpose();
+  c.dropped_rss = VecX::Zero(z.cols());
+  for (Eigen::Index j = c.rank; j < P; ++j) c.dropped_rss += uz.row(j).transpose().cwiseAbs2();
+  return c;
+}
+
 /// Common finish of both solvers from R (P×P, any square factor with RᵀR = AᵀWA),
 /// z (P×K) with R x ≈ z, and the RSS already rotated out of R (K).
 template <class Scalar, int P, int K>
@@ -116,33 +155,24 @@ LsqSolution<Scalar, P, K> finish_least_squares(const Eigen::Matrix<Scalar, P, P>
                   ? Scalar(1) / d(j)
                   : Scalar(0);  // an all-zero column: that unknown is undetermined
   const Eigen::Matrix<Scalar, P, P> Rs = R * dinv.asDiagonal();
-  Eigen::JacobiSVD<Eigen::Matrix<Scalar, P, P>> svd(Rs, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  const auto& sv = svd.singularValues();
-  const Scalar smax = sv(0);
-  Eigen::Matrix<Scalar, P, 1> sinv = Eigen::Matrix<Scalar, P, 1>::Zero();
-  int rank = 0;
-  for (int j = 0; j < P; ++j)
-    if (smax > 0 && sv(j) > rank_tolerance * smax) { sinv(j) = Scalar(1) / sv(j); ++rank; }
-  s.rank = rank;
-  s.condition = (sv(P - 1) > 0) ? smax / sv(P - 1) : std::numeric_limits<Scalar>::infinity();
-  const Eigen::Matrix<Scalar, P, K> uz = svd.matrixU().transpose() * z;
-  s.x = dinv.asDiagonal() * (svd.matrixV() * (sinv.asDiagonal() * uz));
-  const Eigen::Matrix<Scalar, P, P> VS = svd.matrixV() * sinv.asDiagonal();
-  s.cov_unit = dinv.asDiagonal() * (VS * VS.transpose()) * dinv.asDiagonal();
+  const SvdCore<Scalar> c = svd_core<Scalar>(Rs, z, rank_tolerance);
+  s.rank = c.rank;
+  s.condition = c.condition;
+  s.x = dinv.asDiagonal() * c.x;
+  s.cov_unit = dinv.asDiagonal() * c.cov_unit * dinv.asDiagonal();
   // Components of z in the dropped directions are residual too.
-  Eigen::Matrix<Scalar, K, 1> rss = rss_out;
-  for (int j = rank; j < P; ++j) rss += uz.row(j).transpose().cwiseAbs2();
+  const Eigen::Matrix<Scalar, K, 1> rss = rss_out + c.dropped_rss;
   s.rss = rss;
   if (weight_sum > 0) s.residual_rms = (rss / weight_sum).cwiseSqrt();
-  const long dof = n_rows - rank;
+  const long dof = n_rows - s.rank;
   if (dof > 0 && weight_sum > 0) {
     const Scalar w_per_row = weight_sum / Scalar(n_rows);
     s.sigma2 = rss / (w_per_row * Scalar(dof));
   }
   if (s.status == Status::too_few_samples) return s;
-  if (rank < P) {
+  if (s.rank < P) {
     s.status = Status::rank_deficient;
-    s.reason = "design rank " + std::to_string(rank) + " < " + std::to_string(P) +
+    s.reason = "design rank " + std::to_string(s.rank) + " < " + std::to_string(P) +
                " unknowns (relative singular-value tolerance " + std::to_string(rank_tolerance) + ")";
     return s;
   }
@@ -305,83 +335,6 @@ template <class Scalar, int P, int K> class IncrementalQR {
   long rejected_{0};
   Scalar wsum_{0};
 };
-
-// ---- robust re-weighting -----------------------------------------------------
-
-/// Median of a copy of the values (0 if empty).
-template <class Scalar> Scalar median_of(std::vector<Scalar> v) {
-  if (v.empty()) return Scalar(0);
-  const std::size_t m = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m), v.end());
-  Scalar hi = v[m];
-  if (v.size() % 2 == 1) return hi;
-  const Scalar lo = *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m));
-  return (lo + hi) / Scalar(2);
-}
-
-/// Robust standard deviation 1.4826 · MAD (median absolute deviation from the
-/// median); consistent with σ for Gaussian data.
-template <class Scalar> Scalar robust_sigma_mad(const std::vector<Scalar>& v) {
-  const Scalar med = median_of(v);
-  std::vector<Scalar> dev(v.size());
-  for (std::size_t i = 0; i < v.size(); ++i) dev[i] = std::abs(v[i] - med);
-  return Scalar(1.4826) * median_of(dev);
-}
-
-/// Huber IRLS settings.
-template <class Scalar> struct HuberOptions {
-  Scalar k{Scalar(1.345)};      ///< threshold in robust σ (1.345: 95 % efficiency)
-  int max_iterations{50};  ///< at most this many re-weighted solves
-  Scalar tolerance{Scalar(1e-6)};  ///< stop when max weight change < tolerance
-  /// Hard cut-off (robust σ): residuals beyond it get weight 0 ("skipped Huber").
-  /// Plain Huber keeps a bounded but non-zero pull k·σ per outlier, which for many
-  /// same-signed gross outliers (10 % at 40σ) still biases the fit; ≤ 0 disables.
-  Scalar reject{Scalar(5)};
-};
-
-/// What the robust re-weighting did.
-struct RobustInfo {
-  bool used{false};   ///< robust re-weighting was run
-  int iterations{0};  ///< re-weighted solves done
-  long downweighted{0};  ///< samples with final weight < 1
-  bool converged{false};  ///< the largest weight change fell below HuberOptions::tolerance
-};
-
-/// Huber weights from per-sample standardised residuals e_i ≥ 0 (in units of σ):
-/// w_i = 1 if e_i ≤ k, 0 if reject > 0 and e_i > reject, else k / e_i.
-/// Returns the number of down-weighted (incl. rejected) samples.
-template <class Scalar>
-long huber_weights(const std::vector<Scalar>& e, Scalar k, std::vector<Scalar>& w, Scalar reject = Scalar(0)) {
-  w.resize(e.size());
-  long down = 0;
-  for (std::size_t i = 0; i < e.size(); ++i) {
-    w[i] = (e[i] <= k) ? Scalar(1) : (reject > 0 && e[i] > reject) ? Scalar(0) : k / e[i];
-    if (w[i] < Scalar(1)) ++down;
-  }
-  return down;
-}
-
-/// Per-sample standardised residual for K right-hand sides sharing a sample:
-/// e_i = sqrt(Σ_k (r_ik / σ_k)² / K), σ_k = 1.4826·MAD of column k (floored at a
-/// tiny fraction of the RMS so exact fits do not divide by zero).
-template <class Scalar, int K>
-std::vector<Scalar> standardized_residuals(const Eigen::Matrix<Scalar, Eigen::Dynamic, K>& res) {
-  const Eigen::Index n = res.rows();
-  std::vector<Scalar> e(static_cast<std::size_t>(n), Scalar(0));
-  for (int k = 0; k < K; ++k) {
-    std::vector<Scalar> col(static_cast<std::size_t>(n));
-    for (Eigen::Index i = 0; i < n; ++i) col[static_cast<std::size_t>(i)] = res(i, k);
-    Scalar sig = robust_sigma_mad(col);
-    const Scalar rms = n ? std::sqrt(res.col(k).squaredNorm() / Scalar(n)) : Scalar(0);
-    sig = std::max(sig, rms * Scalar(1e-6) + std::numeric_limits<Scalar>::min());
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const Scalar q = res(i, k) / sig;
-      e[static_cast<std::size_t>(i)] += q * q / Scalar(K);
-    }
-  }
-  for (auto& v : e) v = std::sqrt(v);
-  return e;
-}
 
 /// Batch least squares with Huber IRLS: starts from the unweighted fit, then
 /// re-weights rows from the standardised residual (see standardized_residuals)

@@ -1,20 +1,30 @@
 #pragma once
 /// @file magcal.hpp
-/// @brief Umbrella header: includes every magcal header (nothing else).
+/// @brief Umbrella header: includes every magcal header of the navigation library
+/// (nothing else). Not included: simulate.hpp (the test and benchmark simulator) and
+/// params_json.hpp (component magcal::json, needs nlohmann_json).
 #include "magcal/frames.hpp"
-#include "magcal/heading.hpp"
+#include "magcal/axis_map.hpp"
+#include "magcal/date.hpp"
 #include "magcal/status.hpp"
 #include "magcal/sample.hpp"
 #include "magcal/calibration.hpp"
-#include "magcal/date.hpp"
+#include "magcal/heading.hpp"
+#include "magcal/robust_statistics.hpp"
 #include "magcal/lsq_solver.hpp"
 #include "magcal/coverage.hpp"
-#include "magcal/calibration_fit.hpp"
+#include "magcal/calibration_prior.hpp"
+#include "magcal/fit_result.hpp"
+#include "magcal/model_choice.hpp"
+#include "magcal/calibration_accumulator.hpp"
+#include "magcal/robust_fit.hpp"
 #include "magcal/reference_field.hpp"
 #include "magcal/field_cache.hpp"
-#include "magcal/simulate.hpp"
 #include "magcal/quality.hpp"
 #include "magcal/calibrate.hpp"
 #include "magcal/environment_monitor.hpp"
-#include "magcal/stream_merge.hpp"
 #include "magcal/online_calibrator.hpp"
+#include "magcal/time_offset.hpp"
+#include "magcal/unit_check.hpp"
+#include "magcal/mounting.hpp"
+#include "magcal/stream_merge.hpp"

@@ -130,15 +130,15 @@ template <class Scalar> struct MountingResult {
 /// non-finite ones.
 template <class Scalar> class MountingCheck {
  public:
-  /// Adds one sample (mag_raw and field_ned in µT).
+  /// Adds one sample (mag_raw_uT and field_ned_uT in µT).
   void add(const Sample<Scalar>& s) {
-    if (!s.has_reference_heading || !detail::all_finite(s.mag_raw) || !detail::all_finite(s.field_ned) ||
+    if (!s.has_reference_heading || !detail::all_finite(s.mag_raw_uT) || !detail::all_finite(s.field_ned_uT) ||
         !detail::all_finite(s.q_nb.coeffs()) || !(s.q_nb.squaredNorm() > Scalar(1e-12)))
       return;
-    const Vector3<Scalar> h = s.field_body();
-    const Vector3<Scalar>& x = s.mag_raw;
+    const Vector3<Scalar> h = s.field_body_uT();
+    const Vector3<Scalar>& x = s.mag_raw_uT;
     ++n_;
-    fsum_ += s.field_ned.norm();
+    fsum_ += s.field_ned_uT.norm();
     // Welford: means and co-moments, stable for large offsets (hard iron).
     const Vector3<Scalar> dx = x - mx_;
     const Vector3<Scalar> dh = h - mh_;

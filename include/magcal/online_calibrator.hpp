@@ -12,9 +12,10 @@
 
 #include "magcal/calibrate.hpp"
 #include "magcal/calibration.hpp"
-#include "magcal/calibration_fit.hpp"
+#include "magcal/calibration_accumulator.hpp"
 #include "magcal/environment_monitor.hpp"
 #include "magcal/frames.hpp"
+#include "magcal/precompiled.hpp"
 #include "magcal/quality.hpp"
 #include "magcal/sample.hpp"
 #include "magcal/status.hpp"
@@ -137,12 +138,7 @@ template <class Scalar> class OnlineCalibrator {
  public:
   /// Starts collecting (no calibration).
   /// @param config settings (an invalid monitor config is replaced by its defaults, see EnvironmentMonitor)
-  explicit OnlineCalibrator(const OnlineConfig<Scalar>& config = {}) : cfg_(sanitized(config)), monitor_(cfg_.monitor) {
-    nh_ = static_cast<int>(std::lround(Scalar(360) / cfg_.bin_deg));
-    np_ = static_cast<int>(std::lround(Scalar(180) / cfg_.bin_deg));
-    bins_.assign(static_cast<std::size_t>(nh_) * static_cast<std::size_t>(np_) * static_cast<std::size_t>(nh_), 0);
-    store_.reserve(cfg_.store_capacity);
-  }
+  explicit OnlineCalibrator(const OnlineConfig<Scalar>& config = {});
 
   /// Starts from a known calibration: monitoring right away.
   /// @param config settings, as for the other constructor
@@ -162,32 +158,12 @@ template <class Scalar> class OnlineCalibrator {
     state_ = OnlineState::monitoring;
   }
 
-  /// Feeds one sample with its own model field (s.field_ned, µT; the caller
+  /// Feeds one sample with its own model field (s.field_ned_uT, µT; the caller
   /// evaluates it, e.g. with CachedReferenceField). s.has_reference_heading says
   /// whether the heading of s.q_nb is a reference. Samples with NaN/Inf, a zero
   /// quaternion or a zero model field are ignored (counted in rejected_samples()).
   /// @return the events of this sample (valid until the next update)
-  const OnlineEvents<Scalar>& update(const Sample<Scalar>& s) {
-    events_.count = 0;
-    if (!std::isfinite(s.time_s) || !s.mag_raw.allFinite() || !s.field_ned.allFinite() ||
-        !s.q_nb.coeffs().allFinite() || !(s.q_nb.coeffs().squaredNorm() > Scalar(1e-12)) ||
-        !(s.field_ned.squaredNorm() > Scalar(0))) {
-      ++rejected_;
-      return events_;
-    }
-    ++n_;
-    if (has_cal_) run_monitor(s);
-    const bool collect = state_ == OnlineState::collecting || state_ == OnlineState::recalibrating ||
-                         (cfg_.refine && state_ == OnlineState::monitoring);
-    if (collect && select(s)) {
-      acc_.add(s);
-      ++accepted_;
-      ++new_since_solve_;
-      store(s);
-    }
-    if (collect && due(s.time_s)) attempt(s.time_s);
-    return events_;
-  }
+  const OnlineEvents<Scalar>& update(const Sample<Scalar>& s);
 
   /// Feeds one sample with the fixed reference field config().field_ned_uT.
   /// @param time_s sample time (s)
@@ -198,9 +174,9 @@ template <class Scalar> class OnlineCalibrator {
                                      bool heading_valid = true) {
     Sample<Scalar> s;
     s.time_s = time_s;
-    s.mag_raw = mag_raw_uT;
+    s.mag_raw_uT = mag_raw_uT;
     s.q_nb = q_nb;
-    s.field_ned = cfg_.field_ned_uT;
+    s.field_ned_uT = cfg_.field_ned_uT;
     s.has_reference_heading = heading_valid;
     return update(s);
   }
@@ -411,9 +387,9 @@ template <class Scalar> class OnlineCalibrator {
   void run_monitor(const Sample<Scalar>& s) {
     MonitorSample<Scalar> m;
     m.time_s = s.time_s;
-    m.field_body_uT = cal_.apply(s.mag_raw);
+    m.field_body_uT = cal_.apply(s.mag_raw_uT);
     m.q_nb = s.q_nb;
-    m.field_ned_uT = s.field_ned + offset_;  // the local field the calibration was fitted to
+    m.field_ned_uT = s.field_ned_uT + offset_;  // the local field the calibration was fitted to
     m.heading_valid = s.has_reference_heading;
     const MonitorEvents<Scalar> me = monitor_.update(m);
     for (const MonitorEvent<Scalar>& e : me) on_monitor_event(e, s.time_s);
@@ -506,5 +482,40 @@ template <class Scalar> class OnlineCalibrator {
   Scalar last_solve_s_{0};
   bool have_last_solve_{false};
 };
+
+template <class Scalar> const OnlineEvents<Scalar>& OnlineCalibrator<Scalar>::update(const Sample<Scalar>& s) {
+  events_.count = 0;
+  if (!std::isfinite(s.time_s) || !s.mag_raw_uT.allFinite() || !s.field_ned_uT.allFinite() ||
+      !s.q_nb.coeffs().allFinite() || !(s.q_nb.coeffs().squaredNorm() > Scalar(1e-12)) ||
+      !(s.field_ned_uT.squaredNorm() > Scalar(0))) {
+    ++rejected_;
+    return events_;
+  }
+  ++n_;
+  if (has_cal_) run_monitor(s);
+  const bool collect = state_ == OnlineState::collecting || state_ == OnlineState::recalibrating ||
+                       (cfg_.refine && state_ == OnlineState::monitoring);
+  if (collect && select(s)) {
+    acc_.add(s);
+    ++accepted_;
+    ++new_since_solve_;
+    store(s);
+  }
+  if (collect && due(s.time_s)) attempt(s.time_s);
+  return events_;
+}
+
+template <class Scalar>
+OnlineCalibrator<Scalar>::OnlineCalibrator(const OnlineConfig<Scalar>& config) : cfg_(sanitized(config)), monitor_(cfg_.monitor) {
+  nh_ = static_cast<int>(std::lround(Scalar(360) / cfg_.bin_deg));
+  np_ = static_cast<int>(std::lround(Scalar(180) / cfg_.bin_deg));
+  bins_.assign(static_cast<std::size_t>(nh_) * static_cast<std::size_t>(np_) * static_cast<std::size_t>(nh_), 0);
+  store_.reserve(cfg_.store_capacity);
+}
+
+/// This header's explicit instances for the scalar S (EXTERN: extern or empty; precompiled.hpp).
+#define MAGCAL_ONLINE_CALIBRATOR_INSTANCES(EXTERN, S) \
+  EXTERN template class OnlineCalibrator<S>;
+MAGCAL_EXTERN_INSTANCES(MAGCAL_ONLINE_CALIBRATOR_INSTANCES)
 
 }  // namespace magcal

@@ -24,6 +24,7 @@
 /// @endcode
 
 #include "magcal/calibration.hpp"
+#include "magcal/quality.hpp"
 #include "magcal/version.hpp"
 
 #include <Eigen/Core>
@@ -201,6 +202,19 @@ inline void set_calibration(ParamsDoc& doc, const Calibration<double>& cal) {
   doc.soft_iron = cal.soft_iron;
   if (cal.fit == FitKind::bias || cal.fit == FitKind::diagonal) doc.scale = cal.scale();
   else doc.scale.reset();
+}
+
+/// A check as the params file holds it: name, value, limit, passed, code ("ok"
+/// when passed, else the check's reason code) and message.
+inline CheckDoc check_doc_of(const QualityCheck& c) {
+  CheckDoc d;
+  d.name = c.name;
+  d.value = c.value;
+  d.limit = c.limit;
+  d.passed = c.passed;
+  d.code = c.passed ? "ok" : c.code();
+  d.message = c.message;
+  return d;
 }
 
 namespace detail {

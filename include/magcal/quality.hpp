@@ -14,6 +14,7 @@
 #include "magcal/calibration.hpp"
 #include "magcal/frames.hpp"
 #include "magcal/heading.hpp"
+#include "magcal/precompiled.hpp"
 #include "magcal/sample.hpp"
 
 #include <Eigen/SVD>
@@ -403,55 +404,12 @@ template <class Scalar> class QualityAccumulator {
     if (!offset_.allFinite()) offset_.setZero();
   }
 
-  /// Adds one calibration sample: applies the calibration to mag_raw (µT, body),
-  /// rotates it into NED with q_nb and compares with field_ned (µT). Samples with a
+  /// Adds one calibration sample: applies the calibration to mag_raw_uT (µT, body),
+  /// rotates it into NED with q_nb and compares with field_ned_uT (µT). Samples with a
   /// NaN/Inf value or a zero model field are counted in QualityStats::rejected and
   /// otherwise ignored. Heading and horizontal statistics use only samples with
   /// has_reference_heading.
-  void add(const Sample<Scalar>& s) {
-    if (!s.mag_raw.allFinite() || !s.field_ned.allFinite() || !s.q_nb.coeffs().allFinite() ||
-        s.q_nb.coeffs().squaredNorm() == Scalar(0) || s.field_ned.squaredNorm() == Scalar(0)) {
-      ++rejected_;
-      return;
-    }
-    const Vector3<Scalar> h_body = cal_.apply(s.mag_raw);
-    if (!h_body.allFinite()) {
-      ++rejected_;
-      return;
-    }
-    const Vector3<Scalar> h_ned_s = s.q_nb.normalized() * h_body;
-    const Vector3<double> h_ned = h_ned_s.template cast<double>();
-    if (!have_model_ || s.field_ned != model_ned_) {  // the model field changes with distance, not per sample
-      have_model_ = true;
-      model_ned_ = s.field_ned;
-      model_norm_ = model_ned_.template cast<double>().norm();
-      model_inclination_rad_ = inclination_of(Vector3<double>(model_ned_.template cast<double>()));
-      model_declination_rad_ = declination_of(model_ned_);
-    }
-    const Vector3<double> m_ned = s.field_ned.template cast<double>();
-    ++n_;
-    sum_intensity_ += h_ned.norm() - model_norm_;
-    sum_inclination_deg_ += rad_to_deg(inclination_of(h_ned) - model_inclination_rad_);
-    const Vector3<double> d = h_ned - m_ned - offset_;
-    sum_vertical_sq_ += d.z() * d.z();
-    sum_model_ += m_ned;
-    if (s.has_reference_heading) {
-      const Vector3<double> l = m_ned + offset_;
-      const double hl = std::hypot(l.x(), l.y());
-      if (hl > 0) {
-        const double along = (d.x() * l.x() + d.y() * l.y()) / hl;
-        sum_along_ += along;
-        sum_along_sq_ += along * along;
-      }
-      const double err_deg =
-          rad_to_deg(static_cast<double>(heading_error_of_ned(h_ned_s, model_declination_rad_)));
-      ++n_heading_;
-      sum_heading_ += err_deg;
-      sum_abs_heading_ += std::abs(err_deg);
-      hist_.add(std::abs(err_deg));
-      sum_horizontal_sq_ += d.x() * d.x() + d.y() * d.y();
-    }
-  }
+  void add(const Sample<Scalar>& s);
 
   /// The calibration under test.
   const Calibration<Scalar>& calibration() const { return cal_; }
@@ -517,6 +475,51 @@ template <class Scalar> class QualityAccumulator {
   Vector3<double> offset_{Vector3<double>::Zero()}, sum_model_{Vector3<double>::Zero()};
   HeadingErrorHistogram hist_;
 };
+
+template <class Scalar> void QualityAccumulator<Scalar>::add(const Sample<Scalar>& s) {
+  if (!s.mag_raw_uT.allFinite() || !s.field_ned_uT.allFinite() || !s.q_nb.coeffs().allFinite() ||
+      s.q_nb.coeffs().squaredNorm() == Scalar(0) || s.field_ned_uT.squaredNorm() == Scalar(0)) {
+    ++rejected_;
+    return;
+  }
+  const Vector3<Scalar> h_body = cal_.apply(s.mag_raw_uT);
+  if (!h_body.allFinite()) {
+    ++rejected_;
+    return;
+  }
+  const Vector3<Scalar> h_ned_s = s.q_nb.normalized() * h_body;
+  const Vector3<double> h_ned = h_ned_s.template cast<double>();
+  if (!have_model_ || s.field_ned_uT != model_ned_) {  // the model field changes with distance, not per sample
+    have_model_ = true;
+    model_ned_ = s.field_ned_uT;
+    model_norm_ = model_ned_.template cast<double>().norm();
+    model_inclination_rad_ = inclination_of(Vector3<double>(model_ned_.template cast<double>()));
+    model_declination_rad_ = declination_of(model_ned_);
+  }
+  const Vector3<double> m_ned = s.field_ned_uT.template cast<double>();
+  ++n_;
+  sum_intensity_ += h_ned.norm() - model_norm_;
+  sum_inclination_deg_ += rad_to_deg(inclination_of(h_ned) - model_inclination_rad_);
+  const Vector3<double> d = h_ned - m_ned - offset_;
+  sum_vertical_sq_ += d.z() * d.z();
+  sum_model_ += m_ned;
+  if (s.has_reference_heading) {
+    const Vector3<double> l = m_ned + offset_;
+    const double hl = std::hypot(l.x(), l.y());
+    if (hl > 0) {
+      const double along = (d.x() * l.x() + d.y() * l.y()) / hl;
+      sum_along_ += along;
+      sum_along_sq_ += along * along;
+    }
+    const double err_deg =
+        rad_to_deg(static_cast<double>(heading_error_of_ned(h_ned_s, model_declination_rad_)));
+    ++n_heading_;
+    sum_heading_ += err_deg;
+    sum_abs_heading_ += std::abs(err_deg);
+    hist_.add(std::abs(err_deg));
+    sum_horizontal_sq_ += d.x() * d.x() + d.y() * d.y();
+  }
+}
 
 /// The heading-error budget of the data checks (degrees): what a correct
 /// calibration's per-sample heading error is expected to be, from the data and
@@ -821,7 +824,7 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
 
 /// Batch form: accumulates `samples` with `calibration` and runs evaluate_quality().
 /// @param calibration the calibration under test
-/// @param samples the calibration samples (mag_raw µT body, q_nb, field_ned µT)
+/// @param samples the calibration samples (mag_raw_uT µT body, q_nb, field_ned_uT µT)
 /// @param fit, limits as for evaluate_quality()
 template <class Scalar>
 QualityReport check_quality(const Calibration<Scalar>& calibration, const std::vector<Sample<Scalar>>& samples,
@@ -830,5 +833,12 @@ QualityReport check_quality(const Calibration<Scalar>& calibration, const std::v
   for (const Sample<Scalar>& s : samples) acc.add(s);
   return evaluate_quality(acc, fit, limits);
 }
+
+/// This header's explicit instances for the scalar S (EXTERN: extern or empty; precompiled.hpp).
+#define MAGCAL_QUALITY_INSTANCES(EXTERN, S) \
+  EXTERN template class QualityAccumulator<S>; \
+  EXTERN template QualityReport evaluate_quality(const QualityAccumulator<S>&, const FitSummary<S>&, const QualityLimits<S>&); \
+  EXTERN template QualityReport check_quality(const Calibration<S>&, const std::vector<Sample<S>>&, const FitSummary<S>&, const QualityLimits<S>&);
+MAGCAL_EXTERN_INSTANCES(MAGCAL_QUALITY_INSTANCES)
 
 }  // namespace magcal

@@ -420,7 +420,7 @@ struct SimSample {
   double time_s{0};  ///< k / rate_hz (s)
   Eigen::Quaterniond q_true{Eigen::Quaterniond::Identity()};  ///< true attitude, body → NED
   Eigen::Quaterniond q_ref{Eigen::Quaterniond::Identity()};   ///< reference attitude (with ReferenceErrors)
-  Eigen::Vector3d field_body_uT{Eigen::Vector3d::Zero()};     ///< true earth field in body: R(q_true)ᵀ · field_ned
+  Eigen::Vector3d field_body_uT{Eigen::Vector3d::Zero()};     ///< true earth field in body: R(q_true)ᵀ · field_ned_uT
   Eigen::Vector3d disturbance_body_uT{Eigen::Vector3d::Zero()};  ///< injected extra field in body (µT)
   Eigen::Vector3d mag_raw_uT{Eigen::Vector3d::Zero()};  ///< raw reading: D·(field + disturbance) + b + n (µT)
 };
@@ -443,7 +443,7 @@ struct SimLog {
 enum SimStream : std::uint64_t { sim_stream_sensor = 0, sim_stream_noise = 1, sim_stream_reference = 2 };
 
 /// Simulates a log: for each k in [0, trajectory.sample_count()), t = k / rate_hz,
-/// q_true = true_attitude(t), field_body = q_true⁻¹ · field_ned, raw =
+/// q_true = true_attitude(t), field_body = q_true⁻¹ · field_ned_uT, raw =
 /// D·(field_body + disturbances) + b + N(0, σ²), q_ref = reference_attitude(q_true, t).
 /// @param config trajectory, sensor errors (or their ranges), reference errors and disturbances
 /// @param field_ned_uT the earth field [hN, hE, hD] (µT), constant over the walk
@@ -508,18 +508,18 @@ inline SimLog simulate(const SimConfig& config, const Eigen::Vector3d& field_ned
   return log;
 }
 
-/// The log as calibration samples (sample.hpp): mag_raw = raw reading,
+/// The log as calibration samples (sample.hpp): mag_raw_uT = raw reading,
 /// q_nb = the reference attitude (use_reference_attitude) or the true one,
-/// field_ned = the earth field, has_reference_heading = true.
+/// field_ned_uT = the earth field, has_reference_heading = true.
 template <class Scalar = double>
 std::vector<Sample<Scalar>> to_samples(const SimLog& log, bool use_reference_attitude = true) {
   std::vector<Sample<Scalar>> out(log.samples.size());
   for (std::size_t k = 0; k < out.size(); ++k) {
     const SimSample& s = log.samples[k];
     out[k].time_s = static_cast<Scalar>(s.time_s);
-    out[k].mag_raw = s.mag_raw_uT.cast<Scalar>();
+    out[k].mag_raw_uT = s.mag_raw_uT.cast<Scalar>();
     out[k].q_nb = (use_reference_attitude ? s.q_ref : s.q_true).cast<Scalar>();
-    out[k].field_ned = log.field_ned_uT.cast<Scalar>();
+    out[k].field_ned_uT = log.field_ned_uT.cast<Scalar>();
     out[k].has_reference_heading = true;
   }
   return out;

@@ -8,10 +8,11 @@
 /// Design notes (how it works, defaults and their reasons): docs/design/time_offset.md.
 
 #include "magcal/calibration.hpp"
+#include "magcal/frames.hpp"
 #include "magcal/lsq_solver.hpp"
+#include "magcal/precompiled.hpp"
 #include "magcal/sample.hpp"
 #include "magcal/status.hpp"
-#include "magcal/stream_merge.hpp"
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
@@ -90,15 +91,15 @@ template <class Scalar> class TimeOffsetAccumulator {
   void add(const Sample<Scalar>& s) {
     ++added_;
     const Scalar qn = s.q_nb.norm();
-    if (!detail::all_finite(s.mag_raw) || !detail::all_finite(s.field_ned) || !detail::all_finite(s.q_nb.coeffs()) ||
+    if (!detail::all_finite(s.mag_raw_uT) || !detail::all_finite(s.field_ned_uT) || !detail::all_finite(s.q_nb.coeffs()) ||
         !(qn > Scalar(1e-6)) || !std::isfinite(s.time_s)) {
       n_win_ = 0;  // the chain of differences starts over after it
       return;
     }
-    const Vector3<Scalar> h = s.field_body();
+    const Vector3<Scalar> h = s.field_body_uT();
     if (!have_norm_) {
-      o_ = s.mag_raw - h;
-      const Scalar f = s.field_ned.norm();
+      o_ = s.mag_raw_uT - h;
+      const Scalar f = s.field_ned_uT.norm();
       s0_ = f > 0 ? f : Scalar(1);
       have_norm_ = true;
     }
@@ -108,7 +109,7 @@ template <class Scalar> class TimeOffsetAccumulator {
       win_[1] = win_[2];
       n_win_ = 2;
     }
-    win_[n_win_++] = Win{s.time_s, s.mag_raw, h};
+    win_[n_win_++] = Win{s.time_s, s.mag_raw_uT, h};
     if (n_win_ == 3) accumulate(win_[1], (win_[2].h - win_[0].h) / (win_[2].t - win_[0].t));
   }
 
@@ -292,7 +293,7 @@ template <class Scalar> TimeOffsetEstimate<Scalar> TimeOffsetAccumulator<Scalar>
 
 /// Re-pairs a stream of magnetometer readings with the attitude stream of the
 /// same rows shifted in time: each item pushed at time t gets the attitude
-/// slerped (stream_merge.hpp) between the two rows that bracket t + δ.
+/// slerped (frames.hpp) between the two rows that bracket t + δ.
 ///
 /// Ends and gaps: an item whose t + δ lies before the first row or after the
 /// last row has no bracketing pair and is **dropped** (not clamped: a clamped
@@ -439,5 +440,10 @@ template <class Scalar> std::string describe_time_offset(const TimeOffsetEstimat
     std::snprintf(b, sizeof b, "the magnetometer %s the reference by %.1f ms", way, std::fabs(ms));
   return b;
 }
+
+/// This header's explicit instances for the scalar S (EXTERN: extern or empty; precompiled.hpp).
+#define MAGCAL_TIME_OFFSET_INSTANCES(EXTERN, S) \
+  EXTERN template class TimeOffsetAccumulator<S>;
+MAGCAL_EXTERN_INSTANCES(MAGCAL_TIME_OFFSET_INSTANCES)
 
 }  // namespace magcal

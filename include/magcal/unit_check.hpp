@@ -79,36 +79,36 @@ template <class Scalar> class UnitCheck {
   /// An empty check with the decision bands of `cfg`.
   explicit UnitCheck(const UnitCheckConfig<Scalar>& cfg = UnitCheckConfig<Scalar>()) : cfg_(cfg) {}
 
-  /// Adds one sample: mag_raw in the unit assumed (µT), field_ned the model field
+  /// Adds one sample: mag_raw_uT in the unit assumed (µT), field_ned_uT the model field
   /// (µT), q_nb the reference attitude; the field-change evidence uses only
   /// samples with has_reference_heading.
   void add(const Sample<Scalar>& s) {
-    if (!detail::all_finite(s.mag_raw) || !detail::all_finite(s.field_ned) ||
+    if (!detail::all_finite(s.mag_raw_uT) || !detail::all_finite(s.field_ned_uT) ||
         !detail::all_finite(s.q_nb.coeffs()))
       return;
-    const Scalar F = s.field_ned.norm();
+    const Scalar F = s.field_ned_uT.norm();
     if (!(F > 0)) return;
     if (n_ == 0) {
-      o_ = s.mag_raw;
+      o_ = s.mag_raw_uT;
       s0_ = F;
     }
     ++n_;
     fsum_ += F;
-    const Vector3<Scalar> u = (s.mag_raw - o_) / s0_;
+    const Vector3<Scalar> u = (s.mag_raw_uT - o_) / s0_;
     sphere_.add_row(Eigen::Matrix<Scalar, 4, 1>(2 * u.x(), 2 * u.y(), 2 * u.z(), Scalar(1)),
                     Eigen::Matrix<Scalar, 1, 1>(u.squaredNorm()));
     if (!s.has_reference_heading || !(s.q_nb.squaredNorm() > Scalar(1e-12))) return;
-    const Vector3<Scalar> h = s.field_body();
+    const Vector3<Scalar> h = s.field_body_uT();
     if (!have_anchor_) {
-      anchor_raw_ = s.mag_raw;
+      anchor_raw_ = s.mag_raw_uT;
       anchor_h_ = h;
       have_anchor_ = true;
       return;
     }
     const Scalar dh = (h - anchor_h_).norm();
     if (!(dh >= cfg_.pair_min_change * F)) return;
-    const Scalar dr = (s.mag_raw - anchor_raw_).norm();
-    anchor_raw_ = s.mag_raw;
+    const Scalar dr = (s.mag_raw_uT - anchor_raw_).norm();
+    anchor_raw_ = s.mag_raw_uT;
     anchor_h_ = h;
     ++pairs_;
     const Scalar ratio = dr / dh;
@@ -141,7 +141,7 @@ template <class Scalar> class UnitCheck {
           const Scalar var_r2 = g.dot(s.covariance(0) * g);
           r.sphere_radius_uT = rad * s0_;
           r.sphere_rel_sigma = std::sqrt(std::max(var_r2, Scalar(0))) / (2 * r2);
-          // Algebraic residual e ≈ 2·r·δ (δ the radial residual), as in calibration_fit.hpp.
+          // Algebraic residual e ≈ 2·r·δ (δ the radial residual), as in calibration_accumulator.hpp.
           r.sphere_rel_residual = s.residual_rms(0) / (2 * r2);
         }
       }

@@ -66,7 +66,7 @@ Read read_all(const fs::path& p, bool thread) {
 bool same(const LogSample& a, const LogSample& b) {
   return a.record.line == b.record.line && a.record.time_s == b.record.time_s && a.record.mag_uT == b.record.mag_uT &&
          a.record.q_nb.coeffs() == b.record.q_nb.coeffs() && a.record.has_heading == b.record.has_heading &&
-         a.record.lon_deg == b.record.lon_deg && a.sample.field_ned == b.sample.field_ned &&
+         a.record.lon_deg == b.record.lon_deg && a.sample.field_ned_uT == b.sample.field_ned_uT &&
          a.sample.q_nb.coeffs() == b.sample.q_nb.coeffs() && a.declination_deg == b.declination_deg;
 }
 

@@ -65,7 +65,7 @@ bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; 
 bool same_bits(const Sample<double>& a, const Sample<double>& b) {
   bool ok = same_bits(a.time_s, b.time_s) && a.has_reference_heading == b.has_reference_heading;
   for (int i = 0; i < 3; ++i)
-    ok = ok && same_bits(a.mag_raw(i), b.mag_raw(i)) && same_bits(a.field_ned(i), b.field_ned(i));
+    ok = ok && same_bits(a.mag_raw_uT(i), b.mag_raw_uT(i)) && same_bits(a.field_ned_uT(i), b.field_ned_uT(i));
   for (int i = 0; i < 4; ++i) ok = ok && same_bits(a.q_nb.coeffs()(i), b.q_nb.coeffs()(i));
   return ok;
 }
@@ -77,10 +77,10 @@ std::vector<Sample<double>> awkward_samples(std::size_t n) {
     Sample<double>& s = v[i];
     const double x = static_cast<double>(i);
     s.time_s = 0.01 * x + 1e-13;
-    s.mag_raw = Eigen::Vector3d(std::sin(x) * 1e5, i % 3 == 0 ? -0.0 : 1.0 / (x + 3.0),
+    s.mag_raw_uT = Eigen::Vector3d(std::sin(x) * 1e5, i % 3 == 0 ? -0.0 : 1.0 / (x + 3.0),
                                 i % 5 == 0 ? std::numeric_limits<double>::denorm_min() : -1e300);
     s.q_nb = Eigen::Quaterniond(std::cos(x), 0.1 * std::sin(x), -0.2, 1.0 / 3.0);
-    s.field_ned = Eigen::Vector3d(17.123456789012345, -x, 48.0 + 1e-12 * x);
+    s.field_ned_uT = Eigen::Vector3d(17.123456789012345, -x, 48.0 + 1e-12 * x);
     s.has_reference_heading = i % 7 != 3;
   }
   return v;

@@ -22,7 +22,8 @@ if(MODE STREQUAL "install")
   set(prefix "${WORK_DIR}/moved")
   foreach(f include/magcal/magcal.hpp include/magcal/params_json.hpp include/magcal/version.hpp
             share/magcal/magnetic lib/cmake/magcal/magcalConfig.cmake lib/cmake/magcal/magcalJsonTargets.cmake
-            lib/cmake/magcal/magcalConfigVersion.cmake share/pkgconfig/magcal.pc bin/magcal)
+            lib/cmake/magcal/magcalConfigVersion.cmake share/pkgconfig/magcal.pc bin/magcal
+            lib/libmagcal_precompiled.a)
     if(NOT EXISTS "${prefix}/${f}")
       message(FATAL_ERROR "not installed: ${f}")
     endif()
@@ -58,3 +59,6 @@ endif()
 run(${CMAKE_COMMAND} --build "${WORK_DIR}/build" -j 2)
 run("${WORK_DIR}/build/consumer")
 run("${WORK_DIR}/build/consumer_noexcept")
+if(MODE STREQUAL "install")
+  run("${WORK_DIR}/build/consumer_precompiled")
+endif()

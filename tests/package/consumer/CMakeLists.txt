@@ -31,3 +31,10 @@ target_link_libraries(consumer PRIVATE magcal::magcal)
 add_executable(consumer_noexcept main_noexcept.cpp)
 target_link_libraries(consumer_noexcept PRIVATE magcal::magcal)
 target_compile_options(consumer_noexcept PRIVATE -fno-exceptions -Wall -Wextra -Werror)
+if(NOT MAGCAL_CONSUMER_MODE STREQUAL "add_subdirectory")
+  # The same consumer with the installed precompiled instances (magcal::precompiled,
+  # include/magcal/precompiled.hpp). Not under add_subdirectory: there the
+  # instances would be compiled here first.
+  add_executable(consumer_precompiled main.cpp)
+  target_link_libraries(consumer_precompiled PRIVATE magcal::precompiled)
+endif()

@@ -1,11 +1,13 @@
 #pragma once
-/// @file calibration_fit.hpp
-/// @brief Fitting a Calibration (calibrated = soft_iron·(raw − bias)) from samples:
-/// reference-aided models (bias, diagonal = the paper, affine) against the model
-/// field rotated into the body frame, h = R_l^b·h_ned = Sample::field_body(), and
-/// reference-free baselines (sphere, ellipsoid); automatic model choice from the
-/// parameter covariance; streaming (CalibrationAccumulator, O(1) memory, no
-/// allocation per sample) and batch (fit_calibration, optional Huber IRLS).
+/// @file calibration_accumulator.hpp
+/// @brief The streaming calibration fit: CalibrationAccumulator takes samples one
+/// at a time (O(1) memory, no allocation per sample) and solves a Calibration
+/// (calibrated = soft_iron·(raw − bias)): reference-aided models (bias, diagonal =
+/// the paper, affine) against the model field rotated into the body frame,
+/// h = R_l^b·h_ned = Sample::field_body_uT(), as plain least squares or as MAP fits
+/// with priors and the local field (calibration_prior.hpp), and reference-free
+/// baselines (sphere, ellipsoid). The automatic choice among them: model_choice.hpp;
+/// the batch and robust fit of a vector of samples: robust_fit.hpp.
 ///
 /// Models (h' raw reading, h reference, both body frame, µT):
 ///   - bias:     h_i = h'_i − b_i                         (3 unknowns)
@@ -22,27 +24,15 @@
 /// v = h/s0 with o = h'_0 − h_0 (first sample: a hard-iron guess, so the quadric
 /// does not pass through the origin) and s0 = |h_ned,0|; results are mapped back.
 /// Batch and streaming use the same o, s0 and the same solver finish, so they agree.
-///
-/// Automatic choice (FitOptions::kind empty): for each reference-aided candidate
-/// m the expected squared heading error over the evaluation attitudes
-/// (coverage.hpp) is estimated as
-///     score_m = mean_j var_m,j + max(0, mean_j Δ_m,j² − mean_j (var_ref,j − var_m,j))
-/// where var is the covariance-propagated heading variance, Δ the heading
-/// difference to the richest well-determined fit (ref, normally affine) and
-/// var_ref − var_m the variance of that difference when m is correct (for nested
-/// least-squares models the restricted fit is efficient, so Cov(ψ_m, ψ_ref) ≈ Var ψ_m,
-/// Hausman). The estimated model-error bias² is thus Δ² minus its noise, clipped
-/// at 0, and counted only when significant (Δ² > 3·(var_ref − var_m), about the 95 %
-/// point of a Hausman-type test with ~2 effective degrees of freedom): a poorly
-/// determined richer fit can hide a bias but must not invent one. Each candidate is
-/// compared with every richer well-fitted model and the largest bias estimate is
-/// kept. The smallest score wins; auto_reason lists the scores.
 
 #include "magcal/calibration.hpp"
 #include "magcal/calibration_prior.hpp"
 #include "magcal/coverage.hpp"
+#include "magcal/fit_result.hpp"
 #include "magcal/heading.hpp"
 #include "magcal/lsq_solver.hpp"
+#include "magcal/model_choice.hpp"
+#include "magcal/precompiled.hpp"
 #include "magcal/sample.hpp"
 #include "magcal/status.hpp"
 
@@ -56,121 +46,6 @@
 #include <vector>
 
 namespace magcal {
-
-/// Options of a calibration fit.
-template <class Scalar> struct FitOptions {
-  /// Model to fit; empty = automatic choice among affine, diagonal, bias.
-  std::optional<FitKind> kind{};
-  /// Angle/sample thresholds (used unless coverage_by_uncertainty).
-  CoverageThresholds<Scalar> coverage{};
-  /// false: coverage is reported but never fails the fit.
-  bool enforce_coverage{true};
-  /// true: "enough data" = predicted heading σ ≤ max_predicted_heading_sigma_deg
-  /// (and min_samples) instead of the angle thresholds.
-  bool coverage_by_uncertainty{false};
-  Scalar max_predicted_heading_sigma_deg{Scalar(0.5)};  ///< limit (deg, 1σ) when coverage_by_uncertainty
-  /// Huber IRLS on the batch path (fit_calibration); ignored by the accumulator.
-  bool robust{false};
-  HuberOptions<Scalar> huber{};  ///< Huber threshold, hard cut-off and iteration limits when robust
-  EvaluationAttitudes<Scalar> evaluation{};  ///< attitudes at which heading σ and the auto choice are evaluated
-  Scalar rank_tolerance{default_rank_tolerance<Scalar>()};  ///< relative rank tolerance of the solver (lsq_solver.hpp)
-  /// Errors-in-variables correction of the affine and diagonal fits: the raw
-  /// reading h' is a regressor with noise σ_n, which biases plain least squares
-  /// towards smaller gains by σ_n²/spread² (large under small swing). The normal
-  /// equations are corrected, (AᵀWA − W·diag(σ_n², 0))x = AᵀWy, when the result
-  /// stays positive definite.
-  bool errors_in_variables{true};
-  /// Magnetometer white-noise σ_n per axis (µT); < 0: estimated from second
-  /// differences of consecutive raw readings (var(Δ²h') = 6σ_n², valid when the
-  /// sample rate is high compared with the motion).
-  Scalar mag_noise_uT{-1};
-  /// Prior knowledge (calibration_prior.hpp): with prior.enabled (the default) the
-  /// reference-aided models are solved as MAP fits with the local field estimated;
-  /// the errors-in-variables correction is then not applied (the prior on the
-  /// gains already bounds their attenuation).
-  CalibrationPrior<Scalar> prior{};
-};
-
-/// One candidate considered by the automatic choice.
-template <class Scalar> struct FitCandidate {
-  FitKind kind{FitKind::affine};         ///< the model considered
-  Status status{Status::invalid_input};  ///< its fit status (only ok candidates can be chosen)
-  Scalar variance_deg2{0};     ///< mean predicted heading variance (deg²)
-  Scalar model_bias2_deg2{0};  ///< estimated model-error bias² (deg²)
-  Scalar score_deg2{0};        ///< expected squared heading error = variance + bias²
-};
-
-/// Result of a calibration fit.
-template <class Scalar> struct FitResult {
-  Status status{Status::invalid_input};  ///< ok, or why the fit failed or was refused
-  std::string reason;       ///< why not ok (empty when ok)
-  FitKind kind{FitKind::diagonal};  ///< the model fitted (chosen by auto, or the requested one)
-  std::string auto_reason;  ///< why auto chose `kind` (empty when the kind was given)
-  /// The fitted calibration. Always finite; identity when no fit was possible.
-  /// Filled also when only coverage failed, but then status is not ok.
-  Calibration<Scalar> calibration{Calibration<Scalar>::identity()};
-  Vector3<Scalar> residual_rms_uT{Vector3<Scalar>::Zero()};  ///< per body axis (sphere/ellipsoid: radial, all 3 equal)
-  /// Covariance of θ = (soft_iron row-major, bias µT); zero for sphere/ellipsoid.
-  CalibrationCovariance<Scalar> covariance{CalibrationCovariance<Scalar>::Zero()};
-  Eigen::Matrix<Scalar, 12, 1> stddev{Eigen::Matrix<Scalar, 12, 1>::Zero()};  ///< sqrt(diag(covariance))
-  bool has_covariance{false};  ///< covariance and stddev are valid (reference-aided fits)
-  int rank{0};          ///< numerical rank (sum over sub-problems)
-  int unknowns{0};      ///< number of unknowns of the model
-  Scalar condition{0};  ///< worst condition number of the (equilibrated) sub-problems
-  long n_samples{0};    ///< samples used (reference-aided: with reference heading)
-  /// Predicted RMS heading error (deg, 1σ) from the parameter uncertainty, over the
-  /// evaluation attitudes (the envelope of use, FitOptions::evaluation); 0 if !has_covariance.
-  Scalar predicted_heading_sigma_deg{0};
-  /// The same on each tilt ring of the envelope (deg, 1σ; index r at
-  /// FitOptions::evaluation.ring_tilt_deg(r), 0 = level); empty if !has_covariance.
-  std::vector<Scalar> heading_sigma_by_ring_deg;
-  CoverageReport<Scalar> coverage{};  ///< attitude coverage of the samples and its verdict
-  RobustInfo robust{};  ///< what Huber re-weighting did (FitOptions::robust)
-  std::vector<FitCandidate<Scalar>> candidates;  ///< auto only
-  /// Raw-noise σ (µT) used for the errors-in-variables correction (0: none).
-  Scalar mag_noise_uT{0};
-  /// The MAP fit with priors was used (FitOptions::prior.enabled, reference-aided model).
-  bool prior_used{false};
-  /// Estimated local field minus the model field, NED (µT); zero unless the local
-  /// field was estimated (CalibrationPrior::estimate_local_field).
-  Vector3<Scalar> local_field_offset_ned_uT{Vector3<Scalar>::Zero()};
-  Vector3<Scalar> local_field_stddev_uT{Vector3<Scalar>::Zero()};  ///< its posterior σ (µT)
-  /// σ of one data row (µT) the MAP fit weighted the data with: the residual σ
-  /// inflated by sqrt(N / N_eff) for correlated residuals.
-  Scalar data_sigma_uT{0};
-  Scalar effective_samples{0};  ///< N_eff, the independent samples the data count as
-  bool ok() const { return status == Status::ok; }  ///< status is Status::ok
-};
-
-namespace detail {
-
-/// One solved model, before the choice.
-template <class Scalar> struct ModelFit {
-  Status status{Status::invalid_input};
-  std::string reason;
-  Calibration<Scalar> cal{Calibration<Scalar>::identity()};
-  CalibrationCovariance<Scalar> cov{CalibrationCovariance<Scalar>::Zero()};
-  bool has_cov{false};
-  Vector3<Scalar> rms{Vector3<Scalar>::Zero()};
-  int rank{0}, unknowns{0};
-  Scalar condition{0};
-  long n{0};
-  bool prior{false};  // a MAP fit (the fields below are set)
-  Vector3<Scalar> dF{Vector3<Scalar>::Zero()}, dF_std{Vector3<Scalar>::Zero()};
-  Scalar data_sigma{0}, neff{0};
-};
-
-template <class Scalar> bool finite_cal(const Calibration<Scalar>& c) {
-  return all_finite(c.soft_iron) && all_finite(c.bias);
-}
-
-inline std::string fmt(double v, const char* f = "%.3g") {
-  char b[48];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
-
-}  // namespace detail
 
 /// A set of models (bit mask over FitKind) that a CalibrationAccumulator updates.
 using ModelSet = unsigned;
@@ -222,73 +97,7 @@ template <class Scalar> class CalibrationAccumulator {
   /// Adds one sample with weight w (default 1). Samples with non-finite values,
   /// a zero quaternion, or w ≤ 0 are ignored (counted in rejected()). Samples
   /// without a reference heading feed only sphere/ellipsoid and tilt coverage.
-  void add(const Sample<Scalar>& s, Scalar weight = Scalar(1)) {
-    // |q| > 1e-6 without the square root when |q|² is clearly above 1e-12.
-    const Scalar qn2 = s.q_nb.squaredNorm();
-    const bool q_ok = qn2 > Scalar(2e-12) || s.q_nb.norm() > Scalar(1e-6);
-    if (!(weight > 0) || !detail::all_finite(s.mag_raw) || !detail::all_finite(s.field_ned) ||
-        !detail::all_finite(s.q_nb.coeffs()) || !q_ok || !std::isfinite(weight)) {
-      ++rejected_;
-      return;
-    }
-    const Vector3<Scalar> h = s.field_body();
-    if (n_ == 0 && !fixed_norm_) {
-      o_ = s.mag_raw - h;
-      const Scalar f = s.field_ned.norm();
-      s0_ = f > 0 ? f : std::max(s.mag_raw.norm(), Scalar(1));
-    }
-    ++n_;
-    // Second differences of consecutive raw readings (noise estimate).
-    const bool ref = s.has_reference_heading;
-    if (n_prev_ >= 2) {
-      const Vector3<Scalar> d2 = s.mag_raw - 2 * prev1_ + prev2_;
-      d2sum_ += weight * d2.cwiseAbs2();
-      d2w_ += weight;
-      if (ref && prev_ref1_ && prev_ref2_) {
-        const Vector3<Scalar> e2 = h - 2 * prevh1_ + prevh2_;
-        spp_ += weight * d2 * d2.transpose();
-        sph_ += weight * d2 * e2.transpose();
-        shh_ += weight * e2 * e2.transpose();
-        sw_ += weight;
-      }
-    }
-    prev2_ = prev1_;
-    prev1_ = s.mag_raw;
-    prevh2_ = prevh1_;
-    prevh1_ = h;
-    prev_ref2_ = prev_ref1_;
-    prev_ref1_ = ref;
-    n_prev_ = std::min(n_prev_ + 1, 2);
-    coverage_.add(s.q_nb, s.has_reference_heading);
-    fsum_ += weight * s.field_ned;
-    if (s.field_ned != last_field_ned_) {  // the model field changes with distance, not per sample
-      last_field_ned_ = s.field_ned;
-      last_field_norm_ = s.field_ned.norm();
-    }
-    fnorm_sum_ += weight * last_field_norm_;
-    wsum_ += weight;
-    const Vector3<Scalar> u = (s.mag_raw - o_) / s0_;
-    // Reference-free models.
-    if (models_ & model_bit(FitKind::sphere))
-      sphere_.add_row(Eigen::Matrix<Scalar, 4, 1>(2 * u.x(), 2 * u.y(), 2 * u.z(), Scalar(1)),
-                      Eigen::Matrix<Scalar, 1, 1>(u.squaredNorm()), weight);
-    if (models_ & model_bit(FitKind::ellipsoid)) {
-      Eigen::Matrix<Scalar, 9, 1> q;
-      q << u.x() * u.x(), u.y() * u.y(), u.z() * u.z(), 2 * u.x() * u.y(), 2 * u.x() * u.z(),
-          2 * u.y() * u.z(), 2 * u.x(), 2 * u.y(), 2 * u.z();
-      ellipsoid_.add_row(q, Eigen::Matrix<Scalar, 1, 1>(Scalar(1)), weight);
-    }
-    if (!s.has_reference_heading) return;
-    ++n_ref_;
-    const Vector3<Scalar> v = h / s0_;
-    if (models_ & model_bit(FitKind::affine))
-      affine_.add_row(Eigen::Matrix<Scalar, 4, 1>(u.x(), u.y(), u.z(), Scalar(-1)), v, weight);
-    if (models_ & model_bit(FitKind::diagonal))
-      for (int i = 0; i < 3; ++i)
-        diagonal_[i].add_row(Eigen::Matrix<Scalar, 2, 1>(u(i), Scalar(-1)), Eigen::Matrix<Scalar, 1, 1>(v(i)), weight);
-    if (models_ & model_bit(FitKind::bias)) bias_.add_row(Eigen::Matrix<Scalar, 1, 1>(Scalar(1)), u - v, weight);
-    if (models_ & prior_rows) add_prior_rows(s, u, v, weight);
-  }
+  void add(const Sample<Scalar>& s, Scalar weight = Scalar(1));
 
   /// MAP fit of a reference-aided model k (bias, diagonal, affine) with the prior
   /// `p`: the data rows of prior_rows stacked with one prior row per unknown, the
@@ -430,7 +239,7 @@ template <class Scalar> class CalibrationAccumulator {
   Scalar s0_{1};
   Vector3<Scalar> fsum_{Vector3<Scalar>::Zero()};
   Scalar fnorm_sum_{0}, wsum_{0};
-  Vector3<Scalar> last_field_ned_{Vector3<Scalar>::Zero()};  // cache of |field_ned| for consecutive equal fields
+  Vector3<Scalar> last_field_ned_{Vector3<Scalar>::Zero()};  // cache of |field_ned_uT| for consecutive equal fields
   Scalar last_field_norm_{0};
   long n_{0}, n_ref_{0}, rejected_{0};
   bool fixed_norm_{false};
@@ -443,6 +252,74 @@ template <class Scalar> class CalibrationAccumulator {
   Scalar sw_{0};
   int n_prev_{0};
 };
+
+template <class Scalar> void CalibrationAccumulator<Scalar>::add(const Sample<Scalar>& s, Scalar weight) {
+  // |q| > 1e-6 without the square root when |q|² is clearly above 1e-12.
+  const Scalar qn2 = s.q_nb.squaredNorm();
+  const bool q_ok = qn2 > Scalar(2e-12) || s.q_nb.norm() > Scalar(1e-6);
+  if (!(weight > 0) || !detail::all_finite(s.mag_raw_uT) || !detail::all_finite(s.field_ned_uT) ||
+      !detail::all_finite(s.q_nb.coeffs()) || !q_ok || !std::isfinite(weight)) {
+    ++rejected_;
+    return;
+  }
+  const Vector3<Scalar> h = s.field_body_uT();
+  if (n_ == 0 && !fixed_norm_) {
+    o_ = s.mag_raw_uT - h;
+    const Scalar f = s.field_ned_uT.norm();
+    s0_ = f > 0 ? f : std::max(s.mag_raw_uT.norm(), Scalar(1));
+  }
+  ++n_;
+  // Second differences of consecutive raw readings (noise estimate).
+  const bool ref = s.has_reference_heading;
+  if (n_prev_ >= 2) {
+    const Vector3<Scalar> d2 = s.mag_raw_uT - Scalar(2) * prev1_ + prev2_;
+    d2sum_ += weight * d2.cwiseAbs2();
+    d2w_ += weight;
+    if (ref && prev_ref1_ && prev_ref2_) {
+      const Vector3<Scalar> e2 = h - Scalar(2) * prevh1_ + prevh2_;
+      spp_ += weight * d2 * d2.transpose();
+      sph_ += weight * d2 * e2.transpose();
+      shh_ += weight * e2 * e2.transpose();
+      sw_ += weight;
+    }
+  }
+  prev2_ = prev1_;
+  prev1_ = s.mag_raw_uT;
+  prevh2_ = prevh1_;
+  prevh1_ = h;
+  prev_ref2_ = prev_ref1_;
+  prev_ref1_ = ref;
+  n_prev_ = std::min(n_prev_ + 1, 2);
+  coverage_.add(s.q_nb, s.has_reference_heading);
+  fsum_ += weight * s.field_ned_uT;
+  if (s.field_ned_uT != last_field_ned_) {  // the model field changes with distance, not per sample
+    last_field_ned_ = s.field_ned_uT;
+    last_field_norm_ = s.field_ned_uT.norm();
+  }
+  fnorm_sum_ += weight * last_field_norm_;
+  wsum_ += weight;
+  const Vector3<Scalar> u = (s.mag_raw_uT - o_) / s0_;
+  // Reference-free models.
+  if (models_ & model_bit(FitKind::sphere))
+    sphere_.add_row(Eigen::Matrix<Scalar, 4, 1>(2 * u.x(), 2 * u.y(), 2 * u.z(), Scalar(1)),
+                    Eigen::Matrix<Scalar, 1, 1>(u.squaredNorm()), weight);
+  if (models_ & model_bit(FitKind::ellipsoid)) {
+    Eigen::Matrix<Scalar, 9, 1> q;
+    q << u.x() * u.x(), u.y() * u.y(), u.z() * u.z(), 2 * u.x() * u.y(), 2 * u.x() * u.z(),
+        2 * u.y() * u.z(), 2 * u.x(), 2 * u.y(), 2 * u.z();
+    ellipsoid_.add_row(q, Eigen::Matrix<Scalar, 1, 1>(Scalar(1)), weight);
+  }
+  if (!s.has_reference_heading) return;
+  ++n_ref_;
+  const Vector3<Scalar> v = h / s0_;
+  if (models_ & model_bit(FitKind::affine))
+    affine_.add_row(Eigen::Matrix<Scalar, 4, 1>(u.x(), u.y(), u.z(), Scalar(-1)), v, weight);
+  if (models_ & model_bit(FitKind::diagonal))
+    for (int i = 0; i < 3; ++i)
+      diagonal_[i].add_row(Eigen::Matrix<Scalar, 2, 1>(u(i), Scalar(-1)), Eigen::Matrix<Scalar, 1, 1>(v(i)), weight);
+  if (models_ & model_bit(FitKind::bias)) bias_.add_row(Eigen::Matrix<Scalar, 1, 1>(Scalar(1)), u - v, weight);
+  if (models_ & prior_rows) add_prior_rows(s, u, v, weight);
+}
 
 // Maps a fit in the normalised affine form v = M u − c̃ (ϕ = (vec M row-major, c̃),
 // covariance cov_phi) to θ = (soft_iron, bias): bias = o + s0 M⁻¹ c̃,
@@ -859,12 +736,10 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
 
 template <class Scalar>
 FitResult<Scalar> CalibrationAccumulator<Scalar>::solve(const FitOptions<Scalar>& opt) const {
-  constexpr Scalar kBiasSignificance = Scalar(3);
   FitResult<Scalar> r;
   r.coverage = coverage_.report(opt.coverage);
   Vector3<Scalar> F = mean_field_ned();
   const EvaluationAttitudes<Scalar>& ev = opt.evaluation;
-  const Scalar r2d2 = rad_to_deg(Scalar(1)) * rad_to_deg(Scalar(1));
   detail::ModelFit<Scalar> chosen;
   Scalar eiv = 0;
   const bool map = opt.prior.enabled && (!opt.kind || reference_aided(*opt.kind));
@@ -888,81 +763,10 @@ FitResult<Scalar> CalibrationAccumulator<Scalar>::solve(const FitOptions<Scalar>
     chosen = fit_of(*opt.kind);
     r.kind = *opt.kind;
   } else {
-    // Candidates from the richest down; the reference is the richest that is ok.
-    const FitKind order[3] = {FitKind::affine, FitKind::diagonal, FitKind::bias};
+    const FitKind order[3] = {FitKind::affine, FitKind::diagonal, FitKind::bias};  // richest first
     detail::ModelFit<Scalar> fits[3];
-    int ref = -1;
-    for (int i = 0; i < 3; ++i) {
-      fits[i] = fit_of(order[i]);
-      if (ref < 0 && fits[i].status == Status::ok) ref = i;
-    }
-    if (ref < 0) {
-      chosen = fits[2];
-      r.kind = FitKind::bias;
-      r.auto_reason = "no reference-aided model could be fitted: " + fits[0].reason + "; " + fits[1].reason + "; " + fits[2].reason;
-    } else {
-      const int ne = ev.count();
-      std::vector<Scalar> var[3];
-      Scalar mean_var[3] = {0, 0, 0};
-      for (int i = 0; i < 3; ++i)
-        if (fits[i].status == Status::ok) {
-          var[i].resize(static_cast<std::size_t>(ne));
-          mean_var[i] = predicted_heading_variance(fits[i].cal, fits[i].cov, Vector3<Scalar>(F + fits[i].dF), ev, var[i].data());
-        }
-      int best = -1;
-      for (int i = 0; i < 3; ++i) {
-        FitCandidate<Scalar> c;
-        c.kind = order[i];
-        c.status = fits[i].status;
-        if (fits[i].status == Status::ok) {
-          // Model-error bias² against every richer well-fitted model; the largest
-          // estimate wins (a noisy richer model only hides bias, it cannot create it).
-          Scalar bias2 = 0;
-          for (int rr = 0; rr < i; ++rr) {
-            if (fits[rr].status != Status::ok) continue;
-            Scalar d2 = 0, dv = 0;
-            for (int j = 0; j < ne; ++j) {
-              const Scalar d = heading_difference(fits[i].cal, fits[rr].cal, ev.attitude(j), F);
-              d2 += d * d;
-              dv += var[rr][static_cast<std::size_t>(j)] - var[i][static_cast<std::size_t>(j)];
-            }
-            d2 /= Scalar(ne);
-            dv = std::max(Scalar(0), dv / Scalar(ne));
-            // Count the bias only when the difference is significant: under "m is
-            // correct" d2 ≈ dv·χ²_ν/ν with few effective degrees of freedom (the 40
-            // attitudes are strongly correlated); 3·dv is about the 95 % point for ν = 2.
-            if (d2 > kBiasSignificance * dv) bias2 = std::max(bias2, d2 - dv);
-          }
-          c.variance_deg2 = mean_var[i] * r2d2;
-          c.model_bias2_deg2 = bias2 * r2d2;
-          c.score_deg2 = c.variance_deg2 + c.model_bias2_deg2;
-          if (best < 0 || c.score_deg2 < r.candidates[static_cast<std::size_t>(best)].score_deg2) best = i;
-        }
-        r.candidates.push_back(c);
-      }
-      // With the prior the richest well-fitted model is the answer: its posterior
-      // already holds the simpler models (cross terms 0 ± cross_sigma), and a
-      // simpler model's smaller σ only comes from assuming its held terms exact.
-      if (map) best = ref;
-      chosen = fits[best];
-      r.kind = order[best];
-      r.auto_reason = map ? std::string("chose ") + to_string(r.kind) +
-                                ": with the prior the richest model that could be fitted (its posterior includes the "
-                                "simpler ones); for comparison, expected squared heading errors at " +
-                                std::to_string(ne) + " evaluation attitudes"
-                          : std::string("chose ") + to_string(r.kind) + ": lowest expected squared heading error at " +
-                                std::to_string(ne) + " evaluation attitudes (predicted variance + model-error bias² "
-                                "estimated against the richer fits)";
-      for (const auto& c : r.candidates) {
-        r.auto_reason += std::string("; ") + to_string(c.kind) + " ";
-        if (c.status == Status::ok)
-          r.auto_reason += detail::fmt(std::sqrt(double(c.score_deg2)), "%.3f") + "° (σ " +
-                           detail::fmt(std::sqrt(double(c.variance_deg2)), "%.3f") + "°, bias " +
-                           detail::fmt(std::sqrt(double(c.model_bias2_deg2)), "%.3f") + "°)";
-        else
-          r.auto_reason += std::string(to_string(c.status));
-      }
-    }
+    for (int i = 0; i < 3; ++i) fits[i] = fit_of(order[i]);
+    chosen = fits[detail::choose_model(fits, order, F, ev, map, r)];
   }
   if (map && chosen.status == Status::ok) {
     // The heading uncertainty is evaluated in the field the sensor sees (model + δF).
@@ -1016,299 +820,9 @@ FitResult<Scalar> CalibrationAccumulator<Scalar>::solve(const FitOptions<Scalar>
   return r;
 }
 
-/// The calibration's own heading σ (deg, 1σ) where it is used hand-held: the RMS
-/// of FitResult::heading_sigma_by_ring_deg over the evaluation attitudes with tilt
-/// up to max_tilt_deg (level counts once per heading, each other ring four times).
-/// predicted_heading_sigma_deg when the fit has no per-ring figures.
-template <class Scalar>
-Scalar heading_sigma_up_to_tilt_deg(const FitResult<Scalar>& r, const EvaluationAttitudes<Scalar>& ev,
-                                    Scalar max_tilt_deg) {
-  Scalar sum = 0, count = 0;
-  for (std::size_t i = 0; i < r.heading_sigma_by_ring_deg.size(); ++i) {
-    if (ev.ring_tilt_deg(static_cast<int>(i)) > max_tilt_deg + Scalar(1e-6)) break;
-    const Scalar w = i == 0 ? Scalar(1) : Scalar(4), s = r.heading_sigma_by_ring_deg[i];
-    sum += w * s * s;
-    count += w;
-  }
-  return count > 0 ? std::sqrt(sum / count) : r.predicted_heading_sigma_deg;
-}
-
-namespace detail {
-/// Per-sample residual (3 components, µT) of a fitted calibration: reference-aided
-/// kinds h − cal(h'); sphere/ellipsoid |cal(h')| − |F| in the first component.
-/// `local_offset_ned` (µT): the fit's local field minus the model (MAP fits).
-template <class Scalar>
-Vector3<Scalar> sample_residual(const Calibration<Scalar>& cal, const Sample<Scalar>& s,
-                                const Vector3<Scalar>& local_offset_ned = Vector3<Scalar>::Zero()) {
-  const Vector3<Scalar> c = cal.apply(s.mag_raw);
-  if (cal.fit == FitKind::sphere || cal.fit == FitKind::ellipsoid)
-    return Vector3<Scalar>(c.norm() - s.field_ned.norm(), Scalar(0), Scalar(0));
-  return s.q_nb.normalized().conjugate() * Vector3<Scalar>(s.field_ned + local_offset_ned) - c;
-}
-}  // namespace detail
-
-namespace detail {
-/// Robust raw-noise σ (µT, mean over axes of the variance): 1.4826·MAD/√6 of the
-/// second differences of consecutive raw readings, and of the same with the
-/// reference motion removed (Δ²h' − soft_iron⁻¹ Δ²h); per axis the smaller.
-template <class Scalar>
-Scalar robust_mag_noise_uT(const std::vector<Sample<Scalar>>& samples, const Calibration<Scalar>& cal) {
-  if (samples.size() < 3) return Scalar(0);
-  const Matrix3<Scalar> T = cal.soft_iron.inverse();
-  const bool comp = all_finite(T);
-  Scalar var = 0;
-  for (int ax = 0; ax < 3; ++ax) {
-    std::vector<Scalar> a, b;
-    a.reserve(samples.size());
-    b.reserve(samples.size());
-    for (std::size_t i = 2; i < samples.size(); ++i) {
-      const Vector3<Scalar> d2 = samples[i].mag_raw - 2 * samples[i - 1].mag_raw + samples[i - 2].mag_raw;
-      if (!all_finite(d2)) continue;
-      a.push_back(d2(ax));
-      if (comp && samples[i].has_reference_heading && samples[i - 1].has_reference_heading &&
-          samples[i - 2].has_reference_heading) {
-        const Vector3<Scalar> e2 = samples[i].field_body() - 2 * samples[i - 1].field_body() + samples[i - 2].field_body();
-        b.push_back(d2(ax) - (T * e2)(ax));
-      }
-    }
-    Scalar s = robust_sigma_mad(a);
-    if (!b.empty()) s = std::min(s, robust_sigma_mad(b));
-    var += s * s / Scalar(6) / Scalar(3);
-  }
-  return std::sqrt(var);
-}
-}  // namespace detail
-
-namespace detail {
-
-/// A fit status after which a re-weighted solve cannot be used (coverage
-/// failures can: the calibration is still filled).
-inline bool unusable_fit(Status s) {
-  return s == Status::invalid_input || s == Status::too_few_samples || s == Status::rank_deficient ||
-         s == Status::check_failed;
-}
-
-/// Weighted solve of `samples` with options `o` and per-sample weights `w`
-/// (same size; weight 0 drops the sample), in the normalisation of `norm`.
-template <class Scalar>
-FitResult<Scalar> weighted_solve(const std::vector<Sample<Scalar>>& samples, const CalibrationAccumulator<Scalar>& norm,
-                                 const FitOptions<Scalar>& o, const std::vector<Scalar>& w) {
-  CalibrationAccumulator<Scalar> a(models_needed(o));
-  a.set_normalization(norm.offset(), norm.scale());
-  for (std::size_t i = 0; i < samples.size(); ++i) a.add(samples[i], w[i]);
-  return a.solve(o);
-}
-
-/// Residual scale of `cal` on `samples`: mean over the residual components
-/// (reference-aided: 3 body axes; sphere/ellipsoid: the radial one) of the squared
-/// 1.4826·MAD σ (µT²). Smaller = the bulk of the samples is fitted more tightly.
-template <class Scalar>
-Scalar residual_scale2_uT2(const std::vector<Sample<Scalar>>& samples, const Calibration<Scalar>& cal,
-                           const Vector3<Scalar>& local_offset_ned = Vector3<Scalar>::Zero()) {
-  const bool radial = cal.fit == FitKind::sphere || cal.fit == FitKind::ellipsoid;
-  const int K = radial ? 1 : 3;
-  Scalar s2 = 0;
-  std::vector<Scalar> col(samples.size());
-  for (int k = 0; k < K; ++k) {
-    for (std::size_t i = 0; i < samples.size(); ++i) col[i] = sample_residual(cal, samples[i], local_offset_ned)(k);
-    const Scalar s = robust_sigma_mad(col);
-    s2 += s * s / Scalar(K);
-  }
-  return s2;
-}
-
-/// One robust IRLS run of a fixed model.
-template <class Scalar> struct RobustRun {
-  FitResult<Scalar> fit;       ///< the last usable weighted solve
-  std::vector<Scalar> w;       ///< the weights of that solve
-  Scalar scale2_uT2{0};        ///< residual_scale2_uT2 of fit.calibration
-  int iterations{0};           ///< re-weighted solves done
-  bool converged{false};       ///< the weights settled (with the hard cut-off)
-};
-
-/// Huber IRLS of the model o2.kind (fixed) from the fit `start` (solved with the
-/// weights `w0`): per sample the residual vector of the current fit (µT),
-/// standardised per component by 1.4826·MAD, e_i = sqrt(mean_k (r_ik/σ_k)²),
-/// weight min(1, k/e_i); re-fit until the weights change by < tolerance (phase 1),
-/// then the same with weight 0 beyond huber.reject σ until settled again (phase 2;
-/// phase2_only: from the first iteration). The raw-noise σ of the
-/// errors-in-variables correction is re-estimated robustly each iteration.
-template <class Scalar>
-RobustRun<Scalar> robust_irls(const std::vector<Sample<Scalar>>& samples, const CalibrationAccumulator<Scalar>& norm,
-                              const FitOptions<Scalar>& opt, FitOptions<Scalar> o2, const FitResult<Scalar>& start,
-                              std::vector<Scalar> w0, bool phase2_only) {
-  RobustRun<Scalar> run;
-  run.fit = start;
-  run.w = std::move(w0);
-  const bool estimate_noise = opt.errors_in_variables && opt.mag_noise_uT < 0;
-  Eigen::Matrix<Scalar, Eigen::Dynamic, 3> res(static_cast<Eigen::Index>(samples.size()), 3);
-  std::vector<Scalar> wn;
-  bool phase2 = phase2_only || !(opt.huber.reject > 0);
-  for (int it = 0; it < opt.huber.max_iterations; ++it) {
-    if (!phase2 && it >= opt.huber.max_iterations / 2) phase2 = true;
-    const Calibration<Scalar>& cal = run.fit.calibration;
-    for (std::size_t i = 0; i < samples.size(); ++i)
-      res.row(static_cast<Eigen::Index>(i)) =
-          sample_residual(cal, samples[i], run.fit.local_field_offset_ned_uT).transpose();
-    std::vector<Scalar> e;
-    if (cal.fit == FitKind::sphere || cal.fit == FitKind::ellipsoid) {
-      const Eigen::Matrix<Scalar, Eigen::Dynamic, 1> c0 = res.col(0);
-      e = standardized_residuals<Scalar, 1>(c0);
-    } else {
-      e = standardized_residuals<Scalar, 3>(res);
-    }
-    // Phase 1: plain Huber (convex, unique optimum) until it settles; phase 2 adds
-    // the hard cut-off, which is not convex and needs a good start.
-    huber_weights(e, opt.huber.k, wn, phase2 ? opt.huber.reject : Scalar(0));
-    Scalar change = 0;
-    for (std::size_t i = 0; i < wn.size(); ++i) change = std::max(change, std::abs(wn[i] - run.w[i]));
-    // Outliers inflate the streaming second-difference noise estimate; use a MAD one.
-    if (estimate_noise) o2.mag_noise_uT = robust_mag_noise_uT(samples, cal);
-    FitResult<Scalar> r2 = weighted_solve(samples, norm, o2, wn);
-    run.iterations = it + 1;
-    if (unusable_fit(r2.status)) break;
-    run.fit = std::move(r2);
-    run.w = wn;
-    if (change < opt.huber.tolerance) {
-      if (phase2) { run.converged = true; break; }
-      phase2 = true;
-    }
-  }
-  run.scale2_uT2 = residual_scale2_uT2(samples, run.fit.calibration, run.fit.local_field_offset_ned_uT);
-  return run;
-}
-
-/// Robust fit of the fixed model k: the best (smallest residual_scale2_uT2) of
-/// (a) two-phase IRLS from the unweighted fit of k, (b) for every model nested in
-/// k (affine ⊃ diagonal ⊃ bias, ellipsoid ⊃ sphere) its own two-phase IRLS, then
-/// the hard cut-off phase of k from its weights, (c) if `prior` is given, the
-/// hard cut-off phase of k from those weights. Why (b): plain Huber is not robust
-/// to outliers at high leverage (a burst during the only turn of a walk); a richer
-/// model bends towards them far enough that the cut-off keeps them, while a model
-/// with fewer degrees of freedom leaves them beyond the cut-off. All candidates fit
-/// the same model to the same samples, so the one that fits the bulk most tightly
-/// is kept (the criterion of an S-estimator). `iterations` adds up all runs.
-template <class Scalar>
-RobustRun<Scalar> robust_model_fit(const std::vector<Sample<Scalar>>& samples, const CalibrationAccumulator<Scalar>& norm,
-                                   const FitOptions<Scalar>& opt, FitKind k, const std::vector<Scalar>* prior) {
-  const std::vector<Scalar> ones(samples.size(), Scalar(1));
-  FitOptions<Scalar> ok = opt;
-  ok.kind = k;
-  int total = 0;
-  RobustRun<Scalar> best;
-  bool have = false;
-  auto consider = [&](RobustRun<Scalar>&& run) {
-    total += run.iterations;
-    if (unusable_fit(run.fit.status)) return;
-    if (!have || run.scale2_uT2 < best.scale2_uT2) {
-      best = std::move(run);
-      have = true;
-    }
-  };
-  // A phase-2-only run of k from the weights w (solved first with them).
-  auto from_weights = [&](const std::vector<Scalar>& w, const Calibration<Scalar>& noise_cal) {
-    FitOptions<Scalar> o = ok;
-    if (opt.errors_in_variables && opt.mag_noise_uT < 0) o.mag_noise_uT = robust_mag_noise_uT(samples, noise_cal);
-    const FitResult<Scalar> s = weighted_solve(samples, norm, o, w);
-    ++total;
-    if (!unusable_fit(s.status)) consider(robust_irls(samples, norm, opt, ok, s, w, true));
-  };
-  {
-    const FitResult<Scalar> s = weighted_solve(samples, norm, ok, ones);
-    ++total;
-    if (!unusable_fit(s.status)) consider(robust_irls(samples, norm, opt, ok, s, ones, false));
-  }
-  FitKind nested[2];
-  int nn = 0;
-  if (k == FitKind::affine) { nested[0] = FitKind::diagonal; nested[1] = FitKind::bias; nn = 2; }
-  else if (k == FitKind::diagonal) { nested[0] = FitKind::bias; nn = 1; }
-  else if (k == FitKind::ellipsoid) { nested[0] = FitKind::sphere; nn = 1; }
-  for (int j = 0; j < nn; ++j) {
-    FitOptions<Scalar> om = opt;
-    om.kind = nested[j];
-    const FitResult<Scalar> s = weighted_solve(samples, norm, om, ones);
-    ++total;
-    if (unusable_fit(s.status)) continue;
-    const RobustRun<Scalar> m = robust_irls(samples, norm, opt, om, s, ones, false);
-    total += m.iterations;
-    if (!unusable_fit(m.fit.status)) from_weights(m.w, m.fit.calibration);
-  }
-  if (prior) from_weights(*prior, have ? best.fit.calibration : Calibration<Scalar>::identity());
-  best.iterations = total;
-  return best;
-}
-
-}  // namespace detail
-
-/// Batch calibration fit of a whole log. Without opt.robust it is exactly the
-/// streaming CalibrationAccumulator fed in order. With opt.robust:
-///  1. the unweighted fit (as without robust) gives the first model kind k
-///     (opt.kind, or the automatic choice on the unweighted data);
-///  2. a robust fit of k, detail::robust_model_fit: Huber IRLS (per-sample residual
-///     vector standardised per axis by 1.4826·MAD, e_i = sqrt(mean_k (r_ik/σ_k)²),
-///     weight min(1, k/e_i), until the weights settle), then weight 0 beyond
-///     huber.reject σ until settled again; started from the unweighted fit of k and
-///     from the rejections of the nested simpler models, keeping the start whose
-///     result has the smallest robust residual scale. The raw-noise σ of the
-///     errors-in-variables correction is re-estimated robustly (MAD);
-///  3. automatic choice only: the choice is made again on the final weights; if it
-///     picks another kind, step 2 is repeated for it (also from the current
-///     weights), at most twice. candidates and auto_reason describe the choice on
-///     the final weights.
-/// robust.iterations counts all re-weighted solves; robust.downweighted the samples
-/// with final weight < 1.
-/// @return FitResult (never throws; status says why a fit is unusable)
-template <class Scalar>
-FitResult<Scalar> fit_calibration(const std::vector<Sample<Scalar>>& samples, const FitOptions<Scalar>& opt) {
-  CalibrationAccumulator<Scalar> acc(models_needed(opt));
-  for (const auto& s : samples) acc.add(s);
-  FitResult<Scalar> r = acc.solve(opt);
-  if (!opt.robust || detail::unusable_fit(r.status)) return r;
-  RobustInfo info;
-  info.used = true;
-  FitKind kind = r.kind;
-  detail::RobustRun<Scalar> run = detail::robust_model_fit<Scalar>(samples, acc, opt, kind, nullptr);
-  info.iterations = run.iterations;
-  if (run.w.empty()) {  // no usable weighted solve: keep the unweighted fit
-    r.robust = info;
-    return r;
-  }
-  FitResult<Scalar> out = run.fit;
-  if (!opt.kind) {
-    FitOptions<Scalar> oa = opt;  // automatic choice on the final weights
-    // Kept if the weighted choice cannot be solved: the unweighted choice.
-    out.candidates = r.candidates;
-    out.auto_reason = r.auto_reason;
-    std::string note = " (robust: made on the unweighted data; the choice on the final weights failed)";
-    for (int pass = 0; pass < 3; ++pass) {
-      if (opt.errors_in_variables && opt.mag_noise_uT < 0)
-        oa.mag_noise_uT = detail::robust_mag_noise_uT(samples, run.fit.calibration);
-      FitResult<Scalar> chosen = detail::weighted_solve(samples, acc, oa, run.w);
-      ++info.iterations;
-      if (detail::unusable_fit(chosen.status)) break;
-      if (chosen.kind == kind) { out = std::move(chosen); note.clear(); break; }
-      // Another kind wins on the re-weighted data: fit it robustly too.
-      note = std::string(" (robust: the choice on the final weights did not settle, kept ") + to_string(kind) + ")";
-      out.candidates = chosen.candidates;
-      out.auto_reason = chosen.auto_reason;
-      if (pass == 2) break;
-      const FitKind next = chosen.kind;
-      detail::RobustRun<Scalar> run2 = detail::robust_model_fit<Scalar>(samples, acc, opt, next, &run.w);
-      info.iterations += run2.iterations;
-      if (run2.w.empty()) break;
-      kind = next;
-      run = std::move(run2);
-      out = run.fit;
-      out.candidates = chosen.candidates;
-      out.auto_reason = chosen.auto_reason;
-    }
-    out.auto_reason += note;
-  }
-  info.converged = run.converged;
-  info.downweighted = 0;
-  for (Scalar wi : run.w) info.downweighted += wi < Scalar(1) ? 1 : 0;
-  out.robust = info;
-  return out;
-}
+/// This header's explicit instances for the scalar S (EXTERN: extern or empty; precompiled.hpp).
+#define MAGCAL_CALIBRATION_ACCUMULATOR_INSTANCES(EXTERN, S) \
+  EXTERN template class CalibrationAccumulator<S>;
+MAGCAL_EXTERN_INSTANCES(MAGCAL_CALIBRATION_ACCUMULATOR_INSTANCES)
 
 }  // namespace magcal
