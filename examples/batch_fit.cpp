@@ -26,7 +26,7 @@ int main(int argc, char** argv) {
       s.time_s = r.time_s;
       s.mag_raw_uT = Eigen::Vector3d(r.mag_uT[0], r.mag_uT[1], r.mag_uT[2]);  // raw, body frame (µT)
       s.q_nb = Eigen::Quaterniond(r.q_wxyz[0], r.q_wxyz[1], r.q_wxyz[2], r.q_wxyz[3]);  // body → NED
-      s.field_ned_uT = model.evaluate(r.decimal_year, r.lat_deg, r.lon_deg, r.alt_m).ned_nT / 1000.0;  // nT → µT
+      s.field_ned_uT = model.evaluate(r.decimal_year, r.lat_deg, r.lon_deg, r.alt_m).ned_uT();
       samples.push_back(s);
     }
     // The batch verdict in one call: the fit (automatic model, MAP with priors and
@@ -44,8 +44,8 @@ int main(int argc, char** argv) {
     const LogRow& first = rows.front();
     const FieldValue f = model.evaluate(first.decimal_year, first.lat_deg, first.lon_deg, first.alt_m);
     doc.reference_field = ReferenceFieldDoc{model.name(), first.decimal_year, "", first.lat_deg, first.lon_deg,
-                                            first.alt_m, f.ned_nT / 1000.0, f.declination_deg, f.inclination_deg,
-                                            f.total_nT / 1000.0};
+                                            first.alt_m, f.ned_uT(), f.declination_deg, f.inclination_deg,
+                                            f.total_uT()};
     doc.coverage = CoverageDoc{fit.coverage.heading_span_deg, fit.coverage.pitch_span_deg,
                                fit.coverage.roll_span_deg, fit.coverage.n_samples};
     doc.passed = verdict.passed();

@@ -29,7 +29,7 @@ int main(int argc, char** argv) {
       s.time_s = r.time_s;
       s.mag_raw_uT = Eigen::Vector3d(r.mag_uT[0], r.mag_uT[1], r.mag_uT[2]);  // µT
       s.q_nb = Eigen::Quaterniond(r.q_wxyz[0], r.q_wxyz[1], r.q_wxyz[2], r.q_wxyz[3]);
-      s.field_ned_uT = f.ned_nT / 1000.0;  // nT → µT
+      s.field_ned_uT = f.ned_uT();
       for (const OnlineEvent<double>& e : calibrator.update(s))
         std::printf("%6.2f s %-12s %.90s\n", e.time_s, to_string(e.kind), e.reason());
       if (calibrator.heading_trusted()) {

@@ -26,14 +26,6 @@ if(TARGET magcal_app)
   target_link_libraries(magcal_tests PRIVATE magcal_app)
 endif()
 target_include_directories(magcal_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
-# A precompiled header: Catch2, Eigen, the magcal headers, CLI11 and nlohmann/json
-# are parsed once per build instead of once per test file (docs/performance.md;
-# -DCMAKE_DISABLE_PRECOMPILE_HEADERS=ON turns it off).
-target_precompile_headers(magcal_tests PRIVATE <catch2/catch.hpp> <magcal/magcal.hpp> <magcal/params_json.hpp>
-                          <CLI/CLI.hpp> <nlohmann/json.hpp>)
-# Not for the file that replaces the global operator new/delete: GCC then sees the
-# header's inline new/delete pairs as mismatched.
-set_source_files_properties(test_alloc_counter.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 get_filename_component(MAGCAL_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
 target_compile_definitions(magcal_tests PRIVATE
   MAGCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

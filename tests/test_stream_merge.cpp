@@ -1,5 +1,6 @@
-// stream_merge.hpp: slerp, brackets, position interpolation, interval stats,
-// axis maps, ENU→NED and sensor→body attitude changes, Unix time → decimal year.
+// The stream-merge math: stream_merge.hpp (brackets, position interpolation, interval
+// stats), frames.hpp (slerp, ENU→NED), axis_map.hpp (axis maps, sensor→body attitude)
+// and date.hpp (Unix time → decimal year).
 #include "test_support.hpp"
 
 #include <magcal/axis_map.hpp>

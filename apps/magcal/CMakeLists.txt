@@ -9,12 +9,8 @@ find_package(Threads REQUIRED)
 
 add_library(magcal_app STATIC ${MAGCAL_APP_SOURCES} "${CMAKE_CURRENT_SOURCE_DIR}/errors.hpp")
 target_include_directories(magcal_app PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
-target_link_libraries(magcal_app PUBLIC magcal::precompiled magcal::json CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(magcal_app PUBLIC magcal_precompiled_double magcal::json CLI11::CLI11 nlohmann_json::nlohmann_json
                       Threads::Threads PRIVATE magcal_warnings)
-# A precompiled header: CLI11, nlohmann/json, Eigen and the magcal headers are
-# parsed once per build instead of once per file (docs/performance.md).
-target_precompile_headers(magcal_app PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <magcal/magcal.hpp>
-                          <magcal/params_json.hpp>)
 # MAGCAL_VERSION comes from <magcal/version.hpp>.
 target_compile_definitions(magcal_app PUBLIC
   MAGCAL_SOURCE_DATA_DIR="${MAGCAL_SOURCE_DATA_DIR}"
@@ -27,5 +23,4 @@ add_executable(magcal_cli main.cpp)
 set_target_properties(magcal_cli PROPERTIES OUTPUT_NAME magcal
                       RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bin")
 target_link_libraries(magcal_cli PRIVATE magcal_app magcal_warnings)
-target_precompile_headers(magcal_cli REUSE_FROM magcal_app)
 install(TARGETS magcal_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -246,7 +246,7 @@ void run_monitor(const MonitorOptions& o) {
     s.time_s = rec.time_s;
     s.mag_raw_uT = rec.mag_uT;
     s.q_nb = rec.q_nb;
-    s.field_ned_uT = fv.ned_nT * 1e-3;
+    s.field_ned_uT = fv.ned_uT();
     s.has_reference_heading = rec.has_heading;
     if (!units_done) {
       units.add(s);

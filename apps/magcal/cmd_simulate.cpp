@@ -309,7 +309,7 @@ void run_simulate(const SimulateOptions& o) {
     if (check_validity(model, o.model, decimal_year, o.alt_m))
       std::cerr << "magcal: warning: " << validity_problem(model, decimal_year, o.alt_m) << "\n";
     try {
-      src.field_ned_uT = model.evaluate(decimal_year, o.lat_deg, o.lon_deg, o.alt_m).ned_nT * 1e-3;
+      src.field_ned_uT = model.evaluate(decimal_year, o.lat_deg, o.lon_deg, o.alt_m).ned_uT();
     } catch (const ReferenceFieldError& e) {
       throw CliError(exit_model, e.what());
     }

@@ -5,7 +5,7 @@
 // linearly, held at the ends) and writes magcal's log format (docs/log-format.md).
 // Presets for PX4 ulog2csv exports and the BROAD dataset build an ImportSpec; the
 // generic --mag/--attitude/--position mapping builds one from the command line.
-// The merge math lives in include/magcal/stream_merge.hpp. See docs/import.md.
+// The merge math lives in include/magcal/{stream_merge,frames,axis_map,date}.hpp. See docs/import.md.
 #include "log_options.hpp"
 
 #include <magcal/axis_map.hpp>

@@ -179,7 +179,7 @@ bool LogSampleReader::next_unshifted(LogSample& out) {
   s.time_s = r.time_s;
   s.mag_raw_uT = r.mag_uT;
   s.q_nb = r.q_nb;
-  s.field_ned_uT = v->ned_nT * 1e-3;
+  s.field_ned_uT = v->ned_uT();
   s.has_reference_heading = r.has_heading;
   out.declination_deg = v->declination_deg;
   return true;

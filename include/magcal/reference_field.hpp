@@ -52,6 +52,10 @@ struct FieldValue {
   double inclination_rate_deg_per_year{0};  ///< dI/dt (deg/yr)
   bool time_in_range{false};    ///< min_year() ≤ t ≤ max_year()
   bool height_in_range{false};  ///< min_height_m() ≤ h ≤ max_height_m()
+
+  /// North, east, down in µT, the unit of Sample::field_ned_uT (ned_nT / 1000).
+  Eigen::Vector3d ned_uT() const { return ned_nT / 1000.0; }
+  double total_uT() const { return total_nT / 1000.0; }  ///< F in µT
 };
 
 /// A loaded magnetic model (GeographicLib NAME.wmm + NAME.wmm.cof). Cheap to copy
