@@ -45,6 +45,7 @@ if(TARGET magcal_cli)
     add_test(NAME package_consumer_${mode}
              COMMAND ${CMAKE_COMMAND} -DMODE=${mode} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
                      -DBUILD_DIR=${PROJECT_BINARY_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/package_${mode}
+                     -DPROJECT_CXX=${CMAKE_CXX_COMPILER} -DPROJECT_SANITIZE=${MAGCAL_SANITIZE}
                      -P ${CMAKE_CURRENT_SOURCE_DIR}/package/run_package_test.cmake)
   endforeach()
   set_tests_properties(package_consumer_install PROPERTIES RESOURCE_LOCK cmake_install)

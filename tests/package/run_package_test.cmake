@@ -1,5 +1,6 @@
 # ctest driver: builds and runs the consumer in the given mode.
 #   -DMODE=install|add_subdirectory -DSOURCE_DIR=... -DBUILD_DIR=... -DWORK_DIR=...
+#   -DPROJECT_CXX=... -DPROJECT_SANITIZE=ON|OFF
 file(REMOVE_RECURSE "${WORK_DIR}")
 file(MAKE_DIRECTORY "${WORK_DIR}")
 function(run)
@@ -9,6 +10,14 @@ function(run)
   endif()
   message(STATUS "${out}")
 endfunction()
+# The consumers are built like the project they consume: with its compiler and, when
+# it was built with the sanitizers (its installed libraries are then instrumented),
+# with the same sanitizers. -DPROJECT_CXX=... -DPROJECT_SANITIZE=ON|OFF.
+set(like_project "-DCMAKE_CXX_COMPILER=${PROJECT_CXX}")
+if(PROJECT_SANITIZE)
+  list(APPEND like_project "-DCMAKE_CXX_FLAGS=-fsanitize=address,undefined -fno-omit-frame-pointer"
+       "-DCMAKE_EXE_LINKER_FLAGS=-fsanitize=address,undefined")
+endif()
 set(gen)
 find_program(NINJA ninja)
 if(NINJA)
@@ -35,11 +44,11 @@ if(MODE STREQUAL "install")
     message(FATAL_ERROR "installed version.hpp does not name ${WORK_DIR}/prefix/share/magcal/magnetic:\n${version_hpp}")
   endif()
   # Without the json component, with nlohmann_json hidden: magcal alone is found.
-  run(${CMAKE_COMMAND} -S "${SOURCE_DIR}/tests/package/consumer" -B "${WORK_DIR}/build" ${gen}
+  run(${CMAKE_COMMAND} -S "${SOURCE_DIR}/tests/package/consumer" -B "${WORK_DIR}/build" ${gen} ${like_project}
       "-DCMAKE_PREFIX_PATH=${prefix}" -DMAGCAL_CONSUMER_MODE=find_package
       -DCMAKE_DISABLE_FIND_PACKAGE_nlohmann_json=ON -DMAGCAL_CONSUMER_NO_JSON=ON)
   # With it: the examples (examples/), built against the moved tree and run by their ctest.
-  run(${CMAKE_COMMAND} -S "${SOURCE_DIR}/tests/package/examples" -B "${WORK_DIR}/examples" ${gen}
+  run(${CMAKE_COMMAND} -S "${SOURCE_DIR}/tests/package/examples" -B "${WORK_DIR}/examples" ${gen} ${like_project}
       "-DCMAKE_PREFIX_PATH=${prefix}" "-DMAGCAL_SOURCE_DIR=${SOURCE_DIR}")
   run(${CMAKE_COMMAND} --build "${WORK_DIR}/examples" -j 2)
   get_filename_component(cmake_bin "${CMAKE_COMMAND}" DIRECTORY)
@@ -53,7 +62,7 @@ if(MODE STREQUAL "install")
     run("${prefix}/bin/magcal" field --lat 51.08 --lon -114.13 --alt 1100 --date 2026-06-01)
   endif()
 else()
-  run(${CMAKE_COMMAND} -S "${SOURCE_DIR}/tests/package/consumer" -B "${WORK_DIR}/build" ${gen}
+  run(${CMAKE_COMMAND} -S "${SOURCE_DIR}/tests/package/consumer" -B "${WORK_DIR}/build" ${gen} ${like_project}
       "-DMAGCAL_SOURCE_DIR=${SOURCE_DIR}" -DMAGCAL_CONSUMER_MODE=add_subdirectory)
 endif()
 run(${CMAKE_COMMAND} --build "${WORK_DIR}/build" -j 2)
