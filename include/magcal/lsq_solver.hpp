@@ -89,7 +89,8 @@ template <class Derived> bool all_finite(const Eigen::MatrixBase<Derived>& m) {
 
 /// The rank-revealing core of finish_least_squares, on dynamic sizes: the SVD is
 /// then compiled once per scalar instead of once per problem size (it runs once per
-/// solve, never per sample). Rs is the equilibrated R (P×P), z (P×K).
+/// solve, never per sample). Rs is the equilibrated R (P×P), z (P×K), both taken by
+/// reference (no copy of the fixed-size inputs).
 template <class Scalar> struct SvdCore {
   Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> x;         ///< P×K, Rs⁺ z
   Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> cov_unit;  ///< P×P, (Rsᵀ Rs)⁺
@@ -99,8 +100,9 @@ template <class Scalar> struct SvdCore {
 };
 
 template <class Scalar>
-SvdCore<Scalar> svd_core(const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>& Rs,
-                         const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>& z, Scalar rank_tolerance) {
+SvdCore<Scalar> svd_core(const Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>>& Rs,
+                         const Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>>& z,
+                         Scalar rank_tolerance) {
   using MatX = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
   using VecX = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
   const Eigen::Index P = Rs.rows();
