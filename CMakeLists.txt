@@ -45,13 +45,16 @@ endif()
 # compiled once (include/magcal/precompiled.hpp). Linking it defines
 # MAGCAL_PRECOMPILED: a file that includes the headers then takes those instances
 # from the library instead of compiling them (docs/performance.md, compile time).
-add_library(magcal_precompiled STATIC
-  src/fit_double.cpp src/fit_float.cpp src/verdict_double.cpp src/verdict_float.cpp
-  src/online_double.cpp src/online_float.cpp)
+add_library(magcal_precompiled_double STATIC src/fit_double.cpp src/verdict_double.cpp src/online_double.cpp)
+add_library(magcal_precompiled STATIC src/fit_float.cpp src/verdict_float.cpp src/online_float.cpp)
 add_library(magcal::precompiled ALIAS magcal_precompiled)
+# The double half alone (the CLI's: it builds only what it needs).
+add_library(magcal::precompiled_double ALIAS magcal_precompiled_double)
+set_target_properties(magcal_precompiled_double PROPERTIES EXPORT_NAME precompiled_double POSITION_INDEPENDENT_CODE ON)
 set_target_properties(magcal_precompiled PROPERTIES EXPORT_NAME precompiled POSITION_INDEPENDENT_CODE ON)
-target_compile_definitions(magcal_precompiled PUBLIC MAGCAL_PRECOMPILED)
-target_link_libraries(magcal_precompiled PUBLIC magcal PRIVATE $<BUILD_INTERFACE:magcal_warnings>)
+target_compile_definitions(magcal_precompiled_double PUBLIC MAGCAL_PRECOMPILED)
+target_link_libraries(magcal_precompiled_double PUBLIC magcal PRIVATE $<BUILD_INTERFACE:magcal_warnings>)
+target_link_libraries(magcal_precompiled PUBLIC magcal_precompiled_double PRIVATE $<BUILD_INTERFACE:magcal_warnings>)
 
 # Where the model files live: the installed data dir, and the source tree's
 # data/ for binaries run from the build tree.
@@ -116,7 +119,7 @@ install(CODE "
   configure_file(\"${PROJECT_BINARY_DIR}/version.hpp.install.in\" \"${PROJECT_BINARY_DIR}/install/magcal/version.hpp\" @ONLY)
   file(INSTALL DESTINATION \"\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_INCLUDEDIR}/magcal\" TYPE FILE
        FILES \"${PROJECT_BINARY_DIR}/install/magcal/version.hpp\")")
-install(TARGETS magcal magcal_precompiled EXPORT magcalTargets)
+install(TARGETS magcal magcal_precompiled_double magcal_precompiled EXPORT magcalTargets)
 install(EXPORT magcalTargets NAMESPACE magcal:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal)
 if(TARGET magcal_json)
   install(TARGETS magcal_json EXPORT magcalJsonTargets)

@@ -19,6 +19,7 @@ trap 'rm -rf "$tmp"' EXIT
 [ -f "$build/CMakeCache.txt" ] || cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$build" -j2 --target magcal_precompiled >/dev/null
 lib=$(find "$build" -name 'libmagcal_precompiled.a' | head -n 1)
+lib_double=$(find "$build" -name 'libmagcal_precompiled_double.a' | head -n 1)
 
 measure() {  # label, extra flags...: compiles bench/compile_unit.cpp, prints a table row
   local label=$1; shift
@@ -32,7 +33,7 @@ echo "| bench/compile_unit.cpp at -O2 ($("$cxx" --version | head -n 1)) | compil
 echo "|---|---:|---:|"
 measure "header-only"
 measure "precompiled (-DMAGCAL_PRECOMPILED)" -DMAGCAL_PRECOMPILED
-"$cxx" "$tmp/unit.o" "$lib" -lGeographicLib -o "$tmp/unit"
+"$cxx" "$tmp/unit.o" "$lib" "$lib_double" -lGeographicLib -o "$tmp/unit"
 "$tmp/unit" || [ $? -le 3 ]  # links and runs: the library holds every instance the unit calls
 
 if [ "${1:-}" = "--project" ]; then

@@ -1,9 +1,6 @@
 # The magcal CLI: a thin layer over the library (one cmd_<name>.{hpp,cpp} pair per
 # subcommand, plus shared I/O). Everything but main.cpp goes into a static
-# library so the tests can call the CLI's I/O code directly. It uses the
-# header-only magcal::magcal, not magcal::precompiled: each heavy template is used
-# by one or two of its files, so the CLI (and the quick start) compiles less
-# without the library's full set of instances (docs/performance.md).
+# library so the tests can call the CLI's I/O code directly.
 file(GLOB MAGCAL_APP_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
 list(REMOVE_ITEM MAGCAL_APP_SOURCES "${CMAKE_CURRENT_SOURCE_DIR}/main.cpp")
 find_package(CLI11 REQUIRED CONFIG)
@@ -12,7 +9,7 @@ find_package(Threads REQUIRED)
 
 add_library(magcal_app STATIC ${MAGCAL_APP_SOURCES} "${CMAKE_CURRENT_SOURCE_DIR}/errors.hpp")
 target_include_directories(magcal_app PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
-target_link_libraries(magcal_app PUBLIC magcal::magcal magcal::json CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(magcal_app PUBLIC magcal_precompiled_double magcal::json CLI11::CLI11 nlohmann_json::nlohmann_json
                       Threads::Threads PRIVATE magcal_warnings)
 # MAGCAL_VERSION comes from <magcal/version.hpp>.
 target_compile_definitions(magcal_app PUBLIC

@@ -32,7 +32,7 @@ if(MODE STREQUAL "install")
   foreach(f include/magcal/magcal.hpp include/magcal/params_json.hpp include/magcal/version.hpp
             share/magcal/magnetic lib/cmake/magcal/magcalConfig.cmake lib/cmake/magcal/magcalJsonTargets.cmake
             lib/cmake/magcal/magcalConfigVersion.cmake share/pkgconfig/magcal.pc bin/magcal
-            lib/libmagcal_precompiled.a)
+            lib/libmagcal_precompiled.a lib/libmagcal_precompiled_double.a)
     if(NOT EXISTS "${prefix}/${f}")
       message(FATAL_ERROR "not installed: ${f}")
     endif()
