@@ -524,3 +524,81 @@ TEMPLATE_TEST_CASE("heading limits from the error budget: right passes at every 
     CHECK(ra.find("heading_mean_abs")->message.find("error budget") != std::string::npos);
   }
 }
+
+TEST_CASE("heading budget: the timing term from the yaw rate, the site bias from the local field", "[quality]") {
+  using S = double;
+  const Vector3<double> m = calgary<double>();
+  // Level, turning at 100°/s, 50 Hz, 10 s; readings exact (no heading error).
+  std::vector<Sample<S>> turn;
+  for (int i = 0; i < 500; ++i) {
+    Sample<S> s;
+    s.time_s = i / 50.0;
+    s.q_nb = Quaternion<S>(Eigen::AngleAxis<S>(deg_to_rad(100.0 * s.time_s), Vector3<S>::UnitZ()));
+    s.field_ned_uT = m;
+    s.mag_raw_uT = s.field_body_uT();
+    turn.push_back(s);
+  }
+  QualityAccumulator<S> a(Calibration<S>::identity());
+  for (const Sample<S>& s : turn) a.add(s);
+  const QualityStats st = a.stats();
+  CHECK(st.yaw_rate_rms_deg_s == Approx(100.0).epsilon(1e-6));
+  QualityLimits<S> l;
+  CHECK(heading_budget(st, l).timing_sigma_deg == 0.0);  // no time error stated
+  l.timing_error_s = 0.03;
+  const HeadingBudget hb = heading_budget(st, l);
+  CHECK(hb.timing_sigma_deg == Approx(3.0).epsilon(1e-6));  // 30 ms × 100°/s
+  CHECK(hb.per_sample_sigma_deg == Approx(std::hypot(1.0, 3.0)).epsilon(1e-3));
+  CHECK(hb.site_bias_deg == 0.0);
+
+  // A gap longer than max_rate_gap_s gives no rate: samples 1 s apart.
+  QualityAccumulator<S> sparse(Calibration<S>::identity());
+  for (std::size_t i = 0; i < turn.size(); i += 50) sparse.add(turn[i]);
+  CHECK(sparse.stats().yaw_rate_rms_deg_s == 0.0);
+
+  // A local field 0.3 µT east of the model turns north by ≈ 1°: the site bias, in the limits.
+  const Vector3<S> east(0, 0.3, 0);
+  QualityAccumulator<S> site(Calibration<S>::identity(), east);
+  for (const Sample<S>& s : turn) site.add(s);
+  const double shift = rad_to_deg(std::atan2(m.y() + 0.3, m.x()) - std::atan2(m.y(), m.x()));
+  REQUIRE(std::abs(shift) < 1.96);
+  CHECK(site.stats().local_declination_shift_deg == Approx(shift).epsilon(1e-9));
+  const HeadingBudget with = heading_budget(site.stats(), QualityLimits<S>{});
+  const HeadingBudget without = heading_budget(st, QualityLimits<S>{});
+  CHECK(with.site_bias_deg == Approx(shift));
+  CHECK(with.p95_limit_deg == Approx(without.p95_limit_deg + std::abs(shift)));
+  CHECK(with.mean_limit_deg > without.mean_limit_deg);
+  CHECK(with.rms_deg() == Approx(std::hypot(with.per_sample_sigma_deg, shift)));
+  // Beyond the reference's 95 % bound (1.96 × its σ) the turn is not allowed: a structure, not the reference.
+  const Vector3<S> structure(0, 6, 0);  // the readings carry it, the fit found it
+  QualityAccumulator<S> steel(Calibration<S>::identity(), structure);
+  for (Sample<S> s : turn) {
+    s.mag_raw_uT = s.q_nb.conjugate() * (m + structure);
+    steel.add(s);
+  }
+  CHECK(std::abs(steel.stats().local_declination_shift_deg) > 15.0);
+  CHECK(heading_budget(steel.stats(), QualityLimits<S>{}).site_bias_deg == Approx(1.96));
+  QualityLimits<S> loose_ref;
+  loose_ref.reference_heading_sigma_deg = 3;
+  CHECK(heading_budget(steel.stats(), loose_ref).site_bias_deg == Approx(5.88));
+  CHECK_FALSE(evaluate_quality(steel, good_fit<S>()).find("heading_mean_abs")->passed);
+  // The failure message names both terms.
+  QualityLimits<S> tight;
+  tight.timing_error_s = 0.03;
+  tight.calibration_heading_error_deg = 0;
+  Calibration<S> off = Calibration<S>::identity();
+  off.soft_iron = Eigen::AngleAxis<S>(deg_to_rad(S(20)), Vector3<S>::UnitZ()).toRotationMatrix();
+  QualityAccumulator<S> bad(off, east);
+  for (const Sample<S>& s : turn) bad.add(s);
+  const QualityReport r = evaluate_quality(bad, good_fit<S>(), tight);
+  REQUIRE_FALSE(r.find("heading_mean_abs")->passed);
+  CHECK(r.find("heading_mean_abs")->message.find("timing 3.00°") != std::string::npos);
+  CHECK(r.find("heading_mean_abs")->message.find("site bias") != std::string::npos);
+}
+
+TEST_CASE("folded normal mean", "[quality]") {
+  CHECK(folded_normal_mean(0.0, 2.0) == Approx(2.0 * std::sqrt(2.0 / pi<double>())));
+  CHECK(folded_normal_mean(-3.0, 1.0) == Approx(folded_normal_mean(3.0, 1.0)));
+  CHECK(folded_normal_mean(10.0, 0.1) == Approx(10.0));
+  CHECK(folded_normal_mean(1.5, 0.0) == 1.5);
+  CHECK(folded_normal_mean(1.0, 1.0) == Approx(1.1666).epsilon(1e-4));  // σ√(2/π)e^{-1/2} + μ·erf(1/√2)
+}

@@ -158,7 +158,7 @@ void print_report(std::ostream& out, const CalibrateOptions& o, const ParamsDoc&
     out << "\n    trusted (within " << fmt("%g", o.limits.max_heading_sigma_deg) << "°) for tilts up to "
         << (e.trusted_tilt_deg >= 0 ? deg(e.trusted_tilt_deg) : std::string("none")) << "\n";
     out << "  expected heading accuracy per sample: " << fmt("%.2f", e.expected_heading_accuracy_deg)
-        << "° (1σ: the calibration at tilts up to 20° with the reference and field noise of these data)\n";
+        << "° (1σ: the calibration at tilts up to 20° with the reference, field, timing and site terms of these data)\n";
   }
   if (doc.local_field_offset_ned_uT) {
     const Eigen::Vector3d& d = *doc.local_field_offset_ned_uT;
@@ -400,6 +400,9 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
     toff.rows_dropped = reader.time_offset_dropped();
   }
   finish_time_offset(toff, spool);
+  // The time error left in the samples is a heading-budget term (quality.hpp).
+  if (toff.after.ok() && toff.after.determined)
+    config.limits.timing_error_s = std::hypot(toff.after.offset_s, toff.after.stddev_s);
   apply_unit_check(o.input, units, o.log);
   if (const std::string m = mounting_message(mounting.evaluate()); !m.empty())
     std::cerr << "magcal: warning: " << o.input << ": " << m << "\n";
@@ -454,7 +457,7 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
     e.tilt_deg = env.tilt_deg;
     e.heading_std_deg = r.heading_sigma_by_ring_deg;
     e.trusted_tilt_deg = env.trusted_tilt_deg;
-    e.expected_heading_accuracy_deg = std::hypot(env.core_sigma_deg, budget.per_sample_sigma_deg);
+    e.expected_heading_accuracy_deg = std::hypot(env.core_sigma_deg, budget.rms_deg());
     doc.envelope = e;
   }
   if (r.prior_used && local_field) doc.local_field_offset_ned_uT = r.local_field_offset_ned_uT;

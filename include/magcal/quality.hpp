@@ -251,6 +251,12 @@ template <class Scalar> struct QualityLimits {
   /// (effective_heading_mean_limit_deg, effective_heading_p95_limit_deg). NaN or ≤ 0
   /// counts as the nominal 1°.
   Scalar reference_heading_sigma_deg{Scalar(1)};
+  /// Magnetometer-to-reference time error left in the samples (s, ≥ 0; 0: none
+  /// known): a reading that lags its attitude by τ turns the heading by τ × the yaw
+  /// rate, a budget term τ·RMS(yaw rate) (heading_budget()). The magcal CLI sets it
+  /// from its time-offset estimate (time_offset.hpp): the estimate when not applied,
+  /// its standard error when applied.
+  Scalar timing_error_s{Scalar(0)};
   /// The reference heading σ (°) explicit heading limits are meant for.
   static constexpr double nominal_reference_heading_sigma_deg = 1.0;
   std::size_t min_samples{1};                ///< fewest valid samples for the data checks
@@ -386,6 +392,14 @@ struct QualityStats {
   /// local-field variations enter it as they enter the cross component, so it
   /// predicts the heading noise these cause (heading_budget()).
   double along_field_sigma_uT{0};
+  /// RMS rotation rate of the reference attitude about the down axis (°/s), over
+  /// baselines of QualityAccumulator::rate_baseline_s: what a time error turns into
+  /// heading error.
+  double yaw_rate_rms_deg_s{0};
+  /// Declination of the local field (model + the fit's local-field offset) minus
+  /// the model's (°): the site's turn of north, which the heading error against
+  /// the model declination carries as a bias.
+  double local_declination_shift_deg{0};
   Vector3<double> model_field_ned_uT{Vector3<double>::Zero()};  ///< mean model field (µT, NED)
 };
 
@@ -394,6 +408,12 @@ struct QualityStats {
 /// for float too, so that long logs do not lose precision.
 template <class Scalar> class QualityAccumulator {
  public:
+  /// The yaw rate is taken over baselines of at least rate_baseline_s (s)
+  /// between heading samples (white reference noise σ adds √2·σ/baseline to it:
+  /// 7°/s for 1°), and not across a gap longer than max_rate_gap_s.
+  static constexpr double rate_baseline_s = 0.2;
+  static constexpr double max_rate_gap_s = 0.5;  ///< see rate_baseline_s
+
   /// @param calibration the calibration under test (copied)
   /// @param local_field_offset_ned_uT the fit's local-field estimate minus the model
   ///        (µT, NED; FitResult::local_field_offset_ned_uT): the horizontal and
@@ -418,7 +438,8 @@ template <class Scalar> class QualityAccumulator {
   /// the samples that follow this one's (e.g. the second half of a log on another
   /// thread). Counts and the histogram merge exactly; each sum becomes this part's
   /// sum plus the later part's, so a split at a fixed sample gives the same stats
-  /// whichever thread fed each part (not bit-identical to one unsplit pass).
+  /// whichever thread fed each part (not bit-identical to one unsplit pass; the
+  /// yaw rate across the split is not counted).
   void merge(const QualityAccumulator& later) {
     n_ += later.n_;
     n_heading_ += later.n_heading_;
@@ -432,6 +453,13 @@ template <class Scalar> class QualityAccumulator {
     sum_along_ += later.sum_along_;
     sum_along_sq_ += later.sum_along_sq_;
     sum_model_ += later.sum_model_;
+    sum_yaw_rate_sq_ += later.sum_yaw_rate_sq_;
+    n_yaw_rate_ += later.n_yaw_rate_;
+    if (later.have_prev_) {
+      have_prev_ = true;
+      prev_t_ = later.prev_t_;
+      prev_q_ = later.prev_q_;
+    }
     hist_.merge(later.hist_);
   }
 
@@ -447,7 +475,11 @@ template <class Scalar> class QualityAccumulator {
       st.inclination_diff_deg = sum_inclination_deg_ / n;
       st.vertical_diff_rms_uT = std::sqrt(sum_vertical_sq_ / n);
       st.model_field_ned_uT = sum_model_ / n;
+      const Vector3<double> m = st.model_field_ned_uT, l = m + offset_;
+      if (std::hypot(m.x(), m.y()) > 0 && std::hypot(l.x(), l.y()) > 0)
+        st.local_declination_shift_deg = rad_to_deg(std::remainder(declination_of(l) - declination_of(m), 2 * pi<double>()));
     }
+    if (n_yaw_rate_ > 0) st.yaw_rate_rms_deg_s = std::sqrt(sum_yaw_rate_sq_ / static_cast<double>(n_yaw_rate_));
     if (n_heading_ > 0) {
       const double n = static_cast<double>(n_heading_);
       st.heading_mean_deg = sum_heading_ / n;
@@ -472,6 +504,12 @@ template <class Scalar> class QualityAccumulator {
   double sum_intensity_{0}, sum_inclination_deg_{0}, sum_vertical_sq_{0};
   double sum_heading_{0}, sum_abs_heading_{0}, sum_horizontal_sq_{0};
   double sum_along_{0}, sum_along_sq_{0};
+  // The start of the current yaw-rate baseline and the sum of squared yaw rates.
+  bool have_prev_{false};
+  double prev_t_{0};
+  Quaternion<double> prev_q_{Quaternion<double>::Identity()};
+  double sum_yaw_rate_sq_{0};
+  std::size_t n_yaw_rate_{0};
   Vector3<double> offset_{Vector3<double>::Zero()}, sum_model_{Vector3<double>::Zero()};
   HeadingErrorHistogram hist_;
 };
@@ -518,6 +556,23 @@ template <class Scalar> void QualityAccumulator<Scalar>::add(const Sample<Scalar
     sum_abs_heading_ += std::abs(err_deg);
     hist_.add(std::abs(err_deg));
     sum_horizontal_sq_ += d.x() * d.x() + d.y() * d.y();
+    // Yaw rate: the NED-frame rotation q·q_prev* over a baseline, its down component.
+    const Quaternion<double> q = s.q_nb.template cast<double>().normalized();
+    const double t = static_cast<double>(s.time_s), dt = t - prev_t_;
+    const bool within_baseline = have_prev_ && dt >= 0 && dt < rate_baseline_s;
+    if (!within_baseline) {  // a baseline ends here (or a gap / the start: a new one begins)
+      if (have_prev_ && dt >= rate_baseline_s && dt <= max_rate_gap_s) {
+        Quaternion<double> dq = q * prev_q_.conjugate();
+        if (dq.w() < 0) dq.coeffs() = -dq.coeffs();
+        const double vn = dq.vec().norm();
+        const double rate_z = vn > 0 ? 2 * std::atan2(vn, dq.w()) * dq.z() / vn / dt : 0.0;
+        sum_yaw_rate_sq_ += rad_to_deg(rate_z) * rad_to_deg(rate_z);
+        ++n_yaw_rate_;
+      }
+      have_prev_ = true;
+      prev_t_ = t;
+      prev_q_ = q;
+    }
   }
 }
 
@@ -529,14 +584,37 @@ struct HeadingBudget {
   /// The field's part: along_field_sigma_uT / H, the heading noise that sensor
   /// noise, tilt noise × tan(inclination) and local-field variations cause.
   double field_sigma_deg{0};
-  double per_sample_sigma_deg{0};  ///< hypot of the two: σ_ψ of one sample
+  /// The timing part: QualityLimits::timing_error_s × the reference's RMS yaw rate.
+  /// A lag turns the reading about the rotation axis; its tilt part enters the
+  /// along-field residual like tilt noise, its yaw part turns only the heading.
+  double timing_sigma_deg{0};
+  double per_sample_sigma_deg{0};  ///< hypot of the three: σ_ψ of one sample
+  /// The site's bias: QualityStats::local_declination_shift_deg (north as the fitted
+  /// local field has it against the model's; 0 without a local-field estimate),
+  /// allowed up to ± 1.96 × reference_sigma_deg. A constant offset between the
+  /// reference heading and the field is either the reference's (its stated σ
+  /// bounds its bias too: lab-north alignment, a GNSS heading bias) or the site's
+  /// (steel): within the reference's 95 % bound it may be the reference's, beyond it
+  /// the heading at this site is wrong and the checks must say so.
+  double site_bias_deg{0};
   double calibration_allowance_deg{0};  ///< QualityLimits::calibration_heading_error_deg
-  /// mean |e| limit: sqrt((2/π)·σ_ψ² + T²) (the mean |e| of a normal error of σ_ψ
-  /// is √(2/π)·σ_ψ; a calibration error T adds to it about in quadrature).
+  /// mean |e| limit: sqrt(m² + T²), m = E|N(site_bias, σ_ψ)| (the folded normal's
+  /// mean, √(2/π)·σ_ψ without a bias); a calibration error T adds about in quadrature.
   double mean_limit_deg{0};
-  /// p95 |e| limit: 1.96·σ_ψ + T (the p95 of |N(b, σ)| is ≤ b + 1.96σ).
+  /// p95 |e| limit: |site_bias| + 1.96·σ_ψ + T (the p95 of |N(b, σ)| is ≤ |b| + 1.96σ).
   double p95_limit_deg{0};
+  /// RMS heading error per sample expected of a correct calibration (°):
+  /// sqrt(σ_ψ² + site_bias²), the calibration's own σ not included.
+  double rms_deg() const { return std::hypot(per_sample_sigma_deg, site_bias_deg); }
 };
+
+/// Mean of |x| for x ~ N(mu, sigma) (the folded normal), sigma ≥ 0.
+inline double folded_normal_mean(double mu, double sigma) {
+  const double a = std::abs(mu);
+  if (!(sigma > 0)) return a;
+  const double z = a / sigma;
+  return sigma * std::sqrt(2.0 / pi<double>()) * std::exp(-0.5 * z * z) + a * std::erf(z / std::sqrt(2.0));
+}
 
 /// The heading budget of `st` under `limits` (a reference σ NaN or ≤ 0 counts as 1°).
 template <class Scalar> HeadingBudget heading_budget(const QualityStats& st, const QualityLimits<Scalar>& limits) {
@@ -546,12 +624,17 @@ template <class Scalar> HeadingBudget heading_budget(const QualityStats& st, con
   const Vector3<double>& m = st.model_field_ned_uT;
   const double H = std::hypot(m.x(), m.y());
   b.field_sigma_deg = H > 0 ? rad_to_deg(std::atan(st.along_field_sigma_uT / H)) : 0.0;
-  b.per_sample_sigma_deg = std::hypot(b.reference_sigma_deg, b.field_sigma_deg);
+  const double tau = static_cast<double>(limits.timing_error_s);
+  b.timing_sigma_deg = std::isfinite(tau) ? std::abs(tau) * st.yaw_rate_rms_deg_s : 0.0;
+  b.per_sample_sigma_deg = std::hypot(std::hypot(b.reference_sigma_deg, b.field_sigma_deg), b.timing_sigma_deg);
+  const double shift = std::isfinite(st.local_declination_shift_deg) ? st.local_declination_shift_deg : 0.0;
+  const double bound = 1.96 * b.reference_sigma_deg;
+  b.site_bias_deg = std::max(-bound, std::min(bound, shift));
   const double T = static_cast<double>(limits.calibration_heading_error_deg);
   b.calibration_allowance_deg = std::isfinite(T) && T > 0 ? T : 0.0;
-  const double s = b.per_sample_sigma_deg;
-  b.mean_limit_deg = std::sqrt((2.0 / 3.14159265358979323846) * s * s + b.calibration_allowance_deg * b.calibration_allowance_deg);
-  b.p95_limit_deg = 1.96 * s + b.calibration_allowance_deg;
+  const double s = b.per_sample_sigma_deg, fm = folded_normal_mean(b.site_bias_deg, s);
+  b.mean_limit_deg = std::hypot(fm, b.calibration_allowance_deg);
+  b.p95_limit_deg = std::abs(b.site_bias_deg) + 1.96 * s + b.calibration_allowance_deg;
   return b;
 }
 
@@ -719,11 +802,19 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
                                   std::string("recalibrate away from steel structures, state a noisier reference with ") +
                                       limits.name_of(QualitySetting::reference_heading_sigma) + ", or raise " +
                                       limits.name_of(QualitySetting::max_heading_p95)));
-    const std::string budget = detail::format(
+    std::string budget = detail::format(
         " (error budget: per-sample sigma %.2f° = reference %.2f° (+) field %.2f° [along-field residual %.2f uT "
-        "over H %.1f uT], plus %.1f° allowed for the calibration)",
+        "over H %.1f uT]",
         hb.per_sample_sigma_deg, hb.reference_sigma_deg, hb.field_sigma_deg, st.along_field_sigma_uT,
-        std::hypot(st.model_field_ned_uT.x(), st.model_field_ned_uT.y()), hb.calibration_allowance_deg);
+        std::hypot(st.model_field_ned_uT.x(), st.model_field_ned_uT.y()));
+    if (hb.timing_sigma_deg > 0)
+      budget += detail::format(" (+) timing %.2f° [%.0f ms × yaw rate %.0f°/s RMS]", hb.timing_sigma_deg,
+                               1000 * std::abs(L(limits.timing_error_s)), st.yaw_rate_rms_deg_s);
+    if (st.local_declination_shift_deg != 0)
+      budget += detail::format(", site bias %+.2f° [the fitted local field turns north by %+.2f° against the model; "
+                               "up to 1.96 x the reference sigma is allowed]",
+                               hb.site_bias_deg, st.local_declination_shift_deg);
+    budget += detail::format(", plus %.1f° allowed for the calibration)", hb.calibration_allowance_deg);
     if (!mean_given) r.checks[r.checks.size() - 2].message += budget;
     if (!p95_given) r.checks[r.checks.size() - 1].message += budget;
     if (detail::excess_reference_variance_deg2(limits) > 0 && (mean_given || p95_given)) {
