@@ -37,7 +37,7 @@ Model: without --model the CLI's default is tried first; when it refuses the 201
 output (--model M forces a model for every call).
 
 Usage: bench/real_phones.py MAGCAL [--data DIR] [--model M] [--max-windows N] [--jobs N]
-                            [--detail]
+                            [--detail] [--calibrate-flags "FLAGS"]
 Exit status 0 when the tables were produced (whether or not the targets are met), 2 on bad
 usage or missing data.
 """
@@ -317,6 +317,8 @@ def main():
     ap.add_argument("--max-windows", type=int, default=3, help="windows per recording (default 3)")
     ap.add_argument("--jobs", type=int, default=2, help="magcal processes at a time (default 2)")
     ap.add_argument("--detail", action="store_true", help="also print one row per calibration and pair")
+    ap.add_argument("--calibrate-flags", default="", help="extra flags for every calibrate call, e.g. "
+                    "\"--reference-heading-sigma 2.5\" (default: none, the default flags)")
     a = ap.parse_args()
     command = "bench/real_phones.py " + " ".join(shlex.quote(x) for x in sys.argv[1:])
     if not os.path.isfile(os.path.join(a.data, "trials.json")):
@@ -394,8 +396,9 @@ def main():
         def calibrate_set(k):
             s = sets[k]
             d = s["rec"].date
-            s["default"] = mc.calibrate(s["log"], d, "s%d_default" % k, [])
-            s["forced"] = s["default"] if s["default"]["accepted"] else forced(k, s, "forced", ["--force"])
+            s["default"] = mc.calibrate(s["log"], d, "s%d_default" % k, shlex.split(a.calibrate_flags))
+            s["forced"] = s["default"] if s["default"]["accepted"] else forced(
+                k, s, "forced", ["--force"] + shlex.split(a.calibrate_flags))
             if not s["default"]["accepted"] and s["forced"]["params"] is not None and not s["forced"].get("shifted"):
                 s["default"]["reason"] = refusal_reason(subprocess.CompletedProcess([], 1, "", ""), s["forced"]["params"]) \
                     or s["default"]["reason"]
