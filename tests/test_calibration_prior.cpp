@@ -2,6 +2,7 @@
 // tilt does not invent the unobservable directions, the local field is estimated,
 // the uncertainty grows where the data say nothing, and real phones calibrate.
 #include "magcal/robust_fit.hpp"
+#include "magcal/simulate.hpp"
 #include "synthetic_walk.hpp"
 #include "inria_recordings.hpp"
 #include "test_support.hpp"
@@ -109,6 +110,54 @@ TEST_CASE("MAP fit data weight: white residuals keep their count, motion-followi
   CHECK(s2.effective_samples <= 60.0 / o.prior.correlation_time_s + 1e-9);
   CHECK(s2.effective_samples >= 10);
   CHECK(s2.data_sigma_uT > s2.residual_rms_uT.maxCoeff());
+}
+
+TEST_CASE("MAP fit: reference heading noise is corrected as an error in a regressor", "[prior]") {
+  // The MAP rows regress the raw reading on the reference-rotated model field, so
+  // reference heading noise is noise in a regressor. At the equator the whole field
+  // is horizontal and 1° of noise moves it by 0.46 µT per sample: on the paper's
+  // dangling walk (70° turn, ± 10° swing) the uncorrected fit is off by ≈ 2 µT of
+  // bias and ≈ 3° of heading, consistently across seeds (`magcal simulate`
+  // reproduces it); the correction removes most of that.
+  const Eigen::Vector3d equator(24.96, -8.97, -0.84);
+  const double decl = declination_of(equator);
+  double err_on = 0, err_off = 0, bias_on = 0, bias_off = 0;
+  const int seeds = 4;
+  for (int k = 0; k < seeds; ++k) {
+    SimConfig c;
+    c.trajectory = default_trajectory(Scenario::dangling);
+    c.reference.attitude_noise_deg = 0;  // the heading noise (1°) alone
+    const SimLog log = simulate(c, equator, 1000 + static_cast<std::uint64_t>(k));
+    const std::vector<Sample<double>> walk = to_samples<double>(log);
+    FitOptions<double> o;
+    o.enforce_coverage = false;
+    o.kind = FitKind::affine;
+    const FitResult<double> on = fit_calibration(walk, o);
+    o.prior.reference_heading_sigma_deg = 0;  // no correction
+    const FitResult<double> off = fit_calibration(walk, o);
+    REQUIRE(on.ok());
+    REQUIRE(off.ok());
+    // Calibration-only heading error, level, at 8 headings (noise-free readings).
+    const auto level_error_deg = [&](const Calibration<double>& cal) {
+      double sum = 0;
+      for (int h = 0; h < 8; ++h) {
+        const Eigen::Quaterniond q(Eigen::AngleAxisd(h * pi<double>() / 4, Eigen::Vector3d::UnitZ()));
+        const Eigen::Vector3d raw = log.sensor.distort(q.conjugate() * equator);
+        sum += std::abs(heading_error(cal.apply(raw), q, decl));
+      }
+      return rad_to_deg(sum / 8);
+    };
+    err_on += level_error_deg(on.calibration) / seeds;
+    err_off += level_error_deg(off.calibration) / seeds;
+    bias_on += (on.calibration.bias - log.sensor.hard_iron_uT).norm() / seeds;
+    bias_off += (off.calibration.bias - log.sensor.hard_iron_uT).norm() / seeds;
+  }
+  INFO("corrected: " << err_on << " deg, bias error " << bias_on << " uT; uncorrected: " << err_off << " deg, "
+                     << bias_off << " uT");
+  CHECK(bias_off > 1.0);
+  CHECK(err_off > 1.5);
+  CHECK(bias_on < 0.5 * bias_off);
+  CHECK(err_on < 0.5 * err_off);
 }
 
 TEST_CASE("an invalid prior is refused, not used", "[prior]") {

@@ -277,8 +277,8 @@ void setup_calibrate(CLI::App& app) {
                   "derived from the error budget")
       ->check(CLI::Range(0.0, 180.0))->capture_default_str();
   sub->add_option("--reference-heading-sigma", l.reference_heading_sigma_deg,
-                  "stated accuracy of the log's reference heading (deg, 1 sigma); above 1 it widens the "
-                  "heading-error checks by the excess reference error")
+                  "stated accuracy of the log's reference heading (deg, 1 sigma): a term of the heading-error "
+                  "budget, and the noise the fit corrects for (errors in variables)")
       ->check(CLI::Range(0.0, 90.0))->capture_default_str();
   sub->add_option("--min-scale", l.min_scale, "quality: smallest scale factor")
       ->check(CLI::Range(0.0, 1e6))->capture_default_str();
@@ -361,6 +361,7 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   fc.coverage_by_uncertainty = o.coverage_by_uncertainty;
   fc.robust = o.robust;
   fc.prior = o.prior;
+  fc.prior.reference_heading_sigma_deg = o.limits.reference_heading_sigma_deg;  // the same stated σ
   if (o.local_field_sigma_uT.size() == 2) {
     fc.prior.local_horizontal_sigma_uT = o.local_field_sigma_uT[0];
     fc.prior.local_vertical_sigma_uT = o.local_field_sigma_uT[1];

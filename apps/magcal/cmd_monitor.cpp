@@ -112,8 +112,8 @@ void setup_monitor(CLI::App& app) {
       ->check(CLI::Range(0.001, 1000.0))
       ->capture_default_str();
   sub->add_option("--reference-heading-sigma", opt->reference_heading_sigma_deg,
-                  "stated accuracy of the log's reference heading (deg, 1 sigma); above 1 it widens the "
-                  "candidates' heading checks and the monitor's heading limits (6/4 deg at 1 deg)")
+                  "stated accuracy of the log's reference heading (deg, 1 sigma): the candidates' heading "
+                  "budget and fit correction, and above 1 it widens the monitor's heading limits (6/4 deg at 1 deg)")
       ->check(CLI::Range(0.01, 90.0))->capture_default_str();
   sub->add_flag("--no-refine", opt->no_refine, "keep the accepted calibration unless the environment changes");
   sub->add_flag("--force", opt->force,
@@ -178,6 +178,7 @@ void run_monitor(const MonitorOptions& o) {
     return s == QualitySetting::reference_heading_sigma ? "--reference-heading-sigma" : nullptr;
   };
   cfg.monitor.reference_heading_sigma_deg = o.reference_heading_sigma_deg;
+  cfg.fit.prior.reference_heading_sigma_deg = o.reference_heading_sigma_deg;
   std::unique_ptr<OnlineCalibrator<double>> oc;
   ModelOptions model_opts = o.model;
   if (!o.params.empty()) {

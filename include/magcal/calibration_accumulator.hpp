@@ -103,8 +103,8 @@ template <class Scalar> class CalibrationAccumulator {
   /// `p`: the data rows of prior_rows stacked with one prior row per unknown, the
   /// data weighted by their residual σ inflated for correlation (calibration_prior.hpp).
   /// Status invalid_input if prior_rows were not accumulated or p is invalid.
-  /// The residual is in raw units (the raw noise is in the observation, not in a
-  /// regressor), so no errors-in-variables correction is needed.
+  /// The residual is in raw units (the raw noise is in the observation); the reference
+  /// heading noise, a regressor's, is corrected (docs/design/priors.md).
   detail::ModelFit<Scalar> solve_map(FitKind k, const CalibrationPrior<Scalar>& p,
                                      Scalar rank_tolerance = default_rank_tolerance<Scalar>()) const;
 
@@ -176,6 +176,17 @@ template <class Scalar> class CalibrationAccumulator {
     const Matrix3<Scalar> B = s.q_nb.normalized().conjugate().toRotationMatrix();
     const Eigen::Matrix<Scalar, 1, 1> zero = Eigen::Matrix<Scalar, 1, 1>::Zero();
     local_.add_row(map_row(B, u, v, Scalar(1)), zero, weight);
+    // A reference heading error δψ makes B = R_b←NED into B·(I − δψ·K), K = [down]×:
+    // the rows z move by −δψ·n, n = (B·K row-major, B·K·F/s0) (v = B·F/s0 moves with
+    // B). Their second moment per unit δψ², for the errors-in-variables correction.
+    Eigen::Matrix<Scalar, 12, 1> n;
+    for (int j = 0; j < 3; ++j) {
+      n(3 * j) = B(j, 1);  // (B·K)(j, :) = (B(j, 1), −B(j, 0), 0)
+      n(3 * j + 1) = -B(j, 0);
+      n(3 * j + 2) = Scalar(0);
+      n(9 + j) = (B(j, 1) * s.field_ned_uT.x() - B(j, 0) * s.field_ned_uT.y()) / s0_;
+    }
+    heading_noise_zz_ += weight * n * n.transpose();
     const Scalar dt = s.time_s - prev_map_t_;
     if (have_prev_map_ && dt > Scalar(0) && dt < Scalar(1)) {
       dlocal_.add_row(map_row(B - prev_map_B_, u - prev_map_u_, v - prev_map_v_, Scalar(0)), zero, weight);
@@ -221,6 +232,9 @@ template <class Scalar> class CalibrationAccumulator {
   IncrementalQR<Scalar, 9, 1> ellipsoid_;
   // MAP data rows, their differences to the previous sample and over ~kCorrelationLag_s.
   IncrementalQR<Scalar, 16, 1> local_, dlocal_, llocal_;
+  // Σ w·n·nᵀ (add_prior_rows): what a white reference heading noise of 1 rad adds
+  // to the (B, v) block of local_'s normal equations (errors-in-variables correction).
+  Eigen::Matrix<Scalar, 12, 12> heading_noise_zz_{Eigen::Matrix<Scalar, 12, 12>::Zero()};
   static constexpr Scalar kCorrelationLag_s = Scalar(1);
   static constexpr int kLagAnchors = 8;
   struct LagAnchor {
@@ -598,6 +612,23 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
     for (int i = 0; i < 3; ++i) t += (q.r() * coef(th, i)).squaredNorm();
     return t;
   };
+  // The data rows' factor with the reference heading noise's share removed from the
+  // normal equations (CalibrationPrior::reference_heading_sigma_deg): G = RᵀR − σψ²·N
+  // on the (B, v) block, refactored as Rd = diag(√λ₊)·Vᵀ from G's eigenvectors
+  // (eigenvalues below 0, sampling noise of the correction, clamped to 0). G is only
+  // semi-definite (v is B·F/s0), so no Cholesky. The plain R without a stated σ.
+  using Mat16 = Eigen::Matrix<Scalar, 16, 16>;
+  Mat16 Rd = local_.r();
+  if (p.reference_heading_sigma_deg > Scalar(0)) {
+    const Scalar sp = deg_to_rad(p.reference_heading_sigma_deg);
+    Mat16 G = Rd.transpose() * Rd;
+    G.template topLeftCorner<12, 12>() -= sp * sp * heading_noise_zz_;
+    const Eigen::SelfAdjointEigenSolver<Mat16> es(G);
+    if (es.info() == Eigen::Success) {
+      const Mat16 U = es.eigenvalues().cwiseMax(Scalar(0)).cwiseSqrt().asDiagonal() * es.eigenvectors().transpose();
+      if (detail::all_finite(U)) Rd = U;
+    }
+  }
   VecP theta = mu;
   LsqSolution<Scalar, NP, 1> sol;
   // Gauss-Newton at data-row σ `sig` from θ: the three axes' rows R·J_i Δ = −R·c_i,
@@ -607,8 +638,8 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
     for (int it = 0; it < 30; ++it) {
       IncrementalQR<Scalar, NP, 1> q;
       for (int i = 0; i < 3; ++i) {
-        const Eigen::Matrix<Scalar, 16, NP> RJ = local_.r() * jac(th, i);
-        const Vec16 Rc = local_.r() * coef(th, i);
+        const Eigen::Matrix<Scalar, 16, NP> RJ = Rd * jac(th, i);
+        const Vec16 Rc = Rd * coef(th, i);
         for (int r = 0; r < 16; ++r) {
           VecP a = RJ.row(r).transpose() / sig;
           for (int j = 0; j < NP; ++j)

@@ -57,12 +57,22 @@ template <class Scalar> struct CalibrationPrior {
   /// the measured count alone gives 5.6° on the other recordings, 2 s gives 4.9°
   /// with a stated σ that holds (docs/design/priors.md).
   Scalar correlation_time_s{Scalar(2)};
+  /// White-noise σ of the reference heading (°; 0: no correction). The MAP rows
+  /// regress the raw reading on the reference-rotated model field, so reference
+  /// heading noise is noise in a regressor: it biases the gains low and the bias
+  /// absorbs the rest (errors in variables; with a 70° turn at the equator, 1° of
+  /// noise moves the bias by 2 µT). The fit subtracts its expected share from the
+  /// normal equations (calibration_accumulator.hpp). The magcal CLI passes its
+  /// --reference-heading-sigma, the σ the quality checks budget for.
+  Scalar reference_heading_sigma_deg{Scalar(1)};
 
-  /// True when every σ is finite and positive (an invalid prior is refused by the fit).
+  /// True when every σ is finite and positive (an invalid prior is refused by the
+  /// fit); reference_heading_sigma_deg finite and ≥ 0.
   bool valid() const {
     const auto pos = [](Scalar v) { return std::isfinite(v) && v > Scalar(0); };
     return pos(scale_sigma) && pos(cross_sigma) && pos(bias_sigma_uT) && pos(local_horizontal_sigma_uT) &&
-           pos(local_vertical_sigma_uT) && pos(min_data_sigma_uT);
+           pos(local_vertical_sigma_uT) && pos(min_data_sigma_uT) && std::isfinite(reference_heading_sigma_deg) &&
+           reference_heading_sigma_deg >= Scalar(0);
   }
 };
 
