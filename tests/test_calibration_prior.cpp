@@ -160,6 +160,45 @@ TEST_CASE("MAP fit: reference heading noise is corrected as an error in a regres
   CHECK(err_on < 0.5 * err_off);
 }
 
+TEST_CASE("MAP fit: a stated reference tilt noise is corrected the same way", "[prior]") {
+  // In a trousers pocket (pitch 80°) the phone's x axis points down, so tilt noise
+  // (0.5°) turns the 53 µT vertical field across it: uncorrected, the fit is several
+  // degrees off for level use; told the tilt σ it is not.
+  const Eigen::Vector3d calgary(15.82, 3.77, 52.83);
+  const double decl = declination_of(calgary);
+  double err_on = 0, err_off = 0;
+  const int seeds = 2;
+  for (int k = 0; k < seeds; ++k) {
+    SimConfig c;
+    c.trajectory = default_trajectory(Scenario::pocket);
+    c.reference.heading_noise_deg = 0;  // the tilt noise (0.5°) alone
+    const SimLog log = simulate(c, calgary, 2000 + static_cast<std::uint64_t>(k));
+    const std::vector<Sample<double>> walk = to_samples<double>(log);
+    FitOptions<double> o;
+    o.enforce_coverage = false;
+    o.kind = FitKind::affine;
+    o.prior.reference_heading_sigma_deg = 0;
+    const FitResult<double> off = fit_calibration(walk, o);
+    o.prior.reference_tilt_sigma_deg = 0.5;
+    const FitResult<double> on = fit_calibration(walk, o);
+    REQUIRE(on.ok());
+    REQUIRE(off.ok());
+    const auto level_error_deg = [&](const Calibration<double>& cal) {
+      double sum = 0;
+      for (int h = 0; h < 8; ++h) {
+        const Eigen::Quaterniond q(Eigen::AngleAxisd(h * pi<double>() / 4, Eigen::Vector3d::UnitZ()));
+        sum += std::abs(heading_error(cal.apply(log.sensor.distort(q.conjugate() * calgary)), q, decl));
+      }
+      return rad_to_deg(sum / 8);
+    };
+    err_on += level_error_deg(on.calibration) / seeds;
+    err_off += level_error_deg(off.calibration) / seeds;
+  }
+  INFO("tilt sigma stated: " << err_on << " deg; not stated: " << err_off << " deg");
+  CHECK(err_off > 2.0);
+  CHECK(err_on < 0.5 * err_off);
+}
+
 TEST_CASE("an invalid prior is refused, not used", "[prior]") {
   std::mt19937 rng(1);
   const SyntheticSensor sen = random_sensor(rng, FitKind::affine);

@@ -267,6 +267,10 @@ void setup_calibrate(CLI::App& app) {
                   "count at most one independent sample per this many seconds (0: as measured from the residuals' "
                   "correlation); 1-2 s weighs the prior more when the reference's errors follow the motion")
       ->check(CLI::Range(0.0, 3600.0))->capture_default_str();
+  sub->add_option("--reference-tilt-sigma", pr.reference_tilt_sigma_deg,
+                  "stated white-noise sigma of the reference pitch/roll (deg): the noise the fit corrects for "
+                  "(errors in variables; 0: none)")
+      ->check(CLI::Range(0.0, 90.0))->capture_default_str();
   QualityLimits<double>& l = opt->limits;
   sub->add_option("--max-heading-sigma", l.max_heading_sigma_deg,
                   "largest predicted heading uncertainty of the calibration (deg, 1 sigma) at tilts up to 20 deg; "

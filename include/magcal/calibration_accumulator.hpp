@@ -176,17 +176,27 @@ template <class Scalar> class CalibrationAccumulator {
     const Matrix3<Scalar> B = s.q_nb.normalized().conjugate().toRotationMatrix();
     const Eigen::Matrix<Scalar, 1, 1> zero = Eigen::Matrix<Scalar, 1, 1>::Zero();
     local_.add_row(map_row(B, u, v, Scalar(1)), zero, weight);
-    // A reference heading error δψ makes B = R_b←NED into B·(I − δψ·K), K = [down]×:
-    // the rows z move by −δψ·n, n = (B·K row-major, B·K·F/s0) (v = B·F/s0 moves with
-    // B). Their second moment per unit δψ², for the errors-in-variables correction.
-    Eigen::Matrix<Scalar, 12, 1> n;
-    for (int j = 0; j < 3; ++j) {
-      n(3 * j) = B(j, 1);  // (B·K)(j, :) = (B(j, 1), −B(j, 0), 0)
-      n(3 * j + 1) = -B(j, 0);
-      n(3 * j + 2) = Scalar(0);
-      n(9 + j) = (B(j, 1) * s.field_ned_uT.x() - B(j, 0) * s.field_ned_uT.y()) / s0_;
-    }
-    heading_noise_zz_ += weight * n * n.transpose();
+    // A reference attitude error δ about the NED axis a makes B = R_b←NED into
+    // B·(I − δ·K_a), K_a = [e_a]×: the rows z move by −δ·n_a, n_a = (B·K_a row-major,
+    // B·K_a·F/s0) (v = B·F/s0 moves with B). Their second moments per unit δ², for
+    // the errors-in-variables correction: heading (down), tilt (north + east).
+    const auto moment = [&](const Matrix3<Scalar>& BK) {
+      Eigen::Matrix<Scalar, 12, 1> n;
+      const Vector3<Scalar> BKF = BK * s.field_ned_uT / s0_;
+      for (int j = 0; j < 3; ++j) {
+        for (int k = 0; k < 3; ++k) n(3 * j + k) = BK(j, k);
+        n(9 + j) = BKF(j);
+      }
+      return Eigen::Matrix<Scalar, 12, 12>(weight * n * n.transpose());
+    };
+    const Vector3<Scalar> zero3 = Vector3<Scalar>::Zero();
+    Matrix3<Scalar> BK;
+    BK << B.col(1), -B.col(0), zero3;  // B·[down]×
+    heading_noise_zz_ += moment(BK);
+    BK << zero3, B.col(2), -B.col(1);  // B·[north]×
+    tilt_noise_zz_ += moment(BK);
+    BK << -B.col(2), zero3, B.col(0);  // B·[east]×
+    tilt_noise_zz_ += moment(BK);
     const Scalar dt = s.time_s - prev_map_t_;
     if (have_prev_map_ && dt > Scalar(0) && dt < Scalar(1)) {
       dlocal_.add_row(map_row(B - prev_map_B_, u - prev_map_u_, v - prev_map_v_, Scalar(0)), zero, weight);
@@ -232,9 +242,11 @@ template <class Scalar> class CalibrationAccumulator {
   IncrementalQR<Scalar, 9, 1> ellipsoid_;
   // MAP data rows, their differences to the previous sample and over ~kCorrelationLag_s.
   IncrementalQR<Scalar, 16, 1> local_, dlocal_, llocal_;
-  // Σ w·n·nᵀ (add_prior_rows): what a white reference heading noise of 1 rad adds
-  // to the (B, v) block of local_'s normal equations (errors-in-variables correction).
+  // Σ w·n·nᵀ (add_prior_rows): what a white reference heading noise, and a tilt noise
+  // about north and east, of 1 rad add to the (B, v) block of local_'s normal
+  // equations (errors-in-variables correction).
   Eigen::Matrix<Scalar, 12, 12> heading_noise_zz_{Eigen::Matrix<Scalar, 12, 12>::Zero()};
+  Eigen::Matrix<Scalar, 12, 12> tilt_noise_zz_{Eigen::Matrix<Scalar, 12, 12>::Zero()};
   static constexpr Scalar kCorrelationLag_s = Scalar(1);
   static constexpr int kLagAnchors = 8;
   struct LagAnchor {
@@ -613,16 +625,16 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
     return t;
   };
   // The data rows' factor with the reference heading noise's share removed from the
-  // normal equations (CalibrationPrior::reference_heading_sigma_deg): G = RᵀR − σψ²·N
+  // normal equations (CalibrationPrior::reference_heading_sigma_deg, reference_tilt_sigma_deg): G = RᵀR − σ²·N
   // on the (B, v) block, refactored as Rd = diag(√λ₊)·Vᵀ from G's eigenvectors
   // (eigenvalues below 0, sampling noise of the correction, clamped to 0). G is only
   // semi-definite (v is B·F/s0), so no Cholesky. The plain R without a stated σ.
   using Mat16 = Eigen::Matrix<Scalar, 16, 16>;
   Mat16 Rd = local_.r();
-  if (p.reference_heading_sigma_deg > Scalar(0)) {
-    const Scalar sp = deg_to_rad(p.reference_heading_sigma_deg);
+  if (p.reference_heading_sigma_deg > Scalar(0) || p.reference_tilt_sigma_deg > Scalar(0)) {
+    const Scalar sh = deg_to_rad(p.reference_heading_sigma_deg), st = deg_to_rad(p.reference_tilt_sigma_deg);
     Mat16 G = Rd.transpose() * Rd;
-    G.template topLeftCorner<12, 12>() -= sp * sp * heading_noise_zz_;
+    G.template topLeftCorner<12, 12>() -= sh * sh * heading_noise_zz_ + st * st * tilt_noise_zz_;
     const Eigen::SelfAdjointEigenSolver<Mat16> es(G);
     if (es.info() == Eigen::Success) {
       const Mat16 U = es.eigenvalues().cwiseMax(Scalar(0)).cwiseSqrt().asDiagonal() * es.eigenvectors().transpose();

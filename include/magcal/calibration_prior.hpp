@@ -65,14 +65,21 @@ template <class Scalar> struct CalibrationPrior {
   /// normal equations (calibration_accumulator.hpp). The magcal CLI passes its
   /// --reference-heading-sigma, the σ the quality checks budget for.
   Scalar reference_heading_sigma_deg{Scalar(1)};
+  /// White-noise σ of the reference tilt about north and about east (°; 0: no
+  /// correction), corrected like the heading noise. Its effect grows with the
+  /// vertical field; tilt from a phone's or a consumer AHRS's fusion is good to
+  /// 0.5–1°, motion capture and navigation-grade INS to better than 0.1°. 0 by
+  /// default: overstating a σ over-corrects as much as ignoring it under-corrects.
+  Scalar reference_tilt_sigma_deg{Scalar(0)};
 
   /// True when every σ is finite and positive (an invalid prior is refused by the
-  /// fit); reference_heading_sigma_deg finite and ≥ 0.
+  /// fit); the reference σ finite and ≥ 0.
   bool valid() const {
     const auto pos = [](Scalar v) { return std::isfinite(v) && v > Scalar(0); };
     return pos(scale_sigma) && pos(cross_sigma) && pos(bias_sigma_uT) && pos(local_horizontal_sigma_uT) &&
            pos(local_vertical_sigma_uT) && pos(min_data_sigma_uT) && std::isfinite(reference_heading_sigma_deg) &&
-           reference_heading_sigma_deg >= Scalar(0);
+           reference_heading_sigma_deg >= Scalar(0) && std::isfinite(reference_tilt_sigma_deg) &&
+           reference_tilt_sigma_deg >= Scalar(0);
   }
 };
 
