@@ -50,6 +50,41 @@ namespace magcal {
 /// A set of models (bit mask over FitKind) that a CalibrationAccumulator updates.
 using ModelSet = unsigned;
 
+namespace detail {
+/// A factor R (n×n, column-major as Eigen's default) with RᵀR = G of a symmetric matrix G (n×n)
+/// that is positive semi-definite up to rounding: pivoted Cholesky, stopped at the
+/// first pivot ≤ n·ε·max(diag G) (the rest, semi-definite or slightly negative, is
+/// taken as 0). Plain loops, not Eigen: cheap to compile. Returns false for a
+/// non-finite G (R untouched). `work` holds n·n scalars, `perm` n ints.
+template <class Scalar>
+bool psd_factor(const Scalar* G, int n, Scalar* R, Scalar* work, int* perm) {
+  Scalar dmax = 0;
+  for (int i = 0; i < n * n; ++i)
+    if (!std::isfinite(G[i])) return false;
+  for (int i = 0; i < n; ++i) dmax = std::max(dmax, G[i * n + i]);
+  for (int i = 0; i < n * n; ++i) { work[i] = G[i]; R[i] = Scalar(0); }
+  for (int i = 0; i < n; ++i) perm[i] = i;
+  const Scalar tol = Scalar(n) * std::numeric_limits<Scalar>::epsilon() * dmax;
+  for (int k = 0; k < n; ++k) {
+    int p = k;
+    for (int i = k + 1; i < n; ++i)
+      if (work[i * n + i] > work[p * n + p]) p = i;
+    if (!(work[p * n + p] > tol)) break;
+    if (p != k) {  // symmetric swap of rows/columns k and p
+      for (int j = 0; j < n; ++j) std::swap(work[k * n + j], work[p * n + j]);
+      for (int i = 0; i < n; ++i) std::swap(work[i * n + k], work[i * n + p]);
+      std::swap(perm[k], perm[p]);
+    }
+    const Scalar d = std::sqrt(work[k * n + k]);
+    // Column k of L is work[i][k]/d (i ≥ k); R = Lᵀ·Pᵀ: R(k, perm[i]) = L(i, k).
+    for (int i = k; i < n; ++i) R[perm[i] * n + k] = work[i * n + k] / d;
+    for (int i = k + 1; i < n; ++i)
+      for (int j = k + 1; j < n; ++j) work[i * n + j] -= work[i * n + k] * work[j * n + k] / (d * d);
+  }
+  return true;
+}
+}  // namespace detail
+
 /// The bit of model k in a ModelSet.
 constexpr ModelSet model_bit(FitKind k) { return ModelSet(1) << static_cast<unsigned>(k); }
 
@@ -180,23 +215,22 @@ template <class Scalar> class CalibrationAccumulator {
     // B·(I − δ·K_a), K_a = [e_a]×: the rows z move by −δ·n_a, n_a = (B·K_a row-major,
     // B·K_a·F/s0) (v = B·F/s0 moves with B). Their second moments per unit δ², for
     // the errors-in-variables correction: heading (down), tilt (north + east).
-    const auto moment = [&](const Matrix3<Scalar>& BK) {
-      Eigen::Matrix<Scalar, 12, 1> n;
-      const Vector3<Scalar> BKF = BK * s.field_ned_uT / s0_;
+    const Vector3<Scalar> F = s.field_ned_uT / s0_;
+    const auto add_moment = [&](Eigen::Matrix<Scalar, 12, 12>& N, int c0, Scalar g0, int c1, Scalar g1, int c2,
+                                Scalar g2) {  // B·K's columns: g_m · B.col(c_m) (g 0: a zero column)
+      Scalar n[12];
       for (int j = 0; j < 3; ++j) {
-        for (int k = 0; k < 3; ++k) n(3 * j + k) = BK(j, k);
-        n(9 + j) = BKF(j);
+        n[3 * j] = g0 * B(j, c0);
+        n[3 * j + 1] = g1 * B(j, c1);
+        n[3 * j + 2] = g2 * B(j, c2);
+        n[9 + j] = n[3 * j] * F.x() + n[3 * j + 1] * F.y() + n[3 * j + 2] * F.z();
       }
-      return Eigen::Matrix<Scalar, 12, 12>(weight * n * n.transpose());
+      for (int a = 0; a < 12; ++a)
+        for (int b = 0; b < 12; ++b) N(a, b) += weight * n[a] * n[b];
     };
-    const Vector3<Scalar> zero3 = Vector3<Scalar>::Zero();
-    Matrix3<Scalar> BK;
-    BK << B.col(1), -B.col(0), zero3;  // B·[down]×
-    heading_noise_zz_ += moment(BK);
-    BK << zero3, B.col(2), -B.col(1);  // B·[north]×
-    tilt_noise_zz_ += moment(BK);
-    BK << -B.col(2), zero3, B.col(0);  // B·[east]×
-    tilt_noise_zz_ += moment(BK);
+    add_moment(heading_noise_zz_, 1, Scalar(1), 0, Scalar(-1), 0, Scalar(0));  // B·[down]× = (B₁, −B₀, 0)
+    add_moment(tilt_noise_zz_, 0, Scalar(0), 2, Scalar(1), 1, Scalar(-1));     // B·[north]× = (0, B₂, −B₁)
+    add_moment(tilt_noise_zz_, 2, Scalar(-1), 0, Scalar(0), 0, Scalar(1));     // B·[east]× = (−B₂, 0, B₀)
     const Scalar dt = s.time_s - prev_map_t_;
     if (have_prev_map_ && dt > Scalar(0) && dt < Scalar(1)) {
       dlocal_.add_row(map_row(B - prev_map_B_, u - prev_map_u_, v - prev_map_v_, Scalar(0)), zero, weight);
@@ -624,22 +658,20 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
     for (int i = 0; i < 3; ++i) t += (q.r() * coef(th, i)).squaredNorm();
     return t;
   };
-  // The data rows' factor with the reference heading noise's share removed from the
-  // normal equations (CalibrationPrior::reference_heading_sigma_deg, reference_tilt_sigma_deg): G = RᵀR − σ²·N
-  // on the (B, v) block, refactored as Rd = diag(√λ₊)·Vᵀ from G's eigenvectors
-  // (eigenvalues below 0, sampling noise of the correction, clamped to 0). G is only
-  // semi-definite (v is B·F/s0), so no Cholesky. The plain R without a stated σ.
+  // The data rows' factor with the reference noise's share removed from the normal
+  // equations (CalibrationPrior::reference_heading_sigma_deg, reference_tilt_sigma_deg):
+  // G = RᵀR − σ²·N on the (B, v) block, refactored by detail::psd_factor (G is only
+  // semi-definite, v being B·F/s0; what the correction's sampling noise makes
+  // negative is dropped). The plain R without a stated σ.
   using Mat16 = Eigen::Matrix<Scalar, 16, 16>;
   Mat16 Rd = local_.r();
   if (p.reference_heading_sigma_deg > Scalar(0) || p.reference_tilt_sigma_deg > Scalar(0)) {
     const Scalar sh = deg_to_rad(p.reference_heading_sigma_deg), st = deg_to_rad(p.reference_tilt_sigma_deg);
     Mat16 G = Rd.transpose() * Rd;
     G.template topLeftCorner<12, 12>() -= sh * sh * heading_noise_zz_ + st * st * tilt_noise_zz_;
-    const Eigen::SelfAdjointEigenSolver<Mat16> es(G);
-    if (es.info() == Eigen::Success) {
-      const Mat16 U = es.eigenvalues().cwiseMax(Scalar(0)).cwiseSqrt().asDiagonal() * es.eigenvectors().transpose();
-      if (detail::all_finite(U)) Rd = U;
-    }
+    Mat16 U, work;
+    int perm[16];
+    if (detail::psd_factor(G.data(), 16, U.data(), work.data(), perm)) Rd = U;
   }
   VecP theta = mu;
   LsqSolution<Scalar, NP, 1> sol;
