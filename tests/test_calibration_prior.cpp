@@ -24,6 +24,28 @@ SyntheticSensor phone(std::mt19937& rng) {
   s.b = Vector3<double>(-70, 60, -410);
   return s;
 }
+// Calibration-only heading error (mean |error|, °) of `cal` for a simulated
+// sensor: level, at 8 headings, noise-free readings of the field `ned_uT`.
+double level_heading_error_deg(const Calibration<double>& cal, const SensorErrors& sensor,
+                               const Eigen::Vector3d& ned_uT) {
+  double sum = 0;
+  for (int h = 0; h < 8; ++h) {
+    const Eigen::Quaterniond q(Eigen::AngleAxisd(h * pi<double>() / 4, Eigen::Vector3d::UnitZ()));
+    sum += std::abs(heading_error(cal.apply(sensor.distort(q.conjugate() * ned_uT)), q, declination_of(ned_uT)));
+  }
+  return rad_to_deg(sum / 8);
+}
+
+// The MAP affine fit of a simulated walk with the reference noise stated as
+// heading_deg / tilt_deg (the errors-in-variables correction; 0: none).
+FitResult<double> fit_stating(const std::vector<Sample<double>>& walk, double heading_deg, double tilt_deg) {
+  FitOptions<double> o;
+  o.enforce_coverage = false;
+  o.kind = FitKind::affine;
+  o.prior.reference_heading_sigma_deg = heading_deg;
+  o.prior.reference_tilt_sigma_deg = tilt_deg;
+  return fit_calibration(walk, o);
+}
 }  // namespace
 
 TEMPLATE_TEST_CASE("MAP fit from little tilt keeps the z gain at its prior", "[prior]", float, double) {
@@ -120,7 +142,6 @@ TEST_CASE("MAP fit: reference heading noise is corrected as an error in a regres
   // bias and ≈ 3° of heading, consistently across seeds (`magcal simulate`
   // reproduces it); the correction removes most of that.
   const Eigen::Vector3d equator(24.96, -8.97, -0.84);
-  const double decl = declination_of(equator);
   double err_on = 0, err_off = 0, bias_on = 0, bias_off = 0;
   const int seeds = 4;
   for (int k = 0; k < seeds; ++k) {
@@ -129,26 +150,11 @@ TEST_CASE("MAP fit: reference heading noise is corrected as an error in a regres
     c.reference.attitude_noise_deg = 0;  // the heading noise (1°) alone
     const SimLog log = simulate(c, equator, 1000 + static_cast<std::uint64_t>(k));
     const std::vector<Sample<double>> walk = to_samples<double>(log);
-    FitOptions<double> o;
-    o.enforce_coverage = false;
-    o.kind = FitKind::affine;
-    const FitResult<double> on = fit_calibration(walk, o);
-    o.prior.reference_heading_sigma_deg = 0;  // no correction
-    const FitResult<double> off = fit_calibration(walk, o);
+    const FitResult<double> on = fit_stating(walk, 1, 0), off = fit_stating(walk, 0, 0);
     REQUIRE(on.ok());
     REQUIRE(off.ok());
-    // Calibration-only heading error, level, at 8 headings (noise-free readings).
-    const auto level_error_deg = [&](const Calibration<double>& cal) {
-      double sum = 0;
-      for (int h = 0; h < 8; ++h) {
-        const Eigen::Quaterniond q(Eigen::AngleAxisd(h * pi<double>() / 4, Eigen::Vector3d::UnitZ()));
-        const Eigen::Vector3d raw = log.sensor.distort(q.conjugate() * equator);
-        sum += std::abs(heading_error(cal.apply(raw), q, decl));
-      }
-      return rad_to_deg(sum / 8);
-    };
-    err_on += level_error_deg(on.calibration) / seeds;
-    err_off += level_error_deg(off.calibration) / seeds;
+    err_on += level_heading_error_deg(on.calibration, log.sensor, equator) / seeds;
+    err_off += level_heading_error_deg(off.calibration, log.sensor, equator) / seeds;
     bias_on += (on.calibration.bias - log.sensor.hard_iron_uT).norm() / seeds;
     bias_off += (off.calibration.bias - log.sensor.hard_iron_uT).norm() / seeds;
   }
@@ -165,7 +171,6 @@ TEST_CASE("MAP fit: a stated reference tilt noise is corrected the same way", "[
   // (0.5°) turns the 53 µT vertical field across it: uncorrected, the fit is several
   // degrees off for level use; told the tilt σ it is not.
   const Eigen::Vector3d calgary(15.82, 3.77, 52.83);
-  const double decl = declination_of(calgary);
   double err_on = 0, err_off = 0;
   const int seeds = 2;
   for (int k = 0; k < seeds; ++k) {
@@ -174,25 +179,11 @@ TEST_CASE("MAP fit: a stated reference tilt noise is corrected the same way", "[
     c.reference.heading_noise_deg = 0;  // the tilt noise (0.5°) alone
     const SimLog log = simulate(c, calgary, 2000 + static_cast<std::uint64_t>(k));
     const std::vector<Sample<double>> walk = to_samples<double>(log);
-    FitOptions<double> o;
-    o.enforce_coverage = false;
-    o.kind = FitKind::affine;
-    o.prior.reference_heading_sigma_deg = 0;
-    const FitResult<double> off = fit_calibration(walk, o);
-    o.prior.reference_tilt_sigma_deg = 0.5;
-    const FitResult<double> on = fit_calibration(walk, o);
+    const FitResult<double> on = fit_stating(walk, 0, 0.5), off = fit_stating(walk, 0, 0);
     REQUIRE(on.ok());
     REQUIRE(off.ok());
-    const auto level_error_deg = [&](const Calibration<double>& cal) {
-      double sum = 0;
-      for (int h = 0; h < 8; ++h) {
-        const Eigen::Quaterniond q(Eigen::AngleAxisd(h * pi<double>() / 4, Eigen::Vector3d::UnitZ()));
-        sum += std::abs(heading_error(cal.apply(log.sensor.distort(q.conjugate() * calgary)), q, decl));
-      }
-      return rad_to_deg(sum / 8);
-    };
-    err_on += level_error_deg(on.calibration) / seeds;
-    err_off += level_error_deg(off.calibration) / seeds;
+    err_on += level_heading_error_deg(on.calibration, log.sensor, calgary) / seeds;
+    err_off += level_heading_error_deg(off.calibration, log.sensor, calgary) / seeds;
   }
   INFO("tilt sigma stated: " << err_on << " deg; not stated: " << err_off << " deg");
   CHECK(err_off > 2.0);
