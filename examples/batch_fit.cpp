@@ -37,20 +37,12 @@ int main(int argc, char** argv) {
     const FitResult<double>& fit = verdict.fit;
     if (!verdict.fit_usable()) return std::fprintf(stderr, "fit failed: %s\n", fit.reason.c_str()), 1;
 
-    ParamsDoc doc;  // the file `magcal calibrate` writes (here: calibration, field, coverage, checks)
-    set_calibration(doc, fit.calibration);
-    doc.residual_rms_uT = fit.residual_rms_uT;
-    if (fit.has_covariance) doc.heading_std_deg = fit.predicted_heading_sigma_deg;
     const LogRow& first = rows.front();
     const FieldValue f = model.evaluate(first.decimal_year, first.lat_deg, first.lon_deg, first.alt_m);
-    doc.reference_field = ReferenceFieldDoc{model.name(), first.decimal_year, "", first.lat_deg, first.lon_deg,
-                                            first.alt_m, f.ned_uT(), f.declination_deg, f.inclination_deg,
-                                            f.total_uT()};
-    doc.coverage = CoverageDoc{fit.coverage.heading_span_deg, fit.coverage.pitch_span_deg,
-                               fit.coverage.roll_span_deg, fit.coverage.n_samples};
-    doc.passed = verdict.passed();
-    for (const QualityCheck& c : verdict.checks().checks) doc.checks.push_back(check_doc_of(c));
-    doc.auto_reason = fit.auto_reason;
+    const ReferenceFieldDoc field{model.name(), first.decimal_year, "", first.lat_deg, first.lon_deg,
+                                  first.alt_m, f.ned_uT(), f.declination_deg, f.inclination_deg, f.total_uT()};
+    const bool local_field = config.fit.prior.enabled && config.fit.prior.estimate_local_field;
+    const ParamsDoc doc = params_doc_of(verdict, field, local_field);  // the file `magcal calibrate` writes
     write_params(argv[2], doc);  // all or nothing
     std::printf("fit %s, %s (heading mean error %.2f deg, p95 %.2f deg), wrote %s\n", doc.fit.c_str(),
                 doc.passed ? "passed" : "refused", verdict.stats.heading_mean_abs_deg, verdict.stats.heading_p95_deg, argv[2]);

@@ -421,14 +421,10 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
                : calibrate(acc, config, quality);
   const FitResult<double>& r = verdict.fit;
   const Calibration<double>& cal = r.calibration;
-  const CalibrationEnvelope& env = verdict.envelope;
   const QualityReport checks = verdict.checks();
   const bool passed = verdict.passed();
-  const HeadingBudget& budget = verdict.budget;
 
   // The params document.
-  ParamsDoc doc;
-  set_calibration(doc, cal);
   ReferenceFieldDoc rf;
   rf.model = model.name();
   rf.decimal_year = first.decimal_year;
@@ -440,36 +436,8 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   rf.declination_deg = rad_to_deg(declination_of(rf.field_ned_uT));
   rf.inclination_deg = rad_to_deg(inclination_of(rf.field_ned_uT));
   rf.total_uT = rf.field_ned_uT.norm();
-  doc.reference_field = rf;
-  CoverageDoc cd;
-  cd.heading_span_deg = r.coverage.heading_span_deg;
-  cd.pitch_span_deg = r.coverage.pitch_span_deg;
-  cd.roll_span_deg = r.coverage.roll_span_deg;
-  cd.samples = r.coverage.n_samples;
-  doc.coverage = cd;
-  doc.residual_rms_uT = r.residual_rms_uT;
-  if (r.has_covariance) {
-    UncertaintyDoc u;
-    for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) u.soft_iron_std(i, j) = r.stddev(3 * i + j);
-      u.bias_std_uT(i) = r.stddev(9 + i);
-      const double a = cal.soft_iron(i, i);
-      u.scale_std(i) = a != 0.0 ? r.stddev(4 * i) / (a * a) : 0.0;  // γ = 1/A, σγ = σA/A²
-    }
-    doc.uncertainty = u;
-    doc.heading_std_deg = r.predicted_heading_sigma_deg;
-    EnvelopeDoc e;
-    e.tilt_deg = env.tilt_deg;
-    e.heading_std_deg = r.heading_sigma_by_ring_deg;
-    e.trusted_tilt_deg = env.trusted_tilt_deg;
-    e.expected_heading_accuracy_deg = std::hypot(env.core_sigma_deg, budget.rms_deg());
-    doc.envelope = e;
-  }
-  if (r.prior_used && local_field) doc.local_field_offset_ned_uT = r.local_field_offset_ned_uT;
-  doc.auto_reason = r.auto_reason;
+  ParamsDoc doc = params_doc_of(verdict, rf, local_field);
   doc.time_offset = time_offset_doc(toff);
-  doc.passed = passed;
-  for (const QualityCheck& c : checks.checks) doc.checks.push_back(check_doc_of(c));
 
   const bool write = passed || o.force;
   // Build every output before writing any, so that a failure leaves none half-written.

@@ -217,6 +217,54 @@ inline CheckDoc check_doc_of(const QualityCheck& c) {
   return d;
 }
 
+template <class Scalar> struct CalibrationVerdict;  // calibrate.hpp (included by the caller)
+
+/// The params document of a batch verdict (calibrate.hpp), as `magcal calibrate`
+/// writes it: the calibration, `field` (the model field of the calibration data),
+/// the coverage, residual RMS, parameter σ, heading σ and envelope (the expected
+/// accuracy from the verdict's heading budget), the local-field offset when it was
+/// estimated, the auto choice's reason, passed and every check. Left to the
+/// caller: magcal_version (params_to_json fills it) and time_offset.
+/// @param v the verdict (CalibrationVerdict<double>; include magcal/calibrate.hpp)
+/// @param field the reference field section
+/// @param local_field_estimated the fit estimated the local field (FitOptions::prior:
+///        enabled and estimate_local_field; CalibrateConfig::fit)
+template <class Scalar>
+ParamsDoc params_doc_of(const CalibrationVerdict<Scalar>& v, const ReferenceFieldDoc& field,
+                        bool local_field_estimated) {
+  const auto& r = v.fit;
+  ParamsDoc doc;
+  const Calibration<double> cal = r.calibration.template cast<double>();
+  set_calibration(doc, cal);
+  doc.reference_field = field;
+  doc.coverage = CoverageDoc{double(r.coverage.heading_span_deg), double(r.coverage.pitch_span_deg),
+                             double(r.coverage.roll_span_deg), static_cast<long>(r.coverage.n_samples)};
+  doc.residual_rms_uT = r.residual_rms_uT.template cast<double>();
+  if (r.has_covariance) {
+    UncertaintyDoc u;
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) u.soft_iron_std(i, j) = double(r.stddev(3 * i + j));
+      u.bias_std_uT(i) = double(r.stddev(9 + i));
+      const double a = cal.soft_iron(i, i);
+      u.scale_std(i) = a != 0.0 ? double(r.stddev(4 * i)) / (a * a) : 0.0;  // γ = 1/A, σγ = σA/A²
+    }
+    doc.uncertainty = u;
+    doc.heading_std_deg = double(r.predicted_heading_sigma_deg);
+    EnvelopeDoc e;
+    e.tilt_deg = v.envelope.tilt_deg;
+    for (const auto& s : r.heading_sigma_by_ring_deg) e.heading_std_deg.push_back(double(s));
+    e.trusted_tilt_deg = v.envelope.trusted_tilt_deg;
+    e.expected_heading_accuracy_deg = std::hypot(v.envelope.core_sigma_deg, v.budget.rms_deg());
+    doc.envelope = e;
+  }
+  if (r.prior_used && local_field_estimated)
+    doc.local_field_offset_ned_uT = r.local_field_offset_ned_uT.template cast<double>();
+  doc.auto_reason = r.auto_reason;
+  doc.passed = v.passed();
+  for (const QualityCheck& c : v.checks().checks) doc.checks.push_back(check_doc_of(c));
+  return doc;
+}
+
 namespace detail {
 
 using params_ojson = nlohmann::ordered_json;
