@@ -5,6 +5,7 @@
 #include "magcal/robust_fit.hpp"
 
 namespace magcal {
+MAGCAL_LSQ_SOLVER_INSTANCES(, double)
 MAGCAL_CALIBRATION_ACCUMULATOR_INSTANCES(, double)
 MAGCAL_ROBUST_FIT_INSTANCES(, double)
 }  // namespace magcal

@@ -5,6 +5,7 @@
 #include "magcal/robust_fit.hpp"
 
 namespace magcal {
+MAGCAL_LSQ_SOLVER_INSTANCES(, float)
 MAGCAL_CALIBRATION_ACCUMULATOR_INSTANCES(, float)
 MAGCAL_ROBUST_FIT_INSTANCES(, float)
 }  // namespace magcal

@@ -25,6 +25,7 @@
 ///
 /// No exceptions; no heap allocation in IncrementalQR::add_row (fixed-size Eigen).
 
+#include "magcal/precompiled.hpp"
 #include "magcal/robust_statistics.hpp"
 #include "magcal/status.hpp"
 
@@ -368,5 +369,13 @@ LsqSolution<Scalar, P, K> solve_least_squares_huber(
   if (weights_out) weights_out->assign(w.data(), w.data() + n);
   return s;
 }
+
+/// This header's explicit instances for the scalar S (EXTERN: extern or empty;
+/// precompiled.hpp): the SVD core, which every solve of every size shares.
+#define MAGCAL_LSQ_SOLVER_INSTANCES(EXTERN, S)                                                                   \
+  EXTERN template detail::SvdCore<S> detail::svd_core<S>(                                                        \
+      const Eigen::Ref<const Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>>&,                                 \
+      const Eigen::Ref<const Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>>&, S);
+MAGCAL_EXTERN_INSTANCES(MAGCAL_LSQ_SOLVER_INSTANCES)
 
 }  // namespace magcal
