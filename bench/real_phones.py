@@ -568,16 +568,23 @@ def main():
         # The oracle on the same evaluation recording is the hall's floor there: the error
         # above it is what the calibration itself adds.
         excess = worst["default"] - worst["oracle"]
+        # Item 4: the observed mean error at most 1.5 × the expected accuracy (1σ), or, with the
+        # site floor the oracle shows, its excess over the oracle at most that.
+        within_exp = None if not exp else worst["default"] <= 1.5 * exp[1]
+        within_exp_floor = None if not exp else excess <= 1.5 * exp[1]
+        yn = lambda ok: "—" if ok is None else ("yes" if ok else "**no**")
         wrows.append((worst["default"], [s["rec"].phone, s["kind"], s["label"], worst["eval"].motion, fmt(worst["default"]),
                       fmt(sigma), "%s %s" % (exp[0], fmt(exp[1])) if exp else "—", fmt(bound),
                       "—" if bound is None else ("yes" if worst["default"] <= bound else "**no**"),
                       fmt(worst["oracle"]), fmt(excess),
-                      "—" if bound is None else ("yes" if excess <= bound else "**no**")]))
+                      "—" if bound is None else ("yes" if excess <= bound else "**no**"),
+                      yn(within_exp), yn(within_exp_floor)]))
     wrows.sort(key=lambda x: -x[0])
     table("Accepted calibrations: worst evaluation against 3σ + 3°", command,
           ["phone", "set", "calibration", "worst evaluation", "error", "stated σ (heading_std_deg)",
-           "expected accuracy", "3σ + 3°", "within", "oracle (floor)", "error − oracle", "excess within"],
-          [w[1] for w in wrows] or [["—"] * 12])
+           "expected accuracy", "3σ + 3°", "within", "oracle (floor)", "error − oracle", "excess within",
+           "error ≤ 1.5 × expected", "excess ≤ 1.5 × expected"],
+          [w[1] for w in wrows] or [["—"] * 14])
 
     over = [(p["forced"], p["set"]["forced"]["params"].get("heading_std_deg")) for p in pairs
             if p["forced"] is not None and p["set"]["forced"]["params"].get("heading_std_deg") is not None]
@@ -610,7 +617,9 @@ def main():
     W, Wn = summarize("whole"), summarize("window")
     on_mag_os = [(o["magcal"], o["os"]) for o in ok_online if o["os"] is not None]
     worst_ok = [w for w in wrows if w[1][8] == "**no**"]
-    excess_bad = [w for w in wrows if w[1][-1] == "**no**"]
+    excess_bad = [w for w in wrows if w[1][11] == "**no**"]
+    exp_bad = [w for w in wrows if w[1][12] == "**no**"]
+    exp_floor_bad = [w for w in wrows if w[1][13] == "**no**"]
 
     def verdict(ok):
         return "—" if ok is None else ("met" if ok else "**not met**")
@@ -630,6 +639,10 @@ def main():
          verdict(None if not wrows else not worst_ok)],
         ["(the same for the error above the evaluation recording's oracle floor)",
          "%d of %d accepted exceed it" % (len(excess_bad), len(wrows)), verdict(None if not wrows else not excess_bad)],
+        ["(item 4) accepted calibrations: worst mean error ≤ 1.5 × their expected accuracy",
+         "%d of %d accepted exceed it" % (len(exp_bad), len(wrows)), verdict(None if not wrows else not exp_bad)],
+        ["(item 4, with the site floor) the error above the oracle ≤ 1.5 × the expected accuracy",
+         "%d of %d accepted exceed it" % (len(exp_floor_bad), len(wrows)), verdict(None if not wrows else not exp_floor_bad)],
         ["online: mean ≤ phone OS on the same samples",
          "%s vs OS %s" % (fmt(mean([x for x, _ in on_mag_os])), fmt(mean([y for _, y in on_mag_os]))),
          verdict(None if not on_mag_os else mean([x for x, _ in on_mag_os]) <= mean([y for _, y in on_mag_os]))],

@@ -225,8 +225,8 @@ template <class Scalar> class CalibrationAccumulator {
         n[3 * j + 2] = g2 * B(j, c2);
         n[9 + j] = n[3 * j] * F.x() + n[3 * j + 1] * F.y() + n[3 * j + 2] * F.z();
       }
-      for (int a = 0; a < 12; ++a)
-        for (int b = 0; b < 12; ++b) N(a, b) += weight * n[a] * n[b];
+      for (int b = 0; b < 12; ++b)  // the upper triangle (symmetrised in solve_map): half the work per sample
+        for (int a = 0; a <= b; ++a) N(a, b) += weight * n[a] * n[b];
     };
     add_moment(heading_noise_zz_, 1, Scalar(1), 0, Scalar(-1), 0, Scalar(0));  // B·[down]× = (B₁, −B₀, 0)
     add_moment(tilt_noise_zz_, 0, Scalar(0), 2, Scalar(1), 1, Scalar(-1));     // B·[north]× = (0, B₂, −B₁)
@@ -276,9 +276,9 @@ template <class Scalar> class CalibrationAccumulator {
   IncrementalQR<Scalar, 9, 1> ellipsoid_;
   // MAP data rows, their differences to the previous sample and over ~kCorrelationLag_s.
   IncrementalQR<Scalar, 16, 1> local_, dlocal_, llocal_;
-  // Σ w·n·nᵀ (add_prior_rows): what a white reference heading noise, and a tilt noise
-  // about north and east, of 1 rad add to the (B, v) block of local_'s normal
-  // equations (errors-in-variables correction).
+  // Σ w·n·nᵀ (add_prior_rows; upper triangles): what a white reference heading noise,
+  // and a tilt noise about north and east, of 1 rad add to the (B, v) block of
+  // local_'s normal equations (errors-in-variables correction).
   Eigen::Matrix<Scalar, 12, 12> heading_noise_zz_{Eigen::Matrix<Scalar, 12, 12>::Zero()};
   Eigen::Matrix<Scalar, 12, 12> tilt_noise_zz_{Eigen::Matrix<Scalar, 12, 12>::Zero()};
   static constexpr Scalar kCorrelationLag_s = Scalar(1);
@@ -668,7 +668,12 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
   if (p.reference_heading_sigma_deg > Scalar(0) || p.reference_tilt_sigma_deg > Scalar(0)) {
     const Scalar sh = deg_to_rad(p.reference_heading_sigma_deg), st = deg_to_rad(p.reference_tilt_sigma_deg);
     Mat16 G = Rd.transpose() * Rd;
-    G.template topLeftCorner<12, 12>() -= sh * sh * heading_noise_zz_ + st * st * tilt_noise_zz_;
+    for (int b = 0; b < 12; ++b)
+      for (int a = 0; a <= b; ++a) {
+        const Scalar c = sh * sh * heading_noise_zz_(a, b) + st * st * tilt_noise_zz_(a, b);
+        G(a, b) -= c;
+        if (a != b) G(b, a) -= c;
+      }
     Mat16 U, work;
     int perm[16];
     if (detail::psd_factor(G.data(), 16, U.data(), work.data(), perm)) Rd = U;
