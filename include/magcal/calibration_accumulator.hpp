@@ -211,26 +211,6 @@ template <class Scalar> class CalibrationAccumulator {
     const Matrix3<Scalar> B = s.q_nb.normalized().conjugate().toRotationMatrix();
     const Eigen::Matrix<Scalar, 1, 1> zero = Eigen::Matrix<Scalar, 1, 1>::Zero();
     local_.add_row(map_row(B, u, v, Scalar(1)), zero, weight);
-    // A reference attitude error δ about the NED axis a makes B = R_b←NED into
-    // B·(I − δ·K_a), K_a = [e_a]×: the rows z move by −δ·n_a, n_a = (B·K_a row-major,
-    // B·K_a·F/s0) (v = B·F/s0 moves with B). Their second moments per unit δ², for
-    // the errors-in-variables correction: heading (down), tilt (north + east).
-    const Vector3<Scalar> F = s.field_ned_uT / s0_;
-    const auto add_moment = [&](Eigen::Matrix<Scalar, 12, 12>& N, int c0, Scalar g0, int c1, Scalar g1, int c2,
-                                Scalar g2) {  // B·K's columns: g_m · B.col(c_m) (g 0: a zero column)
-      Scalar n[12];
-      for (int j = 0; j < 3; ++j) {
-        n[3 * j] = g0 * B(j, c0);
-        n[3 * j + 1] = g1 * B(j, c1);
-        n[3 * j + 2] = g2 * B(j, c2);
-        n[9 + j] = n[3 * j] * F.x() + n[3 * j + 1] * F.y() + n[3 * j + 2] * F.z();
-      }
-      for (int b = 0; b < 12; ++b)  // the upper triangle (symmetrised in solve_map): half the work per sample
-        for (int a = 0; a <= b; ++a) N(a, b) += weight * n[a] * n[b];
-    };
-    add_moment(heading_noise_zz_, 1, Scalar(1), 0, Scalar(-1), 0, Scalar(0));  // B·[down]× = (B₁, −B₀, 0)
-    add_moment(tilt_noise_zz_, 0, Scalar(0), 2, Scalar(1), 1, Scalar(-1));     // B·[north]× = (0, B₂, −B₁)
-    add_moment(tilt_noise_zz_, 2, Scalar(-1), 0, Scalar(0), 0, Scalar(1));     // B·[east]× = (−B₂, 0, B₀)
     const Scalar dt = s.time_s - prev_map_t_;
     if (have_prev_map_ && dt > Scalar(0) && dt < Scalar(1)) {
       dlocal_.add_row(map_row(B - prev_map_B_, u - prev_map_u_, v - prev_map_v_, Scalar(0)), zero, weight);
@@ -276,11 +256,6 @@ template <class Scalar> class CalibrationAccumulator {
   IncrementalQR<Scalar, 9, 1> ellipsoid_;
   // MAP data rows, their differences to the previous sample and over ~kCorrelationLag_s.
   IncrementalQR<Scalar, 16, 1> local_, dlocal_, llocal_;
-  // Σ w·n·nᵀ (add_prior_rows; upper triangles): what a white reference heading noise,
-  // and a tilt noise about north and east, of 1 rad add to the (B, v) block of
-  // local_'s normal equations (errors-in-variables correction).
-  Eigen::Matrix<Scalar, 12, 12> heading_noise_zz_{Eigen::Matrix<Scalar, 12, 12>::Zero()};
-  Eigen::Matrix<Scalar, 12, 12> tilt_noise_zz_{Eigen::Matrix<Scalar, 12, 12>::Zero()};
   static constexpr Scalar kCorrelationLag_s = Scalar(1);
   static constexpr int kLagAnchors = 8;
   struct LagAnchor {
@@ -668,12 +643,41 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
   if (p.reference_heading_sigma_deg > Scalar(0) || p.reference_tilt_sigma_deg > Scalar(0)) {
     const Scalar sh = deg_to_rad(p.reference_heading_sigma_deg), st = deg_to_rad(p.reference_tilt_sigma_deg);
     Mat16 G = Rd.transpose() * Rd;
-    for (int b = 0; b < 12; ++b)
-      for (int a = 0; a <= b; ++a) {
-        const Scalar c = sh * sh * heading_noise_zz_(a, b) + st * st * tilt_noise_zz_(a, b);
-        G(a, b) -= c;
-        if (a != b) G(b, a) -= c;
-      }
+    // A reference attitude error δ about the NED axis a makes B = R_b←NED into
+    // B·(I − δ·K_a), K_a = [e_a]×, so a row z = (B row-major, v = B·F/s0, 1, u) moves
+    // by −δ·n_a, n_a = (B·K_a, B·K_a·F/s0) = T_a·vec(B): linear in vec(B) for a
+    // fixed field (the model field moves by nT over a walk; its mean is used). So
+    // Σ w·n_a·n_aᵀ = T_a·S·T_aᵀ with S = Σ w·vec(B)·vec(B)ᵀ, the rows' own 9×9 block:
+    // no per-sample work. Plain loops (cheap to compile).
+    const Vector3<Scalar> F = mean_field_ned() / s0_;
+    Scalar S[9][9];
+    for (int r = 0; r < 9; ++r)
+      for (int c = 0; c < 9; ++c) S[r][c] = G(r, c);
+    const auto subtract = [&](const Scalar (&K)[3][3], Scalar var) {
+      Scalar T[12][9] = {}, TS[12][9] = {};
+      for (int j = 0; j < 3; ++j)
+        for (int m = 0; m < 3; ++m) {
+          for (int col = 0; col < 3; ++col) T[3 * j + col][3 * j + m] = K[m][col];  // (B·K)(j, col) = Σ_m B(j, m)·K(m, col)
+          T[9 + j][3 * j + m] = K[m][0] * F.x() + K[m][1] * F.y() + K[m][2] * F.z();  // (B·K·F)(j)
+        }
+      for (int a = 0; a < 12; ++a)
+        for (int c = 0; c < 9; ++c)
+          for (int d = 0; d < 9; ++d) TS[a][c] += T[a][d] * S[d][c];
+      for (int a = 0; a < 12; ++a)
+        for (int b = 0; b < 12; ++b) {
+          Scalar n = 0;
+          for (int c = 0; c < 9; ++c) n += TS[a][c] * T[b][c];
+          G(a, b) -= var * n;
+        }
+    };
+    const Scalar down[3][3] = {{0, -1, 0}, {1, 0, 0}, {0, 0, 0}};   // [e_down]×
+    const Scalar north[3][3] = {{0, 0, 0}, {0, 0, -1}, {0, 1, 0}};  // [e_north]×
+    const Scalar east[3][3] = {{0, 0, 1}, {0, 0, 0}, {-1, 0, 0}};   // [e_east]×
+    if (sh > 0) subtract(down, sh * sh);
+    if (st > 0) {
+      subtract(north, st * st);
+      subtract(east, st * st);
+    }
     Mat16 U, work;
     int perm[16];
     if (detail::psd_factor(G.data(), 16, U.data(), work.data(), perm)) Rd = U;
