@@ -36,15 +36,35 @@ double level_heading_error_deg(const Calibration<double>& cal, const SensorError
   return rad_to_deg(sum / 8);
 }
 
-// The MAP affine fit of a simulated walk with the reference noise stated as
-// heading_deg / tilt_deg (the errors-in-variables correction; 0: none).
-FitResult<double> fit_stating(const std::vector<Sample<double>>& walk, double heading_deg, double tilt_deg) {
-  FitOptions<double> o;
-  o.enforce_coverage = false;
-  o.kind = FitKind::affine;
-  o.prior.reference_heading_sigma_deg = heading_deg;
-  o.prior.reference_tilt_sigma_deg = tilt_deg;
-  return fit_calibration(walk, o);
+// Mean over `seeds` simulated walks (seeds first_seed, +1, ...) of the MAP affine
+// fit with the reference noise stated (on) and not (off): the errors-in-variables
+// correction's effect on the level heading error (°) and on the bias error (µT).
+struct EivEffect {
+  double err_on{0}, err_off{0}, bias_on{0}, bias_off{0};
+};
+EivEffect eiv_effect(const SimConfig& c, const Eigen::Vector3d& ned_uT, int seeds, std::uint64_t first_seed,
+                     double heading_deg, double tilt_deg) {
+  const auto fit = [](const std::vector<Sample<double>>& walk, double h, double t) {
+    FitOptions<double> o;
+    o.enforce_coverage = false;
+    o.kind = FitKind::affine;
+    o.prior.reference_heading_sigma_deg = h;
+    o.prior.reference_tilt_sigma_deg = t;
+    return fit_calibration(walk, o);
+  };
+  EivEffect e;
+  for (int k = 0; k < seeds; ++k) {
+    const SimLog log = simulate(c, ned_uT, first_seed + static_cast<std::uint64_t>(k));
+    const std::vector<Sample<double>> walk = to_samples<double>(log);
+    const FitResult<double> on = fit(walk, heading_deg, tilt_deg), off = fit(walk, 0, 0);
+    REQUIRE(on.ok());
+    REQUIRE(off.ok());
+    e.err_on += level_heading_error_deg(on.calibration, log.sensor, ned_uT) / seeds;
+    e.err_off += level_heading_error_deg(off.calibration, log.sensor, ned_uT) / seeds;
+    e.bias_on += (on.calibration.bias - log.sensor.hard_iron_uT).norm() / seeds;
+    e.bias_off += (off.calibration.bias - log.sensor.hard_iron_uT).norm() / seeds;
+  }
+  return e;
 }
 }  // namespace
 
@@ -142,22 +162,11 @@ TEST_CASE("MAP fit: reference heading noise is corrected as an error in a regres
   // bias and ≈ 3° of heading, consistently across seeds (`magcal simulate`
   // reproduces it); the correction removes most of that.
   const Eigen::Vector3d equator(24.96, -8.97, -0.84);
-  double err_on = 0, err_off = 0, bias_on = 0, bias_off = 0;
-  const int seeds = 4;
-  for (int k = 0; k < seeds; ++k) {
-    SimConfig c;
-    c.trajectory = default_trajectory(Scenario::dangling);
-    c.reference.attitude_noise_deg = 0;  // the heading noise (1°) alone
-    const SimLog log = simulate(c, equator, 1000 + static_cast<std::uint64_t>(k));
-    const std::vector<Sample<double>> walk = to_samples<double>(log);
-    const FitResult<double> on = fit_stating(walk, 1, 0), off = fit_stating(walk, 0, 0);
-    REQUIRE(on.ok());
-    REQUIRE(off.ok());
-    err_on += level_heading_error_deg(on.calibration, log.sensor, equator) / seeds;
-    err_off += level_heading_error_deg(off.calibration, log.sensor, equator) / seeds;
-    bias_on += (on.calibration.bias - log.sensor.hard_iron_uT).norm() / seeds;
-    bias_off += (off.calibration.bias - log.sensor.hard_iron_uT).norm() / seeds;
-  }
+  SimConfig c;
+  c.trajectory = default_trajectory(Scenario::dangling);
+  c.reference.attitude_noise_deg = 0;  // the heading noise (1°) alone
+  const EivEffect e = eiv_effect(c, equator, 4, 1000, 1, 0);
+  const double err_on = e.err_on, err_off = e.err_off, bias_on = e.bias_on, bias_off = e.bias_off;
   INFO("corrected: " << err_on << " deg, bias error " << bias_on << " uT; uncorrected: " << err_off << " deg, "
                      << bias_off << " uT");
   CHECK(bias_off > 1.0);
@@ -171,20 +180,11 @@ TEST_CASE("MAP fit: a stated reference tilt noise is corrected the same way", "[
   // (0.5°) turns the 53 µT vertical field across it: uncorrected, the fit is several
   // degrees off for level use; told the tilt σ it is not.
   const Eigen::Vector3d calgary(15.82, 3.77, 52.83);
-  double err_on = 0, err_off = 0;
-  const int seeds = 2;
-  for (int k = 0; k < seeds; ++k) {
-    SimConfig c;
-    c.trajectory = default_trajectory(Scenario::pocket);
-    c.reference.heading_noise_deg = 0;  // the tilt noise (0.5°) alone
-    const SimLog log = simulate(c, calgary, 2000 + static_cast<std::uint64_t>(k));
-    const std::vector<Sample<double>> walk = to_samples<double>(log);
-    const FitResult<double> on = fit_stating(walk, 0, 0.5), off = fit_stating(walk, 0, 0);
-    REQUIRE(on.ok());
-    REQUIRE(off.ok());
-    err_on += level_heading_error_deg(on.calibration, log.sensor, calgary) / seeds;
-    err_off += level_heading_error_deg(off.calibration, log.sensor, calgary) / seeds;
-  }
+  SimConfig c;
+  c.trajectory = default_trajectory(Scenario::pocket);
+  c.reference.heading_noise_deg = 0;  // the tilt noise (0.5°) alone
+  const EivEffect e = eiv_effect(c, calgary, 2, 2000, 0, 0.5);
+  const double err_on = e.err_on, err_off = e.err_off;
   INFO("tilt sigma stated: " << err_on << " deg; not stated: " << err_off << " deg");
   CHECK(err_off > 2.0);
   CHECK(err_on < 0.5 * err_off);
