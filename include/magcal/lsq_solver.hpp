@@ -1,6 +1,6 @@
 #pragma once
 /// @file lsq_solver.hpp
-/// @brief Linear least squares by QR: batch (column-pivoted Householder) and
+/// @brief Linear least squares by QR: batch (Householder) and
 /// incremental (Givens rotations, O(1) memory), several right-hand sides sharing
 /// one design matrix, with rank, condition, residual RMS and parameter covariance.
 ///
@@ -20,8 +20,9 @@
 /// Equilibration makes the rank tolerance relative and scale free (a column in µT
 /// and a column of −1 are compared fairly).
 ///
-/// Eigen's ColPivHouseholderQR::info() always reports success, so the batch path
-/// sets an explicit threshold and checks rank() itself.
+/// The rank is the SVD's in both paths (the batch QR does not pivot). The finish
+/// and the batch QR run on dynamic sizes (detail::LsqCore): compiled once per
+/// scalar, and precompiled with magcal::precompiled.
 ///
 /// No exceptions; no heap allocation in IncrementalQR::add_row (fixed-size Eigen).
 
@@ -30,7 +31,6 @@
 #include "magcal/status.hpp"
 
 #include <Eigen/Core>
-#include <Eigen/QR>
 #include <Eigen/SVD>
 
 #include <algorithm>
@@ -78,7 +78,7 @@ template <class Scalar, int P, int K> struct LsqSolution {
 
 namespace detail {
 
-// GCC's -Wmaybe-uninitialized misfires inside Eigen's fixed-size JacobiSVD at -O2.
+// GCC's -Wmaybe-uninitialized misfires inside Eigen's JacobiSVD at -O2.
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
@@ -88,57 +88,43 @@ template <class Derived> bool all_finite(const Eigen::MatrixBase<Derived>& m) {
   return ((m.array() - m.array()).array() == (m.array() - m.array()).array()).all();
 }
 
-/// The rank-revealing core of finish_least_squares, on dynamic sizes: the SVD is
-/// then compiled once per scalar instead of once per problem size (it runs once per
-/// solve, never per sample). Rs is the equilibrated R (P×P), z (P×K), both taken by
-/// reference (no copy of the fixed-size inputs).
-template <class Scalar> struct SvdCore {
-  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> x;         ///< P×K, Rs⁺ z
-  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> cov_unit;  ///< P×P, (Rsᵀ Rs)⁺
-  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> dropped_rss;            ///< K: |Uᵀz|² in the dropped directions
-  int rank{0};                                                     ///< singular values kept
-  Scalar condition{0};                                             ///< σ_max / σ_min of Rs (∞ if σ_min = 0)
+/// A solve on dynamic sizes: what LsqSolution holds, for P unknowns and K
+/// right-hand sides known at run time. The finish and the batch QR below work on
+/// it, so that their Eigen decompositions are compiled once per scalar instead of
+/// once per problem size (they run once per solve, never per sample); the
+/// fixed-size LsqSolution is copied out of it.
+template <class Scalar> struct LsqCore {
+  Status status{Status::invalid_input};
+  std::string reason;
+  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> x;         ///< P×K
+  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> cov_unit;  ///< P×P
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> residual_rms, rss, sigma2;  ///< K each
+  int rank{0};
+  Scalar condition{std::numeric_limits<Scalar>::infinity()};
+  long n_rows{0};
+  Scalar weight_sum{0};
 };
 
-template <class Scalar>
-SvdCore<Scalar> svd_core(const Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>>& Rs,
-                         const Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>>& z,
-                         Scalar rank_tolerance) {
-  using MatX = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
-  using VecX = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
-  const Eigen::Index P = Rs.rows();
-  SvdCore<Scalar> c;
-  // Rs is square: no QR preconditioner (what the fixed-size square case does anyway).
-  const Eigen::JacobiSVD<MatX, Eigen::NoQRPreconditioner> svd(Rs, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  const VecX& sv = svd.singularValues();  // descending
-  const Scalar smax = sv(0);
-  VecX sinv = VecX::Zero(P);
-  for (Eigen::Index j = 0; j < P; ++j)
-    if (smax > 0 && sv(j) > rank_tolerance * smax) {
-      sinv(j) = Scalar(1) / sv(j);
-      ++c.rank;
-    }
-  c.condition = sv(P - 1) > 0 ? smax / sv(P - 1) : std::numeric_limits<Scalar>::infinity();
-  const MatX uz = svd.matrixU().transpose() * z;
-  c.x = svd.matrixV() * (sinv.asDiagonal() * uz);
-  const MatX VS = svd.matrixV() * sinv.asDiagonal();
-  c.cov_unit = VS * VS.transpose();
-  c.dropped_rss = VecX::Zero(z.cols());
-  for (Eigen::Index j = c.rank; j < P; ++j) c.dropped_rss += uz.row(j).transpose().cwiseAbs2();
-  return c;
-}
+/// Dynamic matrix and vector types of a scalar (the arguments of the cores).
+template <class Scalar> using DynMatrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+template <class Scalar> using DynVector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
+template <class Scalar> using DynRef = Eigen::Ref<const DynMatrix<Scalar>>;
+template <class Scalar> using DynVectorRef = Eigen::Ref<const DynVector<Scalar>>;
 
 /// Common finish of both solvers from R (P×P, any square factor with RᵀR = AᵀWA),
 /// z (P×K) with R x ≈ z, and the RSS already rotated out of R (K).
-template <class Scalar, int P, int K>
-LsqSolution<Scalar, P, K> finish_least_squares(const Eigen::Matrix<Scalar, P, P>& R,
-                                               const Eigen::Matrix<Scalar, P, K>& z,
-                                               const Eigen::Matrix<Scalar, K, 1>& rss_out,
-                                               long n_rows, Scalar weight_sum,
-                                               Scalar rank_tolerance) {
-  LsqSolution<Scalar, P, K> s;
+template <class Scalar>
+LsqCore<Scalar> finish_core(const DynRef<Scalar>& R, const DynRef<Scalar>& z, const DynVectorRef<Scalar>& rss_out,
+                            long n_rows, Scalar weight_sum, Scalar rank_tolerance) {
+  using MatX = DynMatrix<Scalar>;
+  using VecX = DynVector<Scalar>;
+  const Eigen::Index P = R.cols(), K = z.cols();
+  LsqCore<Scalar> s;
   s.n_rows = n_rows;
   s.weight_sum = weight_sum;
+  s.x = MatX::Zero(P, K);
+  s.cov_unit = MatX::Zero(P, P);
+  s.residual_rms = s.rss = s.sigma2 = VecX::Zero(K);
   if (!all_finite(R) || !all_finite(z) || !all_finite(rss_out)) {
     s.status = Status::invalid_input;
     s.reason = "non-finite value in the least-squares input";
@@ -149,28 +135,38 @@ LsqSolution<Scalar, P, K> finish_least_squares(const Eigen::Matrix<Scalar, P, P>
     s.reason = std::to_string(n_rows) + " samples < " + std::to_string(P) + " unknowns";
   }
   // Equilibrate: D = column norms of R (= sqrt(diag(AᵀWA))).
-  Eigen::Matrix<Scalar, P, 1> d = R.colwise().norm().transpose();
+  const VecX d = R.colwise().norm().transpose();
   const Scalar dmax = d.maxCoeff();
-  Eigen::Matrix<Scalar, P, 1> dinv;
-  for (int j = 0; j < P; ++j)
+  VecX dinv(P);
+  for (Eigen::Index j = 0; j < P; ++j)
     dinv(j) = (d(j) > std::numeric_limits<Scalar>::min() * Scalar(1e3) && dmax > 0 &&
                d(j) > dmax * std::numeric_limits<Scalar>::epsilon())
                   ? Scalar(1) / d(j)
                   : Scalar(0);  // an all-zero column: that unknown is undetermined
-  const Eigen::Matrix<Scalar, P, P> Rs = R * dinv.asDiagonal();
-  const SvdCore<Scalar> c = svd_core<Scalar>(Rs, z, rank_tolerance);
-  s.rank = c.rank;
-  s.condition = c.condition;
-  s.x = dinv.asDiagonal() * c.x;
-  s.cov_unit = dinv.asDiagonal() * c.cov_unit * dinv.asDiagonal();
+  const MatX Rs = R * dinv.asDiagonal();
+  // Rs is square: no QR preconditioner (what the fixed-size square case does anyway).
+  const Eigen::JacobiSVD<MatX, Eigen::NoQRPreconditioner> svd(Rs, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const VecX& sv = svd.singularValues();  // descending
+  const Scalar smax = sv(0);
+  VecX sinv = VecX::Zero(P);
+  for (Eigen::Index j = 0; j < P; ++j)
+    if (smax > 0 && sv(j) > rank_tolerance * smax) {
+      sinv(j) = Scalar(1) / sv(j);
+      ++s.rank;
+    }
+  s.condition = sv(P - 1) > 0 ? smax / sv(P - 1) : std::numeric_limits<Scalar>::infinity();
+  const MatX uz = svd.matrixU().transpose() * z;
+  s.x = dinv.asDiagonal() * (svd.matrixV() * (sinv.asDiagonal() * uz));
+  const MatX VS = dinv.asDiagonal() * (svd.matrixV() * sinv.asDiagonal());
+  s.cov_unit = VS * VS.transpose();
   // Components of z in the dropped directions are residual too.
-  const Eigen::Matrix<Scalar, K, 1> rss = rss_out + c.dropped_rss;
-  s.rss = rss;
-  if (weight_sum > 0) s.residual_rms = (rss / weight_sum).cwiseSqrt();
+  s.rss = rss_out;
+  for (Eigen::Index j = s.rank; j < P; ++j) s.rss += uz.row(j).transpose().cwiseAbs2();
+  if (weight_sum > 0) s.residual_rms = (s.rss / weight_sum).cwiseSqrt();
   const long dof = n_rows - s.rank;
   if (dof > 0 && weight_sum > 0) {
     const Scalar w_per_row = weight_sum / Scalar(n_rows);
-    s.sigma2 = rss / (w_per_row * Scalar(dof));
+    s.sigma2 = s.rss / (w_per_row * Scalar(dof));
   }
   if (s.status == Status::too_few_samples) return s;
   if (s.rank < P) {
@@ -190,42 +186,28 @@ LsqSolution<Scalar, P, K> finish_least_squares(const Eigen::Matrix<Scalar, P, P>
   return s;
 }
 
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
-
-}  // namespace detail
-
-/// Batch weighted least squares by column-pivoted Householder QR.
-/// @param A design matrix, N×P (one row per sample)
-/// @param Y observations, N×K (one column per right-hand side)
-/// @param w optional per-row weights (N, ≥ 0); empty means all 1
-/// @param rank_tolerance relative pivot threshold (ColPivHouseholderQR::setThreshold
-///        on the column-equilibrated A) and singular-value tolerance of the finish
-/// @return solution, rank, condition, residual RMS, covariance; status
-///         too_few_samples (N < P), rank_deficient, or invalid_input (NaN/Inf,
-///         size mismatch, negative weight). Output is always finite.
-template <class Scalar, int P, int K>
-LsqSolution<Scalar, P, K> solve_least_squares(
-    const Eigen::Matrix<Scalar, Eigen::Dynamic, P>& A, const Eigen::Matrix<Scalar, Eigen::Dynamic, K>& Y,
-    const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>& w = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>(),
-    Scalar rank_tolerance = default_rank_tolerance<Scalar>()) {
-  using MatrixNP = Eigen::Matrix<Scalar, Eigen::Dynamic, P>;
-  using MatrixNK = Eigen::Matrix<Scalar, Eigen::Dynamic, K>;
-  LsqSolution<Scalar, P, K> bad;
-  const Eigen::Index n = A.rows();
+/// The batch solve of solve_least_squares on dynamic sizes (A N×P, Y N×K, w N or
+/// empty): weighted rows, Householder QR of the equilibrated columns, then finish_core.
+template <class Scalar>
+LsqCore<Scalar> batch_core(const DynRef<Scalar>& A, const DynRef<Scalar>& Y, const DynVectorRef<Scalar>& w,
+                           Scalar rank_tolerance) {
+  using MatX = DynMatrix<Scalar>;
+  using VecX = DynVector<Scalar>;
+  const Eigen::Index n = A.rows(), P = A.cols(), K = Y.cols();
+  LsqCore<Scalar> bad;
+  bad.x = MatX::Zero(P, K);
+  bad.cov_unit = MatX::Zero(P, P);
+  bad.residual_rms = bad.rss = bad.sigma2 = VecX::Zero(K);
   if (Y.rows() != n || (w.size() != 0 && w.size() != n)) {
     bad.reason = "least squares: row counts of A, Y and weights differ";
     return bad;
   }
-  if (!detail::all_finite(A) || !detail::all_finite(Y) || (w.size() && !detail::all_finite(w)) ||
-      (w.size() && (w.array() < 0).any())) {
+  if (!all_finite(A) || !all_finite(Y) || (w.size() && !all_finite(w)) || (w.size() && (w.array() < 0).any())) {
     bad.reason = "least squares: non-finite input or negative weight";
     return bad;
   }
   // Rows with zero weight are dropped (they carry no information).
-  MatrixNP Aw(n, P);
-  MatrixNK Yw(n, K);
+  MatX Aw(n, P), Yw(n, K);
   long rows = 0;
   Scalar wsum = 0;
   for (Eigen::Index i = 0; i < n; ++i) {
@@ -239,33 +221,98 @@ LsqSolution<Scalar, P, K> solve_least_squares(
   }
   Aw.conservativeResize(rows, P);
   Yw.conservativeResize(rows, K);
-  Eigen::Matrix<Scalar, P, P> R = Eigen::Matrix<Scalar, P, P>::Zero();
-  Eigen::Matrix<Scalar, P, K> z = Eigen::Matrix<Scalar, P, K>::Zero();
-  Eigen::Matrix<Scalar, K, 1> rss = Eigen::Matrix<Scalar, K, 1>::Zero();
-  if (rows == 0) return detail::finish_least_squares<Scalar, P, K>(R, z, rss, 0, 0, rank_tolerance);
-  // Equilibrated QR with an explicit threshold: info() is always "success".
-  Eigen::Matrix<Scalar, P, 1> cn = Aw.colwise().norm().transpose();
-  Eigen::Matrix<Scalar, P, 1> cinv;
-  for (int j = 0; j < P; ++j) cinv(j) = cn(j) > 0 ? Scalar(1) / cn(j) : Scalar(0);
-  const MatrixNP As = Aw * cinv.asDiagonal();
-  Eigen::ColPivHouseholderQR<MatrixNP> qr(As);
-  qr.setThreshold(rank_tolerance);
-  const Eigen::Index qr_rank = qr.rank();
-  const MatrixNK QtY = qr.householderQ().adjoint() * Yw;
-  const Eigen::Index top = std::min<Eigen::Index>(rows, P);
-  // R of A (unscaled) with the pivoting undone: A = Q · (R_s Πᵀ D).
-  Eigen::Matrix<Scalar, P, P> Rs = Eigen::Matrix<Scalar, P, P>::Zero();
-  Rs.topRows(top) = qr.matrixQR().topRows(top).template triangularView<Eigen::Upper>();
-  const Eigen::Matrix<Scalar, P, P> Rperm = Rs * qr.colsPermutation().transpose();
-  R = Rperm * cn.asDiagonal();
-  z.topRows(top) = QtY.topRows(top);
-  if (rows > P) rss = QtY.bottomRows(rows - P).colwise().squaredNorm().transpose();
-  LsqSolution<Scalar, P, K> s = detail::finish_least_squares<Scalar, P, K>(R, z, rss, rows, wsum, rank_tolerance);
-  if (s.status == Status::ok && qr_rank < P) {
-    s.status = Status::rank_deficient;
-    s.reason = "Householder QR rank " + std::to_string(qr_rank) + " < " + std::to_string(P) + " unknowns";
+  MatX R = MatX::Zero(P, P), z = MatX::Zero(P, K);
+  VecX rss = VecX::Zero(K);
+  if (rows == 0) return finish_core<Scalar>(R, z, rss, 0, 0, rank_tolerance);
+  // Householder QR of the column-equilibrated [A | Y] in plain loops (cheap to
+  // compile: Eigen's blocked QR instantiates its matrix-product kernels). No
+  // pivoting: the rank is the finish's, from the SVD of R, which has the
+  // singular values of the equilibrated A.
+  VecX cn = Aw.colwise().norm().transpose();
+  const Eigen::Index C = P + K;
+  MatX W(rows, C);
+  for (Eigen::Index j = 0; j < P; ++j) {
+    const Scalar ci = cn(j) > 0 ? Scalar(1) / cn(j) : Scalar(0);
+    for (Eigen::Index i = 0; i < rows; ++i) W(i, j) = Aw(i, j) * ci;
   }
+  for (Eigen::Index k = 0; k < K; ++k)
+    for (Eigen::Index i = 0; i < rows; ++i) W(i, P + k) = Yw(i, k);
+  const Eigen::Index top = std::min<Eigen::Index>(rows, P);
+  for (Eigen::Index j = 0; j < top; ++j) {
+    Scalar norm2 = 0;
+    for (Eigen::Index i = j; i < rows; ++i) norm2 += W(i, j) * W(i, j);
+    if (!(norm2 > 0)) continue;
+    const Scalar alpha = W(j, j) > 0 ? -std::sqrt(norm2) : std::sqrt(norm2);
+    // v = x − α e₁ (kept in column j), |v|² = 2(|x|² − α x₀).
+    const Scalar vnorm2 = Scalar(2) * (norm2 - alpha * W(j, j));
+    W(j, j) -= alpha;
+    for (Eigen::Index c = j + 1; c < C; ++c) {
+      Scalar dot = 0;
+      for (Eigen::Index i = j; i < rows; ++i) dot += W(i, j) * W(i, c);
+      const Scalar f = Scalar(2) * dot / vnorm2;
+      for (Eigen::Index i = j; i < rows; ++i) W(i, c) -= f * W(i, j);
+    }
+    W(j, j) = alpha;
+  }
+  // R of A (unscaled): A = Q · (R_s D).
+  for (Eigen::Index i = 0; i < top; ++i)
+    for (Eigen::Index j = i; j < P; ++j) R(i, j) = W(i, j) * cn(j);
+  for (Eigen::Index k = 0; k < K; ++k) {
+    for (Eigen::Index i = 0; i < top; ++i) z(i, k) = W(i, P + k);
+    for (Eigen::Index i = P; i < rows; ++i) rss(k) += W(i, P + k) * W(i, P + k);
+  }
+  return finish_core<Scalar>(R, z, rss, rows, wsum, rank_tolerance);
+}
+
+/// The fixed-size solution of a core result.
+template <class Scalar, int P, int K> LsqSolution<Scalar, P, K> from_core(LsqCore<Scalar>&& c) {
+  LsqSolution<Scalar, P, K> s;
+  s.status = c.status;
+  s.reason = std::move(c.reason);
+  s.x = c.x;
+  s.cov_unit = c.cov_unit;
+  s.residual_rms = c.residual_rms;
+  s.rss = c.rss;
+  s.sigma2 = c.sigma2;
+  s.rank = c.rank;
+  s.condition = c.condition;
+  s.n_rows = c.n_rows;
+  s.weight_sum = c.weight_sum;
   return s;
+}
+
+/// Common finish of both solvers from R (P×P, any square factor with RᵀR = AᵀWA),
+/// z (P×K) with R x ≈ z, and the RSS already rotated out of R (K): finish_core.
+template <class Scalar, int P, int K>
+LsqSolution<Scalar, P, K> finish_least_squares(const Eigen::Matrix<Scalar, P, P>& R,
+                                               const Eigen::Matrix<Scalar, P, K>& z,
+                                               const Eigen::Matrix<Scalar, K, 1>& rss_out,
+                                               long n_rows, Scalar weight_sum,
+                                               Scalar rank_tolerance) {
+  return from_core<Scalar, P, K>(finish_core<Scalar>(R, z, rss_out, n_rows, weight_sum, rank_tolerance));
+}
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+
+}  // namespace detail
+
+/// Batch weighted least squares by column-pivoted Householder QR.
+/// @param A design matrix, N×P (one row per sample)
+/// @param Y observations, N×K (one column per right-hand side)
+/// @param w optional per-row weights (N, ≥ 0); empty means all 1
+/// @param rank_tolerance relative singular-value tolerance of the finish (on the
+///        column-equilibrated R)
+/// @return solution, rank, condition, residual RMS, covariance; status
+///         too_few_samples (N < P), rank_deficient, or invalid_input (NaN/Inf,
+///         size mismatch, negative weight). Output is always finite.
+template <class Scalar, int P, int K>
+LsqSolution<Scalar, P, K> solve_least_squares(
+    const Eigen::Matrix<Scalar, Eigen::Dynamic, P>& A, const Eigen::Matrix<Scalar, Eigen::Dynamic, K>& Y,
+    const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>& w = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>(),
+    Scalar rank_tolerance = default_rank_tolerance<Scalar>()) {
+  return detail::from_core<Scalar, P, K>(detail::batch_core<Scalar>(A, Y, w, rank_tolerance));
 }
 
 /// Incremental weighted least squares: keeps R (P×P upper triangular), z = Qᵀy
@@ -371,11 +418,12 @@ LsqSolution<Scalar, P, K> solve_least_squares_huber(
 }
 
 /// This header's explicit instances for the scalar S (EXTERN: extern or empty;
-/// precompiled.hpp): the SVD core, which every solve of every size shares.
-#define MAGCAL_LSQ_SOLVER_INSTANCES(EXTERN, S)                                                                   \
-  EXTERN template detail::SvdCore<S> detail::svd_core<S>(                                                        \
-      const Eigen::Ref<const Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>>&,                                 \
-      const Eigen::Ref<const Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>>&, S);
+/// precompiled.hpp): the finish and the batch QR, which every size shares.
+#define MAGCAL_LSQ_SOLVER_INSTANCES(EXTERN, S)                                                                    \
+  EXTERN template detail::LsqCore<S> detail::finish_core<S>(const detail::DynRef<S>&, const detail::DynRef<S>&,   \
+                                                            const detail::DynVectorRef<S>&, long, S, S);        \
+  EXTERN template detail::LsqCore<S> detail::batch_core<S>(const detail::DynRef<S>&, const detail::DynRef<S>&,    \
+                                                           const detail::DynVectorRef<S>&, S);
 MAGCAL_EXTERN_INSTANCES(MAGCAL_LSQ_SOLVER_INSTANCES)
 
 }  // namespace magcal
