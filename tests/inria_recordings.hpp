@@ -1,6 +1,8 @@
 #pragma once
 // Reading an Inria smartphone recording of ../shared/data/real/inria-phones
 // (time_s, mag_x..z µT, qw..qz body→NED [, os_bias_*]) as calibration samples.
+#include "magcal/calibration.hpp"
+#include "magcal/heading.hpp"
 #include "magcal/sample.hpp"
 #include "test_support.hpp"
 
@@ -34,6 +36,15 @@ inline std::vector<Sample<double>> read_inria(const std::string& file, const Vec
     v.push_back(s);
   }
   return v;
+}
+
+/// Mean |heading error| (deg) of `cal` over `v`: heading_error() of the calibrated
+/// reading at the reference attitude, against the declination of each sample's model field.
+inline double mean_heading_error_deg(const std::vector<Sample<double>>& v, const Calibration<double>& cal) {
+  double sum = 0;
+  for (const auto& s : v)
+    sum += std::abs(heading_error(cal.apply(s.mag_raw_uT), s.q_nb, std::atan2(s.field_ned_uT.y(), s.field_ned_uT.x())));
+  return rad_to_deg(sum / double(v.size()));
 }
 
 }  // namespace magcal::test

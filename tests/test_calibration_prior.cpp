@@ -208,12 +208,6 @@ namespace {
 std::vector<Sample<double>> inria(const std::string& name) {
   return test::read_inria(name + ".csv", Vector3<double>(22.76, 0.59, 41.20));
 }
-double mean_heading_error_deg(const std::vector<Sample<double>>& e, const Calibration<double>& c) {
-  double sum = 0;
-  const double D = deg_to_rad(1.50);
-  for (const auto& s : e) sum += std::abs(heading_error(c.apply(s.mag_raw_uT), s.q_nb, D));
-  return rad_to_deg(sum / double(e.size()));
-}
 }  // namespace
 
 TEST_CASE("real phone: a texting calibration holds on the phone's AR recording", "[prior][real]") {

@@ -16,7 +16,8 @@ using namespace magcal::cli;
 
 namespace {
 
-std::string slurp(const fs::path& p) {
+// The whole file; the test fails if it cannot be read.
+std::string slurp_checked(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   REQUIRE(in);
   return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -50,8 +51,8 @@ TEST_CASE("Re-converting the raw files gives the committed models byte for byte"
     const std::string wmm = (out / (name + ".wmm")).string();
     write_geographiclib_model(m, wmm);
     INFO(name);
-    CHECK(slurp(wmm) == slurp(data_dir() / (name + ".wmm")));
-    CHECK(slurp(wmm + ".cof") == slurp(data_dir() / (name + ".wmm.cof")));
+    CHECK(slurp_checked(wmm) == slurp_checked(data_dir() / (name + ".wmm")));
+    CHECK(slurp_checked(wmm + ".cof") == slurp_checked(data_dir() / (name + ".wmm.cof")));
     CHECK(!fs::exists(wmm + ".tmp"));
     // and GeographicLib reads the fresh copy
     CHECK(magcal::ReferenceField::load(wmm, {}).name() == name);

@@ -18,7 +18,7 @@ using magcal::ReferenceFieldError;
 
 namespace {
 
-std::string model_dir() { return (magcal::test::source_dir() / "data" / "magnetic").string(); }
+using magcal::test::model_dir;
 
 std::string error_of(const std::string& name, const std::vector<std::string>& dirs) {
   try {

@@ -24,6 +24,19 @@ inline std::filesystem::path shared_dir() {
   return std::filesystem::is_directory(p) ? p : std::filesystem::path();
 }
 
+/// The bundled model files (data/magnetic).
+inline std::string model_dir() { return (source_dir() / "data" / "magnetic").string(); }
+
+/// The bundled sample log (data/samples/dangling_walk.csv).
+inline std::string sample_log() { return (source_dir() / "data/samples/dangling_walk.csv").string(); }
+
+/// How often `what` occurs in `s` (overlapping occurrences counted).
+inline std::size_t count_of(const std::string& s, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + 1)) ++n;
+  return n;
+}
+
 /// A scratch directory inside the build tree.
 inline std::filesystem::path tmp_dir() { return MAGCAL_TEST_TMP_DIR; }
 

@@ -255,11 +255,7 @@ std::vector<std::vector<PlotPoint>> polylines_of(const std::string& svg, const s
   return out;
 }
 
-std::size_t count_of(const std::string& s, const std::string& what) {
-  std::size_t n = 0;
-  for (std::size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + 1)) ++n;
-  return n;
-}
+using magcal::test::count_of;
 
 }  // namespace
 

@@ -204,18 +204,6 @@ std::vector<Sample<double>> repaired(const std::vector<Sample<double>>& v, doubl
   return w;
 }
 
-/// Mean |heading error| (deg): azimuth of the calibrated reading rotated to NED
-/// by the reference attitude, minus the declination of the model field.
-double mean_heading_error_deg(const std::vector<Sample<double>>& v, const Calibration<double>& cal) {
-  double sum = 0;
-  for (const auto& s : v) {
-    const Vector3<double> n = s.q_nb * cal.apply(s.mag_raw_uT);
-    const double err = std::atan2(n.y(), n.x()) - std::atan2(s.field_ned_uT.y(), s.field_ned_uT.x());
-    sum += std::abs(rad_to_deg(wrap_pi(err)));
-  }
-  return sum / double(v.size());
-}
-
 Calibration<double> affine_fit(const std::vector<Sample<double>>& v) {
   FitOptions<double> fo;
   fo.kind = FitKind::affine;
@@ -288,9 +276,9 @@ TEST_CASE("time offset: correcting the Nexus 5 lag lowers the heading error of a
   REQUIRE(ee.determined);
   const std::vector<Sample<double>> cal_fix = repaired(cal_raw, ec.offset_s), eval_fix = repaired(eval_raw, ee.offset_s);
   const Calibration<double> c_raw = affine_fit(cal_raw), c_fix = affine_fit(cal_fix);
-  const double same_raw = mean_heading_error_deg(cal_raw, c_raw), same_fix = mean_heading_error_deg(cal_fix, c_fix);
-  const double other_raw = mean_heading_error_deg(eval_raw, c_raw), other_fix = mean_heading_error_deg(eval_fix, c_fix);
-  const double other_cal_only = mean_heading_error_deg(eval_fix, c_raw);
+  const double same_raw = test::mean_heading_error_deg(cal_raw, c_raw), same_fix = test::mean_heading_error_deg(cal_fix, c_fix);
+  const double other_raw = test::mean_heading_error_deg(eval_raw, c_raw), other_fix = test::mean_heading_error_deg(eval_fix, c_fix);
+  const double other_cal_only = test::mean_heading_error_deg(eval_fix, c_raw);
   std::printf("Nexus5 RunningHand offset %.1f ± %.1f ms, RunningPocket %.1f ± %.1f ms\n", ec.offset_s * 1e3,
               ec.stddev_s * 1e3, ee.offset_s * 1e3, ee.stddev_s * 1e3);
   std::printf("mean heading error (deg), affine fit on RunningHand:\n"

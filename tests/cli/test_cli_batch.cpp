@@ -13,16 +13,16 @@
 #ifdef MAGCAL_CLI
 
 namespace fs = std::filesystem;
+using magcal::test::calgary_site;
 using magcal::test::fresh_dir;
 using magcal::test::run_cli;
 using magcal::test::slurp;
 
 namespace {
 
-const std::string where = "--lat 51.08 --lon -114.13 --alt 1100 --date 2026-06-01 ";
 
 void simulate(const fs::path& file, const std::string& flags) {
-  const magcal::test::CliRun r = run_cli("simulate " + where + flags + " -o '" + file.string() + "'");
+  const magcal::test::CliRun r = run_cli("simulate " + calgary_site + flags + " -o '" + file.string() + "'");
   INFO(r.err);
   REQUIRE(r.code == 0);
 }

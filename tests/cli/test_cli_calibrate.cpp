@@ -13,6 +13,7 @@
 
 namespace fs = std::filesystem;
 
+using magcal::test::calgary_site;
 using magcal::test::fresh_dir;
 using magcal::test::has_nan;
 using magcal::test::run_cli;
@@ -20,11 +21,10 @@ using magcal::test::slurp;
 
 namespace {
 
-const std::string where = "--lat 51.08 --lon -114.13 --alt 1100 --date 2026-06-01 ";
 
 /// Simulates a log into d/NAME.csv (+ truth) with extra simulate flags.
 void simulate(const fs::path& d, const std::string& name, const std::string& flags) {
-  REQUIRE(run_cli("simulate " + where + flags + " -o " + (d / (name + ".csv")).string() + " --truth " +
+  REQUIRE(run_cli("simulate " + calgary_site + flags + " -o " + (d / (name + ".csv")).string() + " --truth " +
                       (d / (name + ".truth.json")).string(),
                   d / "sim.out", d / "sim.err") == 0);
 }

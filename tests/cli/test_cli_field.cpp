@@ -22,7 +22,7 @@ using magcal::test::slurp;
 
 namespace {
 
-std::string model_dir() { return (magcal::test::source_dir() / "data" / "magnetic").string(); }
+using magcal::test::model_dir;
 
 // Files in a directory whose name starts with prefix (leftover temp files).
 int count_prefixed(const fs::path& dir, const std::string& prefix) {

@@ -12,13 +12,13 @@ namespace fs = std::filesystem;
 
 #ifdef MAGCAL_CLI
 
+using magcal::test::calgary_site;
 using magcal::test::fresh_dir;
 using magcal::test::run_cli;
 using magcal::test::slurp;
 
 namespace {
 
-const std::string where = "--lat 51.08 --lon -114.13 --alt 1100 --date 2026-06-01 ";
 
 }  // namespace
 
@@ -26,10 +26,10 @@ TEST_CASE("magcal heading: trace columns, calibrated error much smaller than raw
           "[cli][heading]") {
   const fs::path d = fresh_dir("cli_heading_validation");
   // Same sensor (seed) for the calibration walk and the validation walk.
-  REQUIRE(run_cli("simulate " + where + "--scenario dangling --seed 11 --duration-s 60 --heading-turn-deg 120 -o " +
+  REQUIRE(run_cli("simulate " + calgary_site + "--scenario dangling --seed 11 --duration-s 60 --heading-turn-deg 120 -o " +
                       (d / "cal.csv").string(),
                   d / "out", d / "err") == 0);
-  REQUIRE(run_cli("simulate " + where + "--scenario validation --seed 11 -o " + (d / "val.csv").string(), d / "out",
+  REQUIRE(run_cli("simulate " + calgary_site + "--scenario validation --seed 11 -o " + (d / "val.csv").string(), d / "out",
                   d / "err") == 0);
   REQUIRE(run_cli("calibrate " + (d / "cal.csv").string() + " -o " + (d / "params.json").string(), d / "out",
                   d / "err") == 0);
@@ -74,7 +74,7 @@ TEST_CASE("magcal heading: trace columns, calibrated error much smaller than raw
 
 TEST_CASE("magcal heading: --max-abs-pitch flags rows and leaves them out", "[cli][heading]") {
   const fs::path d = fresh_dir("cli_heading_pitch");
-  REQUIRE(run_cli("simulate " + where + "--scenario dangling --seed 12 --duration-s 10 -o " + (d / "log.csv").string(),
+  REQUIRE(run_cli("simulate " + calgary_site + "--scenario dangling --seed 12 --duration-s 10 -o " + (d / "log.csv").string(),
                   d / "out", d / "err") == 0);
   { std::ofstream(d / "p.json") << R"({"format_version":1,"fit":"bias","unit":"uT","passed":true,"bias":[0,0,0],"soft_iron":[[1,0,0],[0,1,0],[0,0,1]]})"; }
   REQUIRE(run_cli("heading " + (d / "log.csv").string() + " --params " + (d / "p.json").string() + " -o " +
@@ -88,7 +88,7 @@ TEST_CASE("magcal heading: --max-abs-pitch flags rows and leaves them out", "[cl
 
 TEST_CASE("magcal heading: a malformed params file is a located input error", "[cli][heading]") {
   const fs::path d = fresh_dir("cli_heading_bad_params");
-  REQUIRE(run_cli("simulate " + where + "--scenario dangling --seed 13 --duration-s 2 -o " + (d / "log.csv").string(),
+  REQUIRE(run_cli("simulate " + calgary_site + "--scenario dangling --seed 13 --duration-s 2 -o " + (d / "log.csv").string(),
                   d / "out", d / "err") == 0);
   { std::ofstream(d / "bad.json") << "{\n  \"fit\": \"affine\",\n  \"bias_uT\": [1, 2,\n}\n"; }
   CHECK(run_cli("heading " + (d / "log.csv").string() + " --params " + (d / "bad.json").string() + " -o " +

@@ -22,7 +22,7 @@ using magcal::test::slurp;
 
 namespace {
 
-std::string sample_log() { return (magcal::test::source_dir() / "data/samples/dangling_walk.csv").string(); }
+using magcal::test::sample_log;
 
 bool have_rsvg() { return std::system("command -v rsvg-convert >/dev/null 2>&1") == 0; }
 
@@ -56,11 +56,7 @@ std::string without_plot_line(const std::string& out, const fs::path& plot) {
   return out.substr(0, at) + out.substr(at + line.size());
 }
 
-std::size_t count_of(const std::string& s, const std::string& what) {
-  std::size_t n = 0;
-  for (std::size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + 1)) ++n;
-  return n;
-}
+using magcal::test::count_of;
 
 }  // namespace
 

@@ -86,7 +86,7 @@ std::vector<Sample<double>> awkward_samples(std::size_t n) {
   return v;
 }
 
-std::string sample_log() { return (magcal::test::source_dir() / "data/samples/dangling_walk.csv").string(); }
+using magcal::test::sample_log;
 
 }  // namespace
 
