@@ -98,6 +98,19 @@ std::string fmt(const char* f, double v) {
   return b;
 }
 
+/// The heading-error panel of the heading and monitor plots: raw and calibrated
+/// minus reference (deg, wrapped), with the zero line.
+Panel error_panel(const std::string& title, const std::string& y_label, const MinMaxDecimator& raw_err,
+                  const MinMaxDecimator& cal_err) {
+  Panel e;
+  e.title = title;
+  e.y_label = y_label;
+  e.series.push_back(wrapped_line("raw − reference", c_raw, raw_err));
+  e.series.push_back(wrapped_line("calibrated − reference", c_cal, cal_err));
+  e.hlines.push_back(zero_line());
+  return e;
+}
+
 std::string span_note(const char* what, double found, double required) {
   return std::string(what) + " span " + fmt("%.0f", found) + "° " + (found >= required ? "≥ " : "< ") +
          fmt("%.0f", required) + "° required" + (found >= required ? " (ok)" : " (too small)");
@@ -136,12 +149,7 @@ std::string HeadingPlot::render(const std::string& title, const std::string& sub
   h.series.push_back(heading_dots("reference", c_ref, ref_, 6, 0.25));
   h.series.push_back(heading_dots("raw", c_raw, raw_, 3.5, 0.75));
   h.series.push_back(heading_dots("calibrated", c_cal, cal_, 2, 1));
-  Panel e;
-  e.title = "Heading error (magnetometer − reference, wrapped to ±180°)";
-  e.y_label = "error (deg)";
-  e.series.push_back(wrapped_line("raw − reference", c_raw, raw_err_));
-  e.series.push_back(wrapped_line("calibrated − reference", c_cal, err_));
-  e.hlines.push_back(zero_line());
+  Panel e = error_panel("Heading error (magnetometer − reference, wrapped to ±180°)", "error (deg)", raw_err_, err_);
   for (Panel* p : {&h, &e}) {
     p->x_bands.push_back(xbands(excluded_, c_excluded, excluded_label));
     p->x_bands.push_back(xbands(no_ref_, c_no_ref, no_ref_label));
@@ -197,12 +205,7 @@ std::string MonitorPlot::render(const std::string& title, const std::string& sub
   f.title = title;
   f.subtitle = subtitle;
   f.width_px = figure_width_px;
-  Panel e;
-  e.title = "Heading deviation (wrapped to ±180°) and events";
-  e.y_label = "deviation (deg)";
-  e.series.push_back(wrapped_line("raw − reference", c_raw, raw_err_));
-  e.series.push_back(wrapped_line("calibrated − reference", c_cal, err_));
-  e.hlines.push_back(zero_line());
+  Panel e = error_panel("Heading deviation (wrapped to ±180°) and events", "deviation (deg)", raw_err_, err_);
   std::size_t n_events = 0;
   for (std::size_t k = 0; k < kinds_.size(); ++k) {
     VLines v;

@@ -298,6 +298,23 @@ struct ParamsReader {
     if (it == obj.end()) fail("missing key '" + path + "'");
     return *it;
   }
+  /// The required key `key` of `obj` as a number, string, boolean, 3-vector or
+  /// 3×3 matrix; errors name it `prefix + key`.
+  double need_number(const params_json& obj, const std::string& key, const std::string& prefix) const {
+    return number(need(obj, key, prefix + key), prefix + key);
+  }
+  std::string need_string(const params_json& obj, const std::string& key, const std::string& prefix) const {
+    return string(need(obj, key, prefix + key), prefix + key);
+  }
+  bool need_boolean(const params_json& obj, const std::string& key, const std::string& prefix) const {
+    return boolean(need(obj, key, prefix + key), prefix + key);
+  }
+  Eigen::Vector3d need_vec3(const params_json& obj, const std::string& key, const std::string& prefix) const {
+    return vec3(need(obj, key, prefix + key), prefix + key);
+  }
+  Eigen::Matrix3d need_mat3(const params_json& obj, const std::string& key, const std::string& prefix) const {
+    return mat3(need(obj, key, prefix + key), prefix + key);
+  }
   double number(const params_json& v, const std::string& path) const {
     if (!v.is_number()) fail("key '" + path + "' must be a number");
     const double d = v.get<double>();
@@ -498,14 +515,14 @@ inline ParamsDoc params_from_json(const std::string& text, const std::string& fi
   d.format_version = static_cast<int>(v);
   if (j.contains("magcal_version")) d.magcal_version = r.string(j["magcal_version"], "magcal_version");
 
-  d.fit = r.string(r.need(j, "fit", "fit"), "fit");
+  d.fit = r.need_string(j, "fit", "");
   FitKind kind{};
   if (!parse_fit_kind(d.fit.c_str(), kind))
     r.fail("key 'fit' must be one of bias, diagonal, affine, sphere, ellipsoid, got '" + d.fit + "'");
-  d.unit = r.string(r.need(j, "unit", "unit"), "unit");
+  d.unit = r.need_string(j, "unit", "");
   if (d.unit != "uT") r.fail("key 'unit' must be \"uT\", got \"" + d.unit + "\"");
-  d.bias_uT = r.vec3(r.need(j, "bias", "bias"), "bias");
-  d.soft_iron = r.mat3(r.need(j, "soft_iron", "soft_iron"), "soft_iron");
+  d.bias_uT = r.need_vec3(j, "bias", "");
+  d.soft_iron = r.need_mat3(j, "soft_iron", "");
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(d.soft_iron);
   const Eigen::Vector3d sv = svd.singularValues();
   // Also singular in practice: an inverse (the scale) that is not finite, as
@@ -524,25 +541,25 @@ inline ParamsDoc params_from_json(const std::string& text, const std::string& fi
     const json& o = r.object(j["reference_field"], "reference_field");
     ReferenceFieldDoc f;
     const std::string p = "reference_field.";
-    f.model = r.string(r.need(o, "model", p + "model"), p + "model");
-    f.decimal_year = r.number(r.need(o, "decimal_year", p + "decimal_year"), p + "decimal_year");
+    f.model = r.need_string(o, "model", p);
+    f.decimal_year = r.need_number(o, "decimal_year", p);
     if (o.contains("date")) f.date = r.string(o["date"], p + "date");
-    f.lat_deg = r.number(r.need(o, "lat_deg", p + "lat_deg"), p + "lat_deg");
-    f.lon_deg = r.number(r.need(o, "lon_deg", p + "lon_deg"), p + "lon_deg");
-    f.alt_m = r.number(r.need(o, "alt_m", p + "alt_m"), p + "alt_m");
-    f.field_ned_uT = r.vec3(r.need(o, "field_ned_uT", p + "field_ned_uT"), p + "field_ned_uT");
-    f.declination_deg = r.number(r.need(o, "declination_deg", p + "declination_deg"), p + "declination_deg");
-    f.inclination_deg = r.number(r.need(o, "inclination_deg", p + "inclination_deg"), p + "inclination_deg");
-    f.total_uT = r.number(r.need(o, "total_uT", p + "total_uT"), p + "total_uT");
+    f.lat_deg = r.need_number(o, "lat_deg", p);
+    f.lon_deg = r.need_number(o, "lon_deg", p);
+    f.alt_m = r.need_number(o, "alt_m", p);
+    f.field_ned_uT = r.need_vec3(o, "field_ned_uT", p);
+    f.declination_deg = r.need_number(o, "declination_deg", p);
+    f.inclination_deg = r.need_number(o, "inclination_deg", p);
+    f.total_uT = r.need_number(o, "total_uT", p);
     if (f.lat_deg < -90.0 || f.lat_deg > 90.0) r.fail("key 'reference_field.lat_deg' must be in [-90, 90]");
     d.reference_field = f;
   }
   if (j.contains("coverage")) {
     const json& o = r.object(j["coverage"], "coverage");
     CoverageDoc c;
-    c.heading_span_deg = r.number(r.need(o, "heading_span_deg", "coverage.heading_span_deg"), "coverage.heading_span_deg");
-    c.pitch_span_deg = r.number(r.need(o, "pitch_span_deg", "coverage.pitch_span_deg"), "coverage.pitch_span_deg");
-    c.roll_span_deg = r.number(r.need(o, "roll_span_deg", "coverage.roll_span_deg"), "coverage.roll_span_deg");
+    c.heading_span_deg = r.need_number(o, "heading_span_deg", "coverage.");
+    c.pitch_span_deg = r.need_number(o, "pitch_span_deg", "coverage.");
+    c.roll_span_deg = r.need_number(o, "roll_span_deg", "coverage.");
     c.samples = r.count(r.need(o, "samples", "coverage.samples"), "coverage.samples");
     d.coverage = c;
   }
@@ -550,9 +567,9 @@ inline ParamsDoc params_from_json(const std::string& text, const std::string& fi
   if (j.contains("uncertainty")) {
     const json& o = r.object(j["uncertainty"], "uncertainty");
     UncertaintyDoc u;
-    u.bias_std_uT = r.vec3(r.need(o, "bias_std_uT", "uncertainty.bias_std_uT"), "uncertainty.bias_std_uT");
-    u.scale_std = r.vec3(r.need(o, "scale_std", "uncertainty.scale_std"), "uncertainty.scale_std");
-    u.soft_iron_std = r.mat3(r.need(o, "soft_iron_std", "uncertainty.soft_iron_std"), "uncertainty.soft_iron_std");
+    u.bias_std_uT = r.need_vec3(o, "bias_std_uT", "uncertainty.");
+    u.scale_std = r.need_vec3(o, "scale_std", "uncertainty.");
+    u.soft_iron_std = r.need_mat3(o, "soft_iron_std", "uncertainty.");
     d.uncertainty = u;
   }
   if (j.contains("heading_std_deg")) d.heading_std_deg = r.number(j["heading_std_deg"], "heading_std_deg");
@@ -569,15 +586,14 @@ inline ParamsDoc params_from_json(const std::string& text, const std::string& fi
     numbers("heading_std_deg", e.heading_std_deg);
     if (e.tilt_deg.size() != e.heading_std_deg.size())
       r.fail("keys 'envelope.tilt_deg' and 'envelope.heading_std_deg' must have the same length");
-    e.trusted_tilt_deg = r.number(r.need(o, "trusted_tilt_deg", "envelope.trusted_tilt_deg"), "envelope.trusted_tilt_deg");
+    e.trusted_tilt_deg = r.need_number(o, "trusted_tilt_deg", "envelope.");
     e.expected_heading_accuracy_deg =
-        r.number(r.need(o, "expected_heading_accuracy_deg", "envelope.expected_heading_accuracy_deg"),
-                 "envelope.expected_heading_accuracy_deg");
+        r.need_number(o, "expected_heading_accuracy_deg", "envelope.");
     d.envelope = e;
   }
   if (j.contains("local_field_offset_ned_uT"))
     d.local_field_offset_ned_uT = r.vec3(j["local_field_offset_ned_uT"], "local_field_offset_ned_uT");
-  d.passed = r.boolean(r.need(j, "passed", "passed"), "passed");
+  d.passed = r.need_boolean(j, "passed", "");
   if (j.contains("checks")) {
     const json& a = j["checks"];
     if (!a.is_array()) r.fail("key 'checks' must be an array");
@@ -585,12 +601,12 @@ inline ParamsDoc params_from_json(const std::string& text, const std::string& fi
       const std::string p = "checks[" + std::to_string(i) + "]";
       const json& o = r.object(a[i], p);
       CheckDoc c;
-      c.name = r.string(r.need(o, "name", p + ".name"), p + ".name");
-      c.value = r.number(r.need(o, "value", p + ".value"), p + ".value");
-      c.limit = r.number(r.need(o, "limit", p + ".limit"), p + ".limit");
-      c.passed = r.boolean(r.need(o, "passed", p + ".passed"), p + ".passed");
-      c.code = r.string(r.need(o, "code", p + ".code"), p + ".code");
-      c.message = r.string(r.need(o, "message", p + ".message"), p + ".message");
+      c.name = r.need_string(o, "name", p + ".");
+      c.value = r.need_number(o, "value", p + ".");
+      c.limit = r.need_number(o, "limit", p + ".");
+      c.passed = r.need_boolean(o, "passed", p + ".");
+      c.code = r.need_string(o, "code", p + ".");
+      c.message = r.need_string(o, "message", p + ".");
       d.checks.push_back(c);
     }
   }
@@ -599,12 +615,12 @@ inline ParamsDoc params_from_json(const std::string& text, const std::string& fi
     const json& o = r.object(j["time_offset"], "time_offset");
     TimeOffsetDoc t;
     const std::string p = "time_offset.";
-    t.mode = r.string(r.need(o, "mode", p + "mode"), p + "mode");
-    t.applied_s = r.number(r.need(o, "applied_s", p + "applied_s"), p + "applied_s");
-    t.estimated = r.boolean(r.need(o, "estimated", p + "estimated"), p + "estimated");
-    t.estimated_s = r.number(r.need(o, "estimated_s", p + "estimated_s"), p + "estimated_s");
-    t.stddev_s = r.number(r.need(o, "stddev_s", p + "stddev_s"), p + "stddev_s");
-    t.determined = r.boolean(r.need(o, "determined", p + "determined"), p + "determined");
+    t.mode = r.need_string(o, "mode", p);
+    t.applied_s = r.need_number(o, "applied_s", p);
+    t.estimated = r.need_boolean(o, "estimated", p);
+    t.estimated_s = r.need_number(o, "estimated_s", p);
+    t.stddev_s = r.need_number(o, "stddev_s", p);
+    t.determined = r.need_boolean(o, "determined", p);
     t.rows_dropped = r.count(r.need(o, "rows_dropped", p + "rows_dropped"), p + "rows_dropped");
     if (o.contains("note")) t.note = r.string(o["note"], p + "note");
     d.time_offset = t;
