@@ -10,6 +10,8 @@
 #include "sample_spool.hpp"
 #include "time_offset_option.hpp"
 
+#include <CLI/CLI.hpp>
+
 #include <magcal/calibrate.hpp>
 #include <magcal/robust_fit.hpp>
 #include <magcal/heading.hpp>

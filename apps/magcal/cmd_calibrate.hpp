@@ -19,14 +19,13 @@
 // <magcal/calibrate.hpp>, with pass 3 as its quality pass; this command reads the
 // log, calls it, and writes the params file and the report.
 // The results are those of re-reading the CSV (the same samples, bit for bit).
+#include "cli_fwd.hpp"
 #include "log_options.hpp"
 #include "model_options.hpp"
 
 #include <magcal/calibration_prior.hpp>
 #include <magcal/coverage.hpp>
 #include <magcal/quality.hpp>
-
-#include <CLI/CLI.hpp>
 
 #include <array>
 #include <cstdint>

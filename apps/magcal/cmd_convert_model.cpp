@@ -2,6 +2,8 @@
 
 #include "errors.hpp"
 
+#include <CLI/CLI.hpp>
+
 #include <filesystem>
 #include <iostream>
 #include <memory>

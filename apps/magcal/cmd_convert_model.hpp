@@ -1,8 +1,7 @@
 #pragma once
 // magcal convert-model: NOAA WMM .COF or IAGA .shc → GeographicLib NAME.wmm + NAME.wmm.cof.
+#include "cli_fwd.hpp"
 #include "model_convert.hpp"
-
-#include <CLI/CLI.hpp>
 
 #include <string>
 

@@ -5,6 +5,8 @@
 #include "fixed_format.hpp"
 #include "progress.hpp"
 
+#include <CLI/CLI.hpp>
+
 #include <magcal/date.hpp>
 
 #include <nlohmann/json.hpp>

@@ -1,9 +1,8 @@
 #pragma once
 // magcal field: the model earth field at a point, or at every point of a CSV file,
 // like GeographicLib's MagneticField.
+#include "cli_fwd.hpp"
 #include "model_options.hpp"
-
-#include <CLI/CLI.hpp>
 
 #include <cstdint>
 #include <fstream>

@@ -9,6 +9,8 @@
 #include "plot_reports.hpp"
 #include "progress.hpp"
 
+#include <CLI/CLI.hpp>
+
 #include <magcal/calibration.hpp>
 #include <magcal/frames.hpp>
 #include <magcal/heading.hpp>

@@ -11,12 +11,11 @@
 // = magnetometer − reference wrapped to (−180, 180], computed by heading_error(),
 // which rotates the whole field into NED with q_nb and so stays well defined near
 // pitch ±90° (where the Euler heading and roll are not separable).
+#include "cli_fwd.hpp"
 #include "log_options.hpp"
 #include "model_options.hpp"
 
 #include <magcal/quality.hpp>
-
-#include <CLI/CLI.hpp>
 
 #include <optional>
 #include <ostream>

@@ -4,6 +4,8 @@
 #include "log_options.hpp"
 #include "progress.hpp"
 
+#include <CLI/CLI.hpp>
+
 #include <iostream>
 #include <memory>
 #include <vector>

@@ -2,9 +2,8 @@
 // magcal import: merge a magnetometer stream with attitude and position streams
 // (PX4 ulog2csv exports, BROAD files, or any logger via a column mapping) into
 // magcal's log format. The logic is in log_import.hpp; see docs/import.md.
+#include "cli_fwd.hpp"
 #include "log_import.hpp"
-
-#include <CLI/CLI.hpp>
 
 #include <optional>
 #include <string>

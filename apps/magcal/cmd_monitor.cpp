@@ -8,6 +8,8 @@
 #include "plot_reports.hpp"
 #include "progress.hpp"
 
+#include <CLI/CLI.hpp>
+
 #include <magcal/field_cache.hpp>
 #include <magcal/heading.hpp>
 #include <magcal/unit_check.hpp>

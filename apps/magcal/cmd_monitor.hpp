@@ -6,12 +6,11 @@
 // happens (JSON Lines: a live stream, `tail -f live.csv | magcal monitor - -o -`)
 // and optionally the real-time heading trace with a per-sample status and an SVG
 // figure of the heading deviation with the events (plot_reports.hpp MonitorPlot).
+#include "cli_fwd.hpp"
 #include "log_options.hpp"
 #include "model_options.hpp"
 
 #include <magcal/online_calibrator.hpp>
-
-#include <CLI/CLI.hpp>
 
 #include <string>
 

@@ -3,6 +3,8 @@
 #include "atomic_output.hpp"
 #include "errors.hpp"
 
+#include <CLI/CLI.hpp>
+
 #include <magcal/date.hpp>
 #include <magcal/heading.hpp>
 #include <magcal/version.hpp>

@@ -2,11 +2,10 @@
 // `magcal simulate`: writes a simulated walk (library: magcal/simulate.hpp) as a
 // magcal log CSV plus a truth JSON (sensor errors and the calibration that
 // inverts them), for tests, benchmarks and the sample logs.
+#include "cli_fwd.hpp"
 #include "model_options.hpp"
 
 #include <magcal/simulate.hpp>
-
-#include <CLI/CLI.hpp>
 
 #include <optional>
 #include <string>

@@ -11,6 +11,8 @@
 #include "help_examples.hpp"
 #include "log_reader.hpp"
 
+#include <CLI/CLI.hpp>
+
 #include <magcal/version.hpp>
 
 #include <filesystem>

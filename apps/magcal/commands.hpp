@@ -1,6 +1,7 @@
 #pragma once
 // The CLI's subcommands, registered in one place for main() and the tests.
-#include <CLI/CLI.hpp>
+
+#include "cli_fwd.hpp"
 
 #include <string>
 

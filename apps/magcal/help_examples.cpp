@@ -1,5 +1,7 @@
 #include "help_examples.hpp"
 
+#include <CLI/CLI.hpp>
+
 #include <map>
 
 namespace magcal::cli {

@@ -2,7 +2,8 @@
 // Example command lines for every subcommand's --help (a CLI11 footer), kept in
 // one place so that a test can check each example against the options the
 // subcommand really declares.
-#include <CLI/CLI.hpp>
+
+#include "cli_fwd.hpp"
 
 #include <string>
 #include <vector>

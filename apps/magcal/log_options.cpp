@@ -2,6 +2,8 @@
 
 #include "magcal/date.hpp"
 
+#include <CLI/CLI.hpp>
+
 #include <charconv>
 #include <cmath>
 

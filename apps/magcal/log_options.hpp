@@ -1,7 +1,8 @@
 #pragma once
 // The log-reading flags shared by calibrate, heading and monitor, declared once:
 // --columns, --mag-unit, --lat, --lon, --alt, --date (docs/log-format.md).
-#include <CLI/CLI.hpp>
+
+#include "cli_fwd.hpp"
 
 #include <map>
 #include <optional>

@@ -4,6 +4,8 @@
 #include "errors.hpp"
 #include "log_reader.hpp"
 
+#include <CLI/CLI.hpp>
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>

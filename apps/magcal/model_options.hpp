@@ -7,11 +7,10 @@
 // IGRF-14 outside it (1900.0–2030.0), decided on the date of the data (the first
 // record of a log); the choice is said on stderr when it is not WMM2025. A name
 // given with --model is used as given.
+#include "cli_fwd.hpp"
 #include "log_options.hpp"
 
 #include <magcal/reference_field.hpp>
-
-#include <CLI/CLI.hpp>
 
 #include <string>
 #include <vector>

@@ -3,6 +3,8 @@
 #include "errors.hpp"
 #include "log_samples.hpp"
 
+#include <CLI/CLI.hpp>
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>

@@ -4,6 +4,7 @@
 // estimate it on the fitted samples and report it, nothing applied; `auto`:
 // estimate it first (a pre-pass over the log), apply it when determined, re-fit;
 // a number: apply that offset (s). Applying = LogSampleReader::set_time_offset.
+#include "cli_fwd.hpp"
 #include "log_options.hpp"
 #include "model_options.hpp"
 #include "params_json.hpp"
@@ -11,8 +12,6 @@
 
 #include <magcal/reference_field.hpp>
 #include <magcal/time_offset.hpp>
-
-#include <CLI/CLI.hpp>
 
 #include <optional>
 #include <string>

@@ -6,6 +6,7 @@
 
 #include <magcal/version.hpp>
 
+#include <CLI/CLI.hpp>
 #include <catch2/catch.hpp>
 
 #include <cctype>
