@@ -18,8 +18,9 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 [ -f "$build/CMakeCache.txt" ] || cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$build" -j2 --target magcal_precompiled >/dev/null
-lib=$(find "$build" -name 'libmagcal_precompiled.a' | head -n 1)
-lib_double=$(find "$build" -name 'libmagcal_precompiled_double.a' | head -n 1)
+# The build's own libraries, not the package tests' installed copies (tests/package_*).
+lib=$(find "$build" -name 'libmagcal_precompiled.a' -not -path '*/package_*' | head -n 1)
+lib_double=$(find "$build" -name 'libmagcal_precompiled_double.a' -not -path '*/package_*' | head -n 1)
 
 measure() {  # label, extra flags...: compiles bench/compile_unit.cpp, prints a table row
   local label=$1; shift
