@@ -18,9 +18,8 @@ namespace {
 
 // The whole file; the test fails if it cannot be read.
 std::string slurp_checked(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  REQUIRE(in);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  REQUIRE(std::ifstream(p, std::ios::binary));
+  return magcal::test::slurp(p);
 }
 
 fs::path data_dir() { return magcal::test::source_dir() / "data" / "magnetic"; }
