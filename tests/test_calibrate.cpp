@@ -1,5 +1,6 @@
 // The batch verdict (calibrate.hpp): a good walk passes every check, a walk without
-// a turn fails with the coverage code, a rotated calibration fails the heading
+// a turn fails with the coverage code, a short tilt span passes on the
+// calibration's own heading σ, a rotated calibration fails the heading
 // check; remedies name settings through the caller's namer, never a CLI flag.
 #include "synthetic_walk.hpp"
 
@@ -112,4 +113,52 @@ TEMPLATE_TEST_CASE("calibrate: a rotated calibration fails the heading check", "
   const std::string msg = named.quality.find("heading_mean_abs")->message;
   CHECK(msg.find("state a noisier reference with QualityLimits::reference_heading_sigma_deg, or raise "
                  "--max-heading-mean") != std::string::npos);
+}
+
+TEMPLATE_TEST_CASE("calibrate: a short tilt span passes on the heading_sigma check's limit", "[calibrate]", float,
+                   double) {
+  // The paper's 20° pitch/roll rule is a proxy for "the calibration is determined
+  // where it is used"; the heading_sigma check measures that directly. Both use
+  // one limit (heading_sigma_limit_deg): 2°, raised to the per-sample heading noise.
+  using S = TestType;
+  std::mt19937 rng(14);
+  const test::SyntheticSensor sensor = test::random_sensor(rng);
+  test::WalkSpec w = turning_walk();
+  w.swing_deg = 7;              // pitch and roll spans ≈ 14° < 20°: texting
+  w.heading_noise_deg = 3;      // a noisy reference, stated as such
+  const std::vector<Sample<S>> walk = test::make_walk<S>(w, sensor, rng);
+  CalibrateConfig<S> config;
+  config.limits.reference_heading_sigma_deg = S(3);
+  config.fit.prior.reference_heading_sigma_deg = S(3);
+  // Below this walk's σ (≈ 0.3°), but the per-sample noise (≈ 3.5°) raises it.
+  config.limits.max_heading_sigma_deg = S(0.1);
+  const CalibrationVerdict<S> v = calibrate(walk, config);
+  const QualityCheck* pitch = v.coverage.find("pitch_span");
+  const QualityCheck* sigma = v.quality.find("heading_sigma");
+  REQUIRE(pitch);
+  REQUIRE(sigma);
+  INFO("core sigma " << v.envelope.core_sigma_deg << ", limit " << sigma->limit << ": " << pitch->message);
+  CHECK(pitch->value < 20);
+  CHECK(sigma->limit == Approx(heading_sigma_limit_deg(v.stats, config.quality_limits())));
+  CHECK(sigma->limit > 3);  // raised to the noise
+  CHECK(v.envelope.core_sigma_deg > 0.1);
+  CHECK(pitch->passed == sigma->passed);
+  CHECK(pitch->passed);
+  CHECK(pitch->message.find("(the paper's rule), accepted") != std::string::npos);
+  CHECK(v.envelope.trusted_tilt_deg >= 20);  // trusted by the same limit
+
+  // Too few samples for that: both refuse, with the same limit.
+  test::WalkSpec shortw = w;
+  shortw.n = 60;
+  shortw.swing_deg = 2;
+  const std::vector<Sample<S>> few = test::make_walk<S>(shortw, sensor, rng);
+  const CalibrationVerdict<S> f = calibrate(few, config);
+  const QualityCheck* fp = f.coverage.find("pitch_span");
+  const QualityCheck* fs = f.quality.find("heading_sigma");
+  REQUIRE(fp);
+  REQUIRE(fs);
+  INFO("core sigma " << f.envelope.core_sigma_deg << ", limit " << fs->limit);
+  CHECK_FALSE(fs->passed);
+  CHECK_FALSE(fp->passed);
+  CHECK_FALSE(f.passed());
 }

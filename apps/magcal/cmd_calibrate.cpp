@@ -157,7 +157,10 @@ void print_report(std::ostream& out, const CalibrateOptions& o, const ParamsDoc&
     for (std::size_t i = 0; i < e.tilt_deg.size(); ++i)
       out << (i ? ", " : " ") << fmt("%.2f", e.heading_std_deg[i]) << "° "
           << (e.tilt_deg[i] == 0 ? std::string("level") : "at " + deg(e.tilt_deg[i]));
-    out << "\n    trusted (within " << fmt("%g", o.limits.max_heading_sigma_deg) << "°) for tilts up to "
+    double sigma_limit = o.limits.max_heading_sigma_deg;  // the heading_sigma check's limit when it ran
+    for (const QualityCheck& c : checks.checks)
+      if (c.name == "heading_sigma") sigma_limit = c.limit;
+    out << "\n    trusted (within " << fmt("%.2f", sigma_limit) << "°) for tilts up to "
         << (e.trusted_tilt_deg >= 0 ? deg(e.trusted_tilt_deg) : std::string("none")) << "\n";
     out << "  expected heading accuracy per sample: " << fmt("%.2f", e.expected_heading_accuracy_deg)
         << "° (1σ: the calibration at tilts up to 20° with the reference, field, timing and site terms of these data)\n";

@@ -24,8 +24,9 @@
 ///   `heading_span`, `pitch_span`, `roll_span` (codes `<name>_too_small`). A pitch or
 ///   roll span below its threshold still passes when the calibration's own heading σ
 ///   at tilts up to QualityLimits::heading_sigma_tilt_deg
-///   (CalibrationEnvelope::core_sigma_deg) is within max_heading_sigma_deg: the data
-///   determine the calibration where it is used hand-held. The heading span stays
+///   (CalibrationEnvelope::core_sigma_deg) is within heading_sigma_limit_deg() (the
+///   heading_sigma check's limit): the data determine the calibration where it is
+///   used hand-held. The heading span stays
 ///   the paper's rule (the turn separates the horizontal hard iron from the field).
 /// - the fit's cause, when the fit is not ok: `coverage` (with coverage_by_uncertainty:
 ///   the predicted σ or the samples refused it) or `fit` (any other status); code
@@ -91,17 +92,18 @@ struct CalibrationEnvelope {
   /// (heading_sigma_up_to_tilt_deg(); predicted_heading_sigma_deg without rings).
   double core_sigma_deg{0};
   double core_tilt_deg{0};  ///< largest ring tilt ≤ QualityLimits::heading_sigma_tilt_deg
-  /// Largest tilt up to which every ring is within QualityLimits::max_heading_sigma_deg; -1: not even level.
+  /// Largest tilt up to which every ring is within the σ limit (heading_sigma_limit_deg()); -1: not even level.
   double trusted_tilt_deg{-1};
 };
 
-/// The envelope of `r` (fitted with evaluation attitudes `ev`) under `limits`.
+/// The envelope of `r` (fitted with evaluation attitudes `ev`): core tilt from
+/// `limits`, trusted tilt against `sigma_limit_deg` (heading_sigma_limit_deg()).
 template <class Scalar>
 CalibrationEnvelope envelope_of(const FitResult<Scalar>& r, const EvaluationAttitudes<Scalar>& ev,
-                                const QualityLimits<Scalar>& limits) {
+                                const QualityLimits<Scalar>& limits, double sigma_limit_deg) {
   CalibrationEnvelope e;
   const double tilt_limit = static_cast<double>(limits.heading_sigma_tilt_deg);
-  const double sigma_limit = static_cast<double>(limits.max_heading_sigma_deg);
+  const double sigma_limit = sigma_limit_deg;
   bool trusted = true;
   for (std::size_t i = 0; i < r.heading_sigma_by_ring_deg.size(); ++i) {
     const double tilt = static_cast<double>(ev.ring_tilt_deg(static_cast<int>(i)));
@@ -142,13 +144,14 @@ inline std::string fmt_num(const char* f, double v) {
 /// @param t the thresholds it was judged by
 /// @param by_uncertainty FitOptions::coverage_by_uncertainty: the spans are left out
 /// @param core_sigma_deg the calibration's hand-held heading σ (°), < 0 if unknown:
-///        a short pitch or roll span passes when it is ≤ limits.max_heading_sigma_deg
+///        a short pitch or roll span passes when it is ≤ sigma_limit_deg
 /// @param core_tilt_deg the tilt (°) up to which core_sigma_deg holds (for the message)
-/// @param limits for max_heading_sigma_deg and the setting names of the remedies
+/// @param sigma_limit_deg the σ limit (heading_sigma_limit_deg(): the heading_sigma check's)
+/// @param limits for the setting names of the remedies
 template <class Scalar>
 QualityReport coverage_checks(const CoverageReport<Scalar>& c, const CoverageThresholds<Scalar>& t,
                               bool by_uncertainty, double core_sigma_deg, double core_tilt_deg,
-                              const QualityLimits<Scalar>& limits) {
+                              double sigma_limit_deg, const QualityLimits<Scalar>& limits) {
   using detail::fmt_deg0;
   QualityReport q;
   q.add(make_external_check("coverage_samples", static_cast<double>(c.n_samples), static_cast<double>(t.min_samples),
@@ -158,7 +161,6 @@ QualityReport coverage_checks(const CoverageReport<Scalar>& c, const CoverageThr
                                                std::to_string(t.min_samples) + " required; record longer or lower " +
                                                limits.name_of(QualitySetting::min_samples)));
   if (by_uncertainty) return q;
-  const double sigma_limit_deg = static_cast<double>(limits.max_heading_sigma_deg);
   const bool rescued = core_sigma_deg >= 0 && core_sigma_deg <= sigma_limit_deg;
   auto span = [&](const char* name, const char* what, double v, double lim, const char* remedy, QualitySetting opt,
                   bool rescuable) {
@@ -169,7 +171,7 @@ QualityReport coverage_checks(const CoverageReport<Scalar>& c, const CoverageThr
       msg = std::string(what) + " span " + fmt_deg0(v) + " < " + fmt_deg0(lim) +
             " (the paper's rule), accepted: the predicted heading uncertainty is " +
             detail::fmt_num("%.2f", core_sigma_deg) + "° ≤ " +
-            detail::fmt_num("%g", sigma_limit_deg) + "° at tilts up to " + fmt_deg0(core_tilt_deg) +
+            detail::fmt_num("%.2f", sigma_limit_deg) + "° at tilts up to " + fmt_deg0(core_tilt_deg) +
             " (see the envelope)";
     } else if (!ok) {
       msg += std::string("; ") + remedy + " or lower " + limits.name_of(opt);
@@ -230,11 +232,14 @@ CalibrationVerdict<Scalar> judge_fit(FitResult<Scalar> fit, const FitOptions<Sca
   CalibrationVerdict<Scalar> v;
   v.fit = std::move(fit);
   const FitResult<Scalar>& r = v.fit;
-  v.envelope = envelope_of(r, options.evaluation, limits);
+  const QualityAccumulator<Scalar> qacc = quality_pass(r.calibration, r.local_field_offset_ned_uT);
+  v.stats = qacc.stats();
+  const double sigma_limit = heading_sigma_limit_deg(v.stats, limits);
+  v.envelope = envelope_of(r, options.evaluation, limits, sigma_limit);
   const bool by_unc = options.coverage_by_uncertainty;
   if (options.enforce_coverage)
     v.coverage = coverage_checks(r.coverage, options.coverage, by_unc, r.has_covariance ? v.envelope.core_sigma_deg : -1.0,
-                                 v.envelope.core_tilt_deg, limits);
+                                 v.envelope.core_tilt_deg, sigma_limit, limits);
   if (!r.ok()) {
     const std::string code = to_string(r.status);
     if (coverage_caused(r, by_unc)) {
@@ -249,14 +254,12 @@ CalibrationVerdict<Scalar> judge_fit(FitResult<Scalar> fit, const FitOptions<Sca
                                              limits.name_of(QualitySetting::fit_kind)));
     }
   }
-  const QualityAccumulator<Scalar> qacc = quality_pass(r.calibration, r.local_field_offset_ned_uT);
   FitSummary<Scalar> fs;
   if (r.ok() || coverage_caused(r, by_unc)) {
     fs.residual_rms_uT = std::sqrt(r.residual_rms_uT.squaredNorm() / Scalar(3));
     if (r.has_covariance) fs.heading_sigma_deg = static_cast<Scalar>(v.envelope.core_sigma_deg);
   }
   v.quality = evaluate_quality(qacc, fs, limits);
-  v.stats = qacc.stats();
   v.budget = heading_budget(v.stats, limits);
   return v;
 }
@@ -294,8 +297,8 @@ CalibrationVerdict<Scalar> calibrate(const std::vector<Sample<Scalar>>& samples,
 
 /// This header's explicit instances for the scalar S (EXTERN: extern or empty; precompiled.hpp).
 #define MAGCAL_CALIBRATE_INSTANCES(EXTERN, S) \
-  EXTERN template CalibrationEnvelope envelope_of(const FitResult<S>&, const EvaluationAttitudes<S>&, const QualityLimits<S>&); \
-  EXTERN template QualityReport coverage_checks(const CoverageReport<S>&, const CoverageThresholds<S>&, bool, double, double, const QualityLimits<S>&); \
+  EXTERN template CalibrationEnvelope envelope_of(const FitResult<S>&, const EvaluationAttitudes<S>&, const QualityLimits<S>&, double); \
+  EXTERN template QualityReport coverage_checks(const CoverageReport<S>&, const CoverageThresholds<S>&, bool, double, double, double, const QualityLimits<S>&); \
   EXTERN template CalibrationVerdict<S> calibrate(const std::vector<Sample<S>>&, const CalibrateConfig<S>&);
 MAGCAL_EXTERN_INSTANCES(MAGCAL_CALIBRATE_INSTANCES)
 

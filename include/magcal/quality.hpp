@@ -706,6 +706,20 @@ inline QualityCheck missing_check(const char* name, double limit, const char* un
 
 }  // namespace detail
 
+/// Limit (°) on the calibration's own heading σ at tilts up to
+/// heading_sigma_tilt_deg: max_heading_sigma_deg, raised to the data's per-sample
+/// heading noise (heading_budget()) where that is larger — a calibration σ at the
+/// noise adds at most 41 % to a heading's error. One limit for the heading_sigma
+/// check, the coverage rescue of a short tilt span and the envelope's trusted tilt
+/// (calibrate.hpp). Without valid heading samples: max_heading_sigma_deg.
+/// @param st the statistics of the calibration samples (QualityAccumulator::stats())
+/// @param limits max_heading_sigma_deg and the budget's terms
+template <class Scalar> double heading_sigma_limit_deg(const QualityStats& st, const QualityLimits<Scalar>& limits) {
+  const double base = static_cast<double>(limits.max_heading_sigma_deg);
+  const bool have = st.samples >= limits.min_samples && st.samples > 0 && st.heading_samples > 0;
+  return have ? std::max(base, heading_budget(st, limits).per_sample_sigma_deg) : base;
+}
+
 /// Runs every check on a calibration: its parameters, the statistics accumulated
 /// over the calibration samples, and the fit's own figures.
 /// @param acc the accumulator that saw the calibration samples (its calibration is checked)
@@ -896,11 +910,7 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
                                       limits.name_of(QualitySetting::max_residual_rms)));
   }
   if (fit.heading_sigma_deg) {
-    // The calibration's own σ may reach the per-sample noise of the data (it then
-    // adds at most 41 % to a heading's error), and max_heading_sigma_deg where that
-    // noise is smaller.
-    const double ps = have && have_heading ? heading_budget(st, limits).per_sample_sigma_deg : 0.0;
-    const double lim = std::max(L(limits.max_heading_sigma_deg), ps);
+    const double lim = heading_sigma_limit_deg(st, limits);
     r.checks.push_back(make_check("heading_sigma", L(*fit.heading_sigma_deg), lim, CheckBound::maximum, "deg", "°",
                                   QualityReason::heading_uncertainty_too_large,
                                   "predicted heading uncertainty of the calibration at tilts up to 20°", "%.2f",
@@ -908,7 +918,7 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
                                       limits.name_of(QualitySetting::max_heading_sigma)));
     if (lim > L(limits.max_heading_sigma_deg))
       r.checks.back().message += detail::format(" (limit %g° raised to the per-sample heading noise %.2f° of these data)",
-                                                L(limits.max_heading_sigma_deg), ps);
+                                                L(limits.max_heading_sigma_deg), lim);
   }
   return r;
 }
