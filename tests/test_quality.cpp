@@ -519,7 +519,7 @@ TEMPLATE_TEST_CASE("heading limits from the error budget: right passes at every 
     CHECK(ra.find("heading_mean_abs")->passed);
     CHECK(ra.find("heading_p95")->passed);
     CHECK_FALSE(rb.find("heading_mean_abs")->passed);
-    // The field term is the along-field residual over H: large where H is small.
+    // The field term is the dip-direction residual over H: large where H is small.
     if (k == 1) CHECK(hb.field_sigma_deg > 1.5);
     CHECK(ra.find("heading_mean_abs")->message.find("error budget") != std::string::npos);
   }

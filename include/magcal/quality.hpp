@@ -386,12 +386,15 @@ struct QualityStats {
   double inclination_diff_deg{0};  ///< mean(I(h_cal in NED) − I_model)
   double horizontal_diff_rms_uT{0};  ///< RMS |(N, E) of R_b^l·h_cal − h_local| (heading samples; h_local = model + offset)
   double vertical_diff_rms_uT{0};    ///< RMS (D of R_b^l·h_cal − h_local) (all samples)
-  /// σ (µT) of the calibrated field's horizontal component *along* the local
-  /// horizontal field, about its mean (heading samples): the field error that
-  /// does not turn the heading. Sensor noise, tilt noise × the vertical field and
-  /// local-field variations enter it as they enter the cross component, so it
-  /// predicts the heading noise these cause (heading_budget()).
-  double along_field_sigma_uT{0};
+  /// σ (µT) of the calibrated field's component perpendicular to the local field
+  /// in its magnetic meridian plane (the dip direction), about its mean (heading
+  /// samples): a field error that does not turn the heading. Sensor noise, field
+  /// direction variations and an attitude error (× F, about east) enter it as they
+  /// enter the east component (× H about down, × the vertical field about north),
+  /// so for errors alike in every direction it predicts the heading noise these
+  /// cause (heading_budget(); docs/design/quality.md). Field *intensity*
+  /// variations, which do not turn the heading, stay out of it.
+  double dip_residual_sigma_uT{0};
   /// RMS rotation rate of the reference attitude about the down axis (°/s), over
   /// baselines of QualityAccumulator::rate_baseline_s: what a time error turns into
   /// heading error.
@@ -450,8 +453,8 @@ template <class Scalar> class QualityAccumulator {
     sum_heading_ += later.sum_heading_;
     sum_abs_heading_ += later.sum_abs_heading_;
     sum_horizontal_sq_ += later.sum_horizontal_sq_;
-    sum_along_ += later.sum_along_;
-    sum_along_sq_ += later.sum_along_sq_;
+    sum_dip_ += later.sum_dip_;
+    sum_dip_sq_ += later.sum_dip_sq_;
     sum_model_ += later.sum_model_;
     sum_yaw_rate_sq_ += later.sum_yaw_rate_sq_;
     n_yaw_rate_ += later.n_yaw_rate_;
@@ -487,8 +490,8 @@ template <class Scalar> class QualityAccumulator {
       st.heading_p95_deg = hist_.percentile(0.95);
       st.heading_max_abs_deg = hist_.max();
       st.horizontal_diff_rms_uT = std::sqrt(sum_horizontal_sq_ / n);
-      const double ma = sum_along_ / n;
-      st.along_field_sigma_uT = std::sqrt(std::max(0.0, sum_along_sq_ / n - ma * ma));
+      const double md = sum_dip_ / n;
+      st.dip_residual_sigma_uT = std::sqrt(std::max(0.0, sum_dip_sq_ / n - md * md));
     }
     return st;
   }
@@ -503,7 +506,7 @@ template <class Scalar> class QualityAccumulator {
   std::size_t n_{0}, n_heading_{0}, rejected_{0};
   double sum_intensity_{0}, sum_inclination_deg_{0}, sum_vertical_sq_{0};
   double sum_heading_{0}, sum_abs_heading_{0}, sum_horizontal_sq_{0};
-  double sum_along_{0}, sum_along_sq_{0};
+  double sum_dip_{0}, sum_dip_sq_{0};
   // The start of the current yaw-rate baseline and the sum of squared yaw rates.
   bool have_prev_{false};
   double prev_t_{0};
@@ -543,11 +546,11 @@ template <class Scalar> void QualityAccumulator<Scalar>::add(const Sample<Scalar
   sum_model_ += m_ned;
   if (s.has_reference_heading) {
     const Vector3<double> l = m_ned + offset_;
-    const double hl = std::hypot(l.x(), l.y());
-    if (hl > 0) {
-      const double along = (d.x() * l.x() + d.y() * l.y()) / hl;
-      sum_along_ += along;
-      sum_along_sq_ += along * along;
+    const double hl = std::hypot(l.x(), l.y()), fl = l.norm();
+    if (hl > 0) {  // dip direction: (sin I · horizontal unit, −cos I), ⟂ l in its meridian plane
+      const double dip = (l.z() * (d.x() * l.x() + d.y() * l.y()) / hl - hl * d.z()) / fl;
+      sum_dip_ += dip;
+      sum_dip_sq_ += dip * dip;
     }
     const double err_deg =
         rad_to_deg(static_cast<double>(heading_error_of_ned(h_ned_s, model_declination_rad_)));
@@ -581,12 +584,12 @@ template <class Scalar> void QualityAccumulator<Scalar>::add(const Sample<Scalar
 /// the site, and the limits derived from it.
 struct HeadingBudget {
   double reference_sigma_deg{0};  ///< the stated reference heading σ
-  /// The field's part: along_field_sigma_uT / H, the heading noise that sensor
-  /// noise, tilt noise × tan(inclination) and local-field variations cause.
+  /// The field's part: dip_residual_sigma_uT / H, the heading noise that sensor
+  /// noise, attitude noise and local-field direction variations cause.
   double field_sigma_deg{0};
   /// The timing part: QualityLimits::timing_error_s × the reference's RMS yaw rate.
   /// A lag turns the reading about the rotation axis; its tilt part enters the
-  /// along-field residual like tilt noise, its yaw part turns only the heading.
+  /// dip residual like tilt noise, its yaw part turns only the heading.
   double timing_sigma_deg{0};
   double per_sample_sigma_deg{0};  ///< hypot of the three: σ_ψ of one sample
   /// The site's bias: QualityStats::local_declination_shift_deg (north as the fitted
@@ -623,7 +626,7 @@ template <class Scalar> HeadingBudget heading_budget(const QualityStats& st, con
   b.reference_sigma_deg = std::isfinite(ref) && ref > 0 ? ref : QualityLimits<Scalar>::nominal_reference_heading_sigma_deg;
   const Vector3<double>& m = st.model_field_ned_uT;
   const double H = std::hypot(m.x(), m.y());
-  b.field_sigma_deg = H > 0 ? rad_to_deg(std::atan(st.along_field_sigma_uT / H)) : 0.0;
+  b.field_sigma_deg = H > 0 ? rad_to_deg(std::atan(st.dip_residual_sigma_uT / H)) : 0.0;
   const double tau = static_cast<double>(limits.timing_error_s);
   b.timing_sigma_deg = std::isfinite(tau) ? std::abs(tau) * st.yaw_rate_rms_deg_s : 0.0;
   b.per_sample_sigma_deg = std::hypot(std::hypot(b.reference_sigma_deg, b.field_sigma_deg), b.timing_sigma_deg);
@@ -817,9 +820,9 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
                                       limits.name_of(QualitySetting::reference_heading_sigma) + ", or raise " +
                                       limits.name_of(QualitySetting::max_heading_p95)));
     std::string budget = detail::format(
-        " (error budget: per-sample sigma %.2f° = reference %.2f° (+) field %.2f° [along-field residual %.2f uT "
+        " (error budget: per-sample sigma %.2f° = reference %.2f° (+) field %.2f° [dip-direction residual %.2f uT "
         "over H %.1f uT]",
-        hb.per_sample_sigma_deg, hb.reference_sigma_deg, hb.field_sigma_deg, st.along_field_sigma_uT,
+        hb.per_sample_sigma_deg, hb.reference_sigma_deg, hb.field_sigma_deg, st.dip_residual_sigma_uT,
         std::hypot(st.model_field_ned_uT.x(), st.model_field_ned_uT.y()));
     if (hb.timing_sigma_deg > 0)
       budget += detail::format(" (+) timing %.2f° [%.0f ms × yaw rate %.0f°/s RMS]", hb.timing_sigma_deg,
