@@ -332,6 +332,9 @@ def main():
     place = meta["place"]
     recs = {k: Recording(k, v, os.path.join(a.data, k + ".csv"))
             for k, v in sorted(meta["trials"].items()) if not v.get("disturbed")}
+    # The disturbed recordings (magnets near the walk) only feed the monitor's table.
+    disturbed = [Recording(k, v, os.path.join(a.data, k + ".csv"))
+                 for k, v in sorted(meta["trials"].items()) if v.get("disturbed")]
     groups = {}
     for r in recs.values():
         groups.setdefault((r.phone, r.date), []).append(r.name)
@@ -341,10 +344,11 @@ def main():
         mc = Magcal(a.magcal, place, a.model, tmp)
         # Model field per date (baselines); trials.json's WMM2015 value if magcal field fails.
         fields = {}
-        for d in sorted({r.date for r in recs.values()}):
+        every = list(recs.values()) + disturbed
+        for d in sorted({r.date for r in every}):
             f = mc.field(d)
             if f is None:
-                m = next(r.meta["model_field"] for r in recs.values() if r.date == d)
+                m = next(r.meta["model_field"] for r in every if r.date == d)
                 f = (np.array(m["NED_uT"], float), float(m["decl_deg"]))
                 print("note: magcal field failed for %s; baselines use trials.json's %s" % (d, m["model"]))
             fields[d] = f
@@ -424,9 +428,11 @@ def main():
                             if prm is not None else None)
                 pairs.append(p)
 
-        # Online: monitor on every recording.
+        # Online: monitor on every recording (undisturbed first, then the disturbed ones).
+        mon_recs = list(recs.values()) + disturbed
+
         def monitor(k):
-            r = list(recs.values())[k]
+            r = mon_recs[k]
             evp, trp = os.path.join(tmp, "m%d.jsonl" % k), os.path.join(tmp, "m%d_trace.csv" % k)
             for f in (evp, trp):
                 if os.path.exists(f):
@@ -454,17 +460,24 @@ def main():
             trace_status = np.genfromtxt(trp, delimiter=",", names=True, dtype=None, encoding="utf-8")["status"] \
                 if os.path.exists(trp) else np.array([])
             out["calibrated_frac"] = float(np.mean(trace_status != "uncalibrated")) if len(trace_status) else 0.0
+            out["trusted_frac"] = float(np.mean(trace_status == "ok")) if len(trace_status) else 0.0
             sel = np.isfinite(cal[:, 0])
             out["n"] = int(sel.sum())
             if out["n"]:
                 decl = fields[r.date][1]
-                out["magcal"] = float(r.heading_errors_deg(cal[sel], decl, sel).mean())
+                err = np.full(len(r.t), np.nan)
+                err[sel] = r.heading_errors_deg(cal[sel], decl, sel)
+                out["magcal"] = float(np.nanmean(err[sel]))
+                for tag, st in (("trusted_err", "ok"), ("flagged_err", "disturbed")):
+                    m = sel & (trace_status == st) if len(trace_status) == len(r.t) else np.zeros(len(r.t), bool)
+                    out[tag] = float(np.mean(err[m])) if m.any() else None
                 out["os"] = float(os_err[r.name][sel].mean()) if r.name in os_err else None
-                out["oracle"] = float(oracle_err[r.name][sel].mean())
+                out["oracle"] = float(oracle_err[r.name][sel].mean()) if r.name in oracle_err else None
             return out
 
         with concurrent.futures.ThreadPoolExecutor(max(1, a.jobs)) as ex:
-            online = list(ex.map(monitor, range(len(recs))))
+            online_all = list(ex.map(monitor, range(len(mon_recs))))
+        online, online_dist = online_all[:len(recs)], online_all[len(recs):]
         calls = mc.calls
         fallback = mc.fallback_used
 
@@ -598,20 +611,41 @@ def main():
     for o in online:
         r = o["rec"]
         if not o["ok"]:
-            orows.append([r.phone, r.motion, r.date, "refused: " + o["reason"][:90]] + ["—"] * 6)
+            orows.append([r.phone, r.motion, r.date, "refused: " + o["reason"][:90]] + ["—"] * 8)
             continue
         ev = ", ".join("%s %d" % kv for kv in sorted(o["events"].items())) or "none"
         orows.append([r.phone, r.motion, r.date, fmt(o["first_s"], 1), "%.0f%%" % (100 * o["calibrated_frac"]),
-                      fmt(o.get("magcal")), fmt(o.get("os")), fmt(o.get("oracle")), ev])
+                      "%.0f%%" % (100 * o["trusted_frac"]), fmt(o.get("magcal")), fmt(o.get("trusted_err")),
+                      fmt(o.get("os")), fmt(o.get("oracle")), ev])
         if o.get("n"):
             ok_online.append(o)
     n_first = sum(1 for o in online if o.get("first_s") is not None and o["first_s"] <= FIRST_CAL_LIMIT_S)
     orows.append(["**all**", "%d recordings" % len(online), "", "%d/%d within %.0f s" % (n_first, len(online), FIRST_CAL_LIMIT_S),
-                  "", fmt(mean([o["magcal"] for o in ok_online])),
+                  "", "%.0f%%" % (100 * (mean([o.get("trusted_frac", 0.0) for o in online]) or 0.0)),
+                  fmt(mean([o["magcal"] for o in ok_online])), fmt(mean([o.get("trusted_err") for o in ok_online])),
                   fmt(mean([o["os"] for o in ok_online if o["os"] is not None])), fmt(mean([o["oracle"] for o in ok_online])), ""])
     table("Online: `magcal monitor` from an uncalibrated start (heading error from the first accepted calibration on)",
-          command, ["phone", "recording", "date", "first calibration (s)", "samples calibrated", "magcal (deg)",
-                    "OS same samples", "oracle same samples", "events"], [r[:9] for r in orows])
+          command, ["phone", "recording", "date", "first calibration (s)", "samples calibrated", "heading trusted",
+                    "magcal (deg)", "magcal when trusted", "OS same samples", "oracle same samples", "events"], orows)
+    print("\n\"heading trusted\": the trace's status ok (calibrated, and the environment monitor sees no "
+          "deviation); \"magcal when trusted\": the heading error over those samples.")
+
+    drows = []
+    for o in online_dist:
+        r = o["rec"]
+        if not o["ok"]:
+            drows.append([r.phone, r.motion, r.date, "refused: " + o["reason"][:90]] + ["—"] * 3)
+            continue
+        drows.append([r.phone, r.motion, r.date, "%.0f%%" % (100 * o["calibrated_frac"]),
+                      "%.0f%%" % (100 * o["trusted_frac"]), fmt(o.get("trusted_err")), fmt(o.get("flagged_err"))])
+    drows.append(["**all**", "%d recordings" % len(online_dist), "",
+                  "%.0f%%" % (100 * (mean([o.get("calibrated_frac", 0.0) for o in online_dist]) or 0.0)),
+                  "%.0f%%" % (100 * (mean([o.get("trusted_frac", 0.0) for o in online_dist]) or 0.0)),
+                  fmt(mean([o.get("trusted_err") for o in online_dist])),
+                  fmt(mean([o.get("flagged_err") for o in online_dist]))])
+    table("Online on the disturbed recordings (magnets near the walk): what the monitor trusts and what it flags",
+          command, ["phone", "recording", "date", "samples calibrated", "heading trusted", "error when trusted (deg)",
+                    "error when flagged disturbed (deg)"], drows)
 
     # Targets (issue 13, item 5).
     W, Wn = summarize("whole"), summarize("window")

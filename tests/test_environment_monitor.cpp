@@ -261,6 +261,49 @@ TEMPLATE_TEST_CASE("monitor: a stated reference heading accuracy widens the head
   CHECK(validate(cfg) == Status::invalid_input);
 }
 
+TEMPLATE_TEST_CASE("monitor: a calibration's own noise widens the limits", "[environment_monitor]", float, double) {
+  using S = TestType;
+  // A calibration accepted with a per-sample heading error σ widens the heading
+  // limits by σ / 1.55° (the nominal floor they were set for), and one whose data
+  // deviated from the local field by an RMS D widens the deviation limits by
+  // hypot(1, 2.5·D / enter_uT): the noise it was accepted with is no disturbance.
+  const Vector3<double> m = bench::calgary_field_ned();
+  const Matrix3<double> Rz = Eigen::AngleAxis<double>(deg_to_rad(10.0), Vector3<double>::UnitZ()).toRotationMatrix();
+  const Vector3<double> turn = Rz * m - m;  // 10° heading-only change
+  MonitorConfig<S> cfg;
+  cfg.heading_noise_sigma_deg = S(3.1);  // 2 × the nominal floor: enter 12°, exit 8°
+  CHECK(effective_heading_enter_deg(cfg) == Approx(12.0));
+  CHECK(effective_heading_exit_deg(cfg) == Approx(8.0));
+  CHECK(run_exact<S>(15.0, [&](double t) { return t >= 10.0 ? turn : Vector3<double>::Zero(); }, true, cfg)
+            .events.empty());
+  cfg.heading_noise_sigma_deg = S(1);  // below the floor: the nominal limits
+  CHECK(effective_heading_enter_deg(cfg) == Approx(6.0));
+  cfg.reference_heading_sigma_deg = S(2.5);  // the larger ratio wins
+  cfg.heading_noise_sigma_deg = S(3.1);
+  CHECK(effective_heading_enter_deg(cfg) == Approx(15.0));
+
+  // A steady 6 µT step along the field: disturbed at the nominal 4 µT, nothing
+  // when the calibration's data deviated by 3 µT RMS (enter hypot(4, 7.5) = 8.5 µT).
+  const Vector3<double> step = 6.0 * m.normalized();
+  const auto along = [&](double t) { return t >= 10.0 ? step : Vector3<double>::Zero(); };
+  MonitorConfig<S> nominal;
+  CHECK(deviation_scale(nominal) == Approx(1.0));
+  CHECK(run_exact<S>(15.0, along, true, nominal).first(MonitorState::disturbed));
+  MonitorConfig<S> noisy;
+  noisy.field_noise_uT = S(3);
+  CHECK(deviation_scale(noisy) == Approx(8.5 / 4.0));
+  CHECK(run_exact<S>(15.0, along, true, noisy).events.empty());
+  // The same through the setter, as the online calibrator does on acceptance.
+  EnvironmentMonitor<S> mon;
+  mon.set_calibration_noise(S(3.1), S(3));
+  CHECK(mon.config().field_noise_uT == S(3));
+  CHECK(mon.config().heading_noise_sigma_deg == S(3.1));
+  mon.set_calibration_noise(std::numeric_limits<S>::quiet_NaN(), S(-1));  // ignored
+  CHECK(mon.config().field_noise_uT == S(3));
+  noisy.field_noise_uT = S(-1);
+  CHECK(validate(noisy) == Status::invalid_input);
+}
+
 TEMPLATE_TEST_CASE("monitor: bad samples and bad config are rejected", "[environment_monitor]", float, double) {
   using S = TestType;
   MonitorConfig<S> bad;

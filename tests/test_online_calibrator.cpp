@@ -82,6 +82,13 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: clean log calibrates once coverage allows,
   CHECK(seen.count(OnlineEventKind::recalibrated) == 0);
   CHECK(oc.state() == OnlineState::monitoring);
   CHECK(oc.heading_trusted());
+  // The monitor's limits follow the noise the calibration was accepted with: a
+  // 1° reference and 0.3 µT of noise are about the nominal (no widening to speak of).
+  const MonitorConfig<TestType>& mc = oc.monitor().config();
+  CHECK(mc.heading_noise_sigma_deg > 1.0);
+  CHECK(mc.heading_noise_sigma_deg < 3.0);
+  CHECK(mc.field_noise_uT > 0.0);
+  CHECK(deviation_scale(mc) < 1.2);
   // The calibration inverts the simulated sensor errors.
   const Calibration<double> truth = log.truth_calibration();
   CHECK((oc.calibration().bias.template cast<double>() - truth.bias).norm() < 1.5);

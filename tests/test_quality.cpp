@@ -602,3 +602,37 @@ TEST_CASE("folded normal mean", "[quality]") {
   CHECK(folded_normal_mean(1.5, 0.0) == 1.5);
   CHECK(folded_normal_mean(1.0, 1.0) == Approx(1.1666).epsilon(1e-4));  // σ√(2/π)e^{-1/2} + μ·erf(1/√2)
 }
+
+TEST_CASE("heading budget: the field term sees attitude errors, not intensity errors", "[quality]") {
+  // The dip-direction residual (⟂ the local field, in its meridian plane) is the
+  // budget's field term: an intensity error never turns the heading and must not
+  // count; an attitude error about east (× F) counts as the same error about down
+  // (× H) or north (× the vertical field) would in the heading-turning component.
+  using S = double;
+  const Vector3<double> m = calgary<double>();
+  const double F = m.norm(), H = std::hypot(m.x(), m.y());
+  const Vector3<double> east = Vector3<double>(-m.y(), m.x(), 0).normalized();  // ⟂ the magnetic meridian
+  QualityAccumulator<S> intensity(Calibration<S>::identity()), attitude(Calibration<S>::identity());
+  double sum_sq_rad = 0;
+  const int n = 1000;
+  for (int i = 0; i < n; ++i) {
+    Sample<S> s;
+    s.time_s = i / 50.0;
+    s.q_nb = Quaternion<S>(Eigen::AngleAxis<S>(deg_to_rad(0.36 * i), Vector3<S>::UnitZ()));
+    s.field_ned_uT = m;
+    Sample<S> a = s;
+    s.mag_raw_uT = s.q_nb.conjugate() * (m * (1.0 + 0.05 * std::sin(0.1 * i)));  // ± 5 % intensity
+    intensity.add(s);
+    const double delta = deg_to_rad(1.0) * std::sin(0.37 * i);  // ± 1° about the meridian's normal
+    sum_sq_rad += delta * delta;
+    a.mag_raw_uT = a.q_nb.conjugate() * (Eigen::AngleAxis<double>(delta, east) * m);
+    attitude.add(a);
+  }
+  const QualityStats si = intensity.stats(), sa = attitude.stats();
+  CHECK(si.dip_residual_sigma_uT < 1e-9);
+  CHECK(heading_budget(si, QualityLimits<S>{}).field_sigma_deg < 1e-6);
+  CHECK(si.heading_mean_abs_deg < 1e-6);  // the intensity error does not turn the heading
+  const double rms_rad = std::sqrt(sum_sq_rad / n);
+  CHECK(sa.dip_residual_sigma_uT == Approx(F * rms_rad).epsilon(0.01));
+  CHECK(heading_budget(sa, QualityLimits<S>{}).field_sigma_deg == Approx(rad_to_deg(F * rms_rad / H)).epsilon(0.01));
+}

@@ -47,6 +47,20 @@ nlohmann::ordered_json calibration_json(const OnlineEvent<double>& e, bool accep
   return params_to_json_object(doc);
 }
 
+/// `m` with the noise a params file's calibration was accepted with (its expected
+/// heading accuracy and the RMS field deviations of its checks), where recorded.
+MonitorConfig<double> with_calibration_noise(MonitorConfig<double> m, const ParamsDoc& doc) {
+  if (doc.envelope && doc.envelope->expected_heading_accuracy_deg > 0)
+    m.heading_noise_sigma_deg = doc.envelope->expected_heading_accuracy_deg;
+  double h = -1, v = -1;
+  for (const CheckDoc& c : doc.checks) {
+    if (c.name == "horizontal_diff_rms") h = c.value;
+    if (c.name == "vertical_diff_rms") v = c.value;
+  }
+  if (h >= 0 && v >= 0 && std::isfinite(h) && std::isfinite(v)) m.field_noise_uT = std::hypot(h, v);
+  return m;
+}
+
 }  // namespace
 
 std::string event_json_line(const OnlineEvent<double>& e) {
@@ -189,6 +203,8 @@ void run_monitor(const MonitorOptions& o) {
     // Monitor with the model the calibration was fitted with, unless --model names one.
     model_opts =
         with_recorded_model(o.model, doc.reference_field ? doc.reference_field->model : std::string(), o.params);
+    // The monitor's limits follow the noise the calibration was accepted with.
+    cfg.monitor = with_calibration_noise(cfg.monitor, doc);
     oc = std::make_unique<OnlineCalibrator<double>>(cfg, calibration_of(doc), doc.heading_std_deg.value_or(0.0),
                                                    doc.local_field_offset_ned_uT.value_or(Eigen::Vector3d::Zero()));
   } else {

@@ -26,8 +26,8 @@
 ///   at tilts up to QualityLimits::heading_sigma_tilt_deg
 ///   (CalibrationEnvelope::core_sigma_deg) is within heading_sigma_limit_deg() (the
 ///   heading_sigma check's limit): the data determine the calibration where it is
-///   used hand-held. The heading span stays
-///   the paper's rule (the turn separates the horizontal hard iron from the field).
+///   used hand-held. The heading span stays the paper's rule (the turn separates
+///   the horizontal hard iron from the field).
 /// - the fit's cause, when the fit is not ok: `coverage` (with coverage_by_uncertainty:
 ///   the predicted σ or the samples refused it) or `fit` (any other status); code
 ///   to_string(FitResult::status). A refusal by the angle thresholds adds nothing:
@@ -217,6 +217,10 @@ template <class Scalar> struct CalibrationVerdict {
   }
   /// Failed checks.
   std::size_t failed_count() const { return coverage.failed_count() + quality.failed_count(); }
+  /// Expected per-sample heading error in use (°, 1σ): the calibration's own σ at
+  /// hand-held tilts (envelope.core_sigma_deg) with the per-sample terms of its data
+  /// (budget.rms_deg(): reference, field, timing, site).
+  double expected_heading_accuracy_deg() const { return std::hypot(envelope.core_sigma_deg, budget.rms_deg()); }
 };
 
 /// Judges a fit (see the file comment).

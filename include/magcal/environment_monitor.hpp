@@ -126,18 +126,53 @@ template <class Scalar> struct MonitorConfig {
   Scalar reference_heading_sigma_deg{Scalar(1)};
   /// The reference accuracy the heading limits are meant for (°, 1σ).
   static constexpr double nominal_reference_heading_sigma_deg = 1.0;
+  /// Expected per-sample heading error of the calibrated magnetometer against the
+  /// reference (°, 1σ; 0: not known). The heading limits are meant for a per-sample
+  /// error of nominal_heading_noise_sigma_deg; a larger one (a calibration's
+  /// expected_heading_accuracy_deg: its own σ with the reference, field, timing and
+  /// site terms of its data, quality.hpp heading_budget()) multiplies both by
+  /// heading_noise_sigma_deg / nominal_heading_noise_sigma_deg, so that the noise a
+  /// calibration was accepted with does not read as a disturbance. The online
+  /// calibrator sets it for each calibration it accepts (set_calibration_noise()).
+  Scalar heading_noise_sigma_deg{Scalar(0)};
+  /// The per-sample heading error the heading limits are meant for (°, 1σ): a 1°
+  /// reference, 0.5° of tilt noise and 0.3 µT of sensor noise at Calgary (ANCHORS.md).
+  static constexpr double nominal_heading_noise_sigma_deg = 1.55;
+  /// RMS deviation (µT) of the calibrated field from the local field over the
+  /// calibration data (hypot of quality.hpp's horizontal_diff_rms_uT and
+  /// vertical_diff_rms_uT; 0: not known). The deviation limits leave room for the
+  /// simulator's sensor and calibration errors; a calibration whose own data deviate
+  /// more (an indoor site whose field varies along the path, a reading that lags a
+  /// fast-turning attitude) multiplies enter_uT, exit_uT and steady_tol_uT by
+  /// hypot(1, field_noise_multiple · field_noise_uT / enter_uT) (deviation_scale()).
+  /// The online calibrator sets it for each calibration it accepts.
+  Scalar field_noise_uT{Scalar(0)};
+  /// Multiple of field_noise_uT a correct calibration's deviation stays under: a
+  /// Gaussian deviation in 3-D exceeds 2.5× its RMS with probability 3·10⁻⁴.
+  static constexpr double field_noise_multiple = 2.5;
 };
 
-/// Factor (≥ 1) by which the stated reference heading accuracy widens the heading limits.
+/// Factor (≥ 1) by which MonitorConfig::field_noise_uT widens the deviation limits
+/// (enter_uT, exit_uT, steady_tol_uT): hypot(1, 2.5 · field_noise_uT / enter_uT).
+template <class Scalar> Scalar deviation_scale(const MonitorConfig<Scalar>& c) {
+  const Scalar r = Scalar(MonitorConfig<Scalar>::field_noise_multiple) * c.field_noise_uT / c.enter_uT;
+  return std::sqrt(Scalar(1) + r * r);
+}
+
+/// Factor (≥ 1) by which the stated reference heading accuracy, or the expected
+/// per-sample heading error (heading_noise_sigma_deg), widens the heading limits:
+/// the larger of their ratios to the nominal values.
 template <class Scalar> Scalar reference_heading_scale(const MonitorConfig<Scalar>& c) {
   const Scalar f = c.reference_heading_sigma_deg / Scalar(MonitorConfig<Scalar>::nominal_reference_heading_sigma_deg);
-  return f > Scalar(1) ? f : Scalar(1);
+  const Scalar g = c.heading_noise_sigma_deg / Scalar(MonitorConfig<Scalar>::nominal_heading_noise_sigma_deg);
+  const Scalar m = f > g ? f : g;
+  return m > Scalar(1) ? m : Scalar(1);
 }
-/// heading_enter_deg widened for the stated reference accuracy (°).
+/// heading_enter_deg widened for the reference accuracy and the heading noise (°).
 template <class Scalar> Scalar effective_heading_enter_deg(const MonitorConfig<Scalar>& c) {
   return c.heading_enter_deg * reference_heading_scale(c);
 }
-/// heading_exit_deg widened for the stated reference accuracy (°).
+/// heading_exit_deg widened for the reference accuracy and the heading noise (°).
 template <class Scalar> Scalar effective_heading_exit_deg(const MonitorConfig<Scalar>& c) {
   return c.heading_exit_deg * reference_heading_scale(c);
 }
@@ -156,6 +191,9 @@ template <class Scalar> Status validate(const MonitorConfig<Scalar>& c, const ch
   for (Scalar v : vals)
     if (!std::isfinite(v) || !(v > Scalar(0))) return fail("every duration and limit must be finite and > 0");
   if (!std::isfinite(c.steady_rel) || c.steady_rel < Scalar(0)) return fail("steady_rel must be finite and >= 0");
+  if (!std::isfinite(c.heading_noise_sigma_deg) || c.heading_noise_sigma_deg < Scalar(0) ||
+      !std::isfinite(c.field_noise_uT) || c.field_noise_uT < Scalar(0))
+    return fail("heading_noise_sigma_deg and field_noise_uT must be finite and >= 0");
   if (c.block_s > Scalar(1)) return fail("block_s must be at most 1 s");
   if (c.exit_uT > c.enter_uT) return fail("exit_uT must not exceed enter_uT");
   if (c.heading_exit_deg > c.heading_enter_deg) return fail("heading_exit_deg must not exceed heading_enter_deg");
@@ -209,6 +247,16 @@ template <class Scalar> class EnvironmentMonitor {
   const MonitorEvent<Scalar>& current() const { return snapshot_; }
   /// Samples ignored as invalid.
   std::size_t rejected() const { return rejected_; }
+
+  /// Sets MonitorConfig::heading_noise_sigma_deg (°) and field_noise_uT (µT) (≥ 0;
+  /// 0: not known) and with them the limits, e.g. for a newly accepted calibration;
+  /// the state and the windows are kept. A non-finite or negative value is ignored.
+  void set_calibration_noise(Scalar heading_noise_sigma_deg, Scalar field_noise_uT) {
+    if (std::isfinite(heading_noise_sigma_deg) && heading_noise_sigma_deg >= Scalar(0))
+      cfg_.heading_noise_sigma_deg = heading_noise_sigma_deg;
+    if (std::isfinite(field_noise_uT) && field_noise_uT >= Scalar(0)) cfg_.field_noise_uT = field_noise_uT;
+    set_limits();
+  }
 
   /// Back to ok with empty windows, e.g. after a recalibration (no event).
   void reset() {
@@ -321,8 +369,8 @@ template <class Scalar> class EnvironmentMonitor {
     if (n == 0) return false;
     const Vector3<Scalar> mean = sum / Scalar(n);
     const Scalar level = mean.norm();
-    if (!(level > cfg_.enter_uT)) return false;
-    const Scalar tol = cfg_.steady_tol_uT + cfg_.steady_rel * level;
+    if (!(level > enter_uT_)) return false;
+    const Scalar tol = steady_tol_uT_ + cfg_.steady_rel * level;
     for (long b = 0; b < k; ++b) {
       const Block& B = ring_at(b);
       const Vector3<Scalar> bm = (body ? B.e_body : B.e_ned) / Scalar(B.n);
@@ -366,18 +414,18 @@ template <class Scalar> class EnvironmentMonitor {
     const Scalar block_dev = (B.e_ned / nb).norm();
     const bool block_heading = 2 * B.n_heading >= B.n && B.n_heading > 0;
     const Scalar block_psi = block_heading ? std::abs(rad_to_deg(std::atan2(B.hs, B.hc))) : Scalar(0);
-    if (block_dev > cfg_.exit_uT || block_psi > heading_exit_deg_) {
+    if (block_dev > exit_uT_ || block_psi > heading_exit_deg_) {
       if (run_blocks_ == 0) run_onset_s_ = t - cfg_.block_s;
       ++run_blocks_;
     } else {
       run_blocks_ = 0;
     }
-    vec_run_blocks_ = block_dev > cfg_.exit_uT ? vec_run_blocks_ + 1 : 0;
+    vec_run_blocks_ = block_dev > exit_uT_ ? vec_run_blocks_ + 1 : 0;
 
     const MonitorEvent<Scalar> w = window(k_detect_);
     const Scalar psi = std::abs(w.heading_diff_deg);
-    const bool over = w.deviation_uT > cfg_.enter_uT || (w.has_heading && psi > heading_enter_deg_);
-    const bool under = w.deviation_uT < cfg_.exit_uT && (!w.has_heading || psi < heading_exit_deg_);
+    const bool over = w.deviation_uT > enter_uT_ || (w.has_heading && psi > heading_enter_deg_);
+    const bool under = w.deviation_uT < exit_uT_ && (!w.has_heading || psi < heading_exit_deg_);
     clear_blocks_ = under ? clear_blocks_ + 1 : 0;
     const bool cleared = clear_blocks_ >= k_clear_;
 
@@ -394,7 +442,7 @@ template <class Scalar> class EnvironmentMonitor {
           emit(out, MonitorEventKind::state_changed, MonitorState::environment_changed,
                steady_world ? MonitorReason::world_offset : MonitorReason::device_offset, w, t);
           state_ = MonitorState::environment_changed;
-        } else if (vec_run_blocks_ >= k_recal_ && w.deviation_uT > cfg_.enter_uT) {
+        } else if (vec_run_blocks_ >= k_recal_ && w.deviation_uT > enter_uT_) {
           // Not steady in any frame (e.g. a device-fixed offset on a swinging device
           // without a reference heading) but present for min_recal_duration_s.
           emit(out, MonitorEventKind::state_changed, MonitorState::environment_changed,
@@ -444,7 +492,7 @@ template <class Scalar> class EnvironmentMonitor {
     const Scalar d_uT = F * std::abs(deg_to_rad(w.inclination_diff_deg));
     const Scalar h_uT = w.has_heading ? H * std::abs(deg_to_rad(w.heading_diff_deg)) : Scalar(0);
     const bool heading_trip = w.has_heading && std::abs(w.heading_diff_deg) > heading_enter_deg_;
-    if ((h_uT >= i_uT && h_uT >= d_uT) || (heading_trip && !(w.deviation_uT > cfg_.enter_uT)))
+    if ((h_uT >= i_uT && h_uT >= d_uT) || (heading_trip && !(w.deviation_uT > enter_uT_)))
       return MonitorReason::heading_deviation;
     return i_uT >= d_uT ? MonitorReason::intensity_deviation : MonitorReason::inclination_deviation;
   }
@@ -453,7 +501,16 @@ template <class Scalar> class EnvironmentMonitor {
   Status config_status_{Status::ok};
   const char* config_reason_{""};
   long k_detect_{3}, k_confirm_{12}, k_clear_{5}, k_recal_{32};
-  Scalar heading_enter_deg_{Scalar(6)}, heading_exit_deg_{Scalar(4)};  // widened by the reference accuracy
+  Scalar heading_enter_deg_{Scalar(6)}, heading_exit_deg_{Scalar(4)};  // widened by the reference accuracy and noise
+  Scalar enter_uT_{Scalar(4)}, exit_uT_{Scalar(2.5)}, steady_tol_uT_{Scalar(1.5)};  // widened by field_noise_uT
+  void set_limits() {
+    heading_enter_deg_ = effective_heading_enter_deg(cfg_);
+    heading_exit_deg_ = effective_heading_exit_deg(cfg_);
+    const Scalar f = deviation_scale(cfg_);
+    enter_uT_ = cfg_.enter_uT * f;
+    exit_uT_ = cfg_.exit_uT * f;
+    steady_tol_uT_ = cfg_.steady_tol_uT * f;
+  }
 
   bool started_{false};
   Scalar t0_{0}, last_time_{0};
@@ -509,8 +566,7 @@ template <class Scalar> EnvironmentMonitor<Scalar>::EnvironmentMonitor(const Mon
   k_confirm_ = blocks(cfg_.confirm_s);
   k_clear_ = blocks(cfg_.clear_s);
   k_recal_ = static_cast<long>(std::ceil(cfg_.min_recal_duration_s / cfg_.block_s - Scalar(1e-3))) + 2;
-  heading_enter_deg_ = effective_heading_enter_deg(cfg_);
-  heading_exit_deg_ = effective_heading_exit_deg(cfg_);
+  set_limits();
 }
 
 /// An event in plain words, e.g. "t=12.3 s: ok -> environment_changed (world_offset):

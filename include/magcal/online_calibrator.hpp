@@ -363,6 +363,11 @@ template <class Scalar> class OnlineCalibrator {
     offset_ = fit.local_field_offset_ned_uT;
     cal_sigma_deg_ = fit.has_covariance ? core_sigma : Scalar(0);
     has_cal_ = true;
+    // The monitor's limits follow the noise this calibration was accepted with
+    // (environment_monitor.hpp heading_noise_sigma_deg, field_noise_uT).
+    monitor_.set_calibration_noise(
+        static_cast<Scalar>(verdict.expected_heading_accuracy_deg()),
+        static_cast<Scalar>(std::hypot(verdict.stats.horizontal_diff_rms_uT, verdict.stats.vertical_diff_rms_uT)));
     set_reason(ev,
                "%s calibration accepted (%s): %ld samples, predicted heading sigma %.2f deg, residual RMS %.2f uT, "
                "mean heading error %.2f deg, p95 %.2f deg; all %zu quality checks passed",

@@ -254,7 +254,7 @@ ParamsDoc params_doc_of(const CalibrationVerdict<Scalar>& v, const ReferenceFiel
     e.tilt_deg = v.envelope.tilt_deg;
     for (const auto& s : r.heading_sigma_by_ring_deg) e.heading_std_deg.push_back(double(s));
     e.trusted_tilt_deg = v.envelope.trusted_tilt_deg;
-    e.expected_heading_accuracy_deg = std::hypot(v.envelope.core_sigma_deg, v.budget.rms_deg());
+    e.expected_heading_accuracy_deg = v.expected_heading_accuracy_deg();
     doc.envelope = e;
   }
   if (r.prior_used && local_field_estimated)
