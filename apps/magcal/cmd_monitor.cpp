@@ -7,11 +7,13 @@
 #include "params_json.hpp"
 #include "plot_reports.hpp"
 #include "progress.hpp"
+#include "time_offset_option.hpp"
 
 #include <CLI/CLI.hpp>
 
 #include <magcal/field_cache.hpp>
 #include <magcal/heading.hpp>
+#include <magcal/time_offset.hpp>
 #include <magcal/unit_check.hpp>
 
 #include <nlohmann/json.hpp>
@@ -131,6 +133,12 @@ void setup_monitor(CLI::App& app) {
                   "stated accuracy of the log's reference heading (deg, 1 sigma): the candidates' heading "
                   "budget and fit correction, and above 1 it widens the monitor's heading limits (6/4 deg at 1 deg)")
       ->check(CLI::Range(0.01, 90.0))->capture_default_str();
+  sub->add_option("--time-offset", opt->time_offset_s,
+                  "pair each reading at t with the attitude at t + SECONDS (negative: the magnetometer lags the "
+                  "reference), e.g. the offset magcal calibrate estimated; rows whose shifted time falls outside "
+                  "the log or in a gap of the reference are dropped")
+      ->check(CLI::Range(-max_time_offset_s, max_time_offset_s))
+      ->capture_default_str();
   sub->add_flag("--no-refine", opt->no_refine, "keep the accepted calibration unless the environment changes");
   sub->add_flag("--force", opt->force,
                 "start from a --params calibration even if it failed its quality checks (\"passed\": false)");
@@ -235,12 +243,13 @@ void run_monitor(const MonitorOptions& o) {
   long n = 0, n_events = 0, trusted = 0, calibrated_samples = 0;
   bool have_place = false, warned_validity = false;
   double last_year = 0, last_alt = 0;
-  LogRecord rec;
+  LogRecord row;
   Sample<double> s;
   UnitCheck<double> units;  // decided once there is enough rotation (unit_check.hpp)
   bool units_done = false;
   char line[160];
-  while (reader.next(rec)) {
+  // One record, its attitude already re-paired when --time-offset is given.
+  const auto process = [&](const LogRecord& rec) {
     if (!field) {
       std::string note;
       field.emplace(resolve_model(model_opts, rec.decimal_year, "the log's date", &note), o.field_tolerance_nT);
@@ -288,7 +297,7 @@ void run_monitor(const MonitorOptions& o) {
       const Eigen::Vector3d h = oc->apply(rec.mag_uT);
       const HeadingComparison<double> c = compare_heading(h, rec.mag_uT, rec.q_nb, decl);
       if (plot) plot->add(rec.time_s, c, rec.has_heading, oc->has_calibration(), oc->heading_trusted());
-      if (!trace) continue;
+      if (!trace) return;
       if (rec.has_heading)
         std::snprintf(line, sizeof line, "%.6f,%s,%.4f,%.4f,%.4f\n", rec.time_s, trace_status(*oc),
                       rad_to_deg(c.reference_rad), rad_to_deg(c.calibrated_rad), rad_to_deg(c.calibrated_error_rad));
@@ -297,6 +306,28 @@ void run_monitor(const MonitorOptions& o) {
                       rad_to_deg(c.calibrated_rad));
       trace->write(line);
     }
+  };
+  std::optional<AttitudeShifter<double, LogRecord>> shift;
+  if (o.time_offset_s != 0) shift.emplace(o.time_offset_s);
+  LogRecord shifted;
+  Eigen::Quaterniond q_shifted;
+  const auto drain = [&]() {
+    while (shift->pop(shifted, q_shifted, shifted.has_heading)) {
+      shifted.q_nb = q_shifted;
+      process(shifted);
+    }
+  };
+  while (reader.next(row)) {
+    if (!shift) {
+      process(row);
+      continue;
+    }
+    shift->push(row, row.time_s, row.q_nb, row.has_heading);
+    drain();
+  }
+  if (shift) {
+    shift->finish();
+    drain();
   }
   if (!units_done) apply_unit_check(reader.file(), units, o.log_options);
   events.finish();
@@ -314,6 +345,10 @@ void run_monitor(const MonitorOptions& o) {
                n, n_events, to_string(oc->state()), n ? 100.0 * double(trusted) / double(n) : 0.0,
                n ? 100.0 * double(calibrated_samples) / double(n) : 0.0, oc->solve_attempts(),
                field ? field->evaluations() : std::size_t(0), field ? field->calls() : std::size_t(0));
+  if (shift)
+    std::fprintf(stderr, "magcal monitor: time offset %+.1f ms applied; %ld rows dropped (their shifted time outside "
+                         "the log or in a gap of the reference)\n",
+                 1000 * o.time_offset_s, shift->dropped_at_ends() + shift->dropped_in_gaps());
   if (!o.plot.empty()) std::fprintf(stderr, "wrote plot: %s\n", o.plot.c_str());
 }
 

@@ -269,6 +269,88 @@ TEST_CASE("magcal monitor: clean log has no disturbance events, --params starts 
   CHECK(line.find(",ok,") != std::string::npos);
 }
 
+namespace {
+
+// Rows of a trace whose status is "ok", and their mean |error_deg|.
+struct Trusted {
+  long n{0};
+  double mean_deg{0};
+};
+Trusted trusted_rows(const fs::path& trace) {
+  std::ifstream t(trace);
+  std::string line;
+  std::getline(t, line);  // header
+  double sum = 0;
+  long n = 0;
+  while (std::getline(t, line)) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) f.push_back(c);
+    if (f.size() == 5 && f[1] == "ok" && !f[4].empty()) {
+      sum += std::abs(std::stod(f[4]));
+      ++n;
+    }
+  }
+  return Trusted{n, n ? sum / double(n) : 0.0};
+}
+
+}  // namespace
+
+TEST_CASE("magcal monitor --time-offset: a lagging magnetometer is paired with its own attitude", "[cli][monitor]") {
+  // The bundled sample log with every attitude column moved 5 rows (0.1 s at 50 Hz)
+  // earlier: the reading at t then reflects the attitude logged at t − 0.1 s.
+  const fs::path d = fresh_dir("cli_monitor_time_offset");
+  const fs::path lagged = d / "lagged.csv", err = d / "err.txt", ev = d / "events.jsonl";
+  std::ifstream in(magcal::test::sample_log());
+  std::string header, line;
+  std::getline(in, header);
+  std::vector<std::vector<std::string>> rows;
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) f.push_back(c);
+    rows.push_back(f);
+  }
+  REQUIRE(rows.size() > 100);
+  // time_s,mag_x,mag_y,mag_z,heading_deg,pitch_deg,roll_deg,lat_deg,lon_deg,alt_m,decimal_year,qw,qx,qy,qz
+  REQUIRE(header.rfind("time_s,mag_x,mag_y,mag_z,heading_deg,pitch_deg,roll_deg,", 0) == 0);
+  const int k = 5;
+  {
+    std::ofstream out(lagged);
+    out << header << "\n";
+    for (std::size_t i = 0; i + k < rows.size(); ++i) {
+      std::vector<std::string> f = rows[i];
+      for (int c : {4, 5, 6, 11, 12, 13, 14}) f[c] = rows[i + k][c];
+      for (std::size_t c = 0; c < f.size(); ++c) out << (c ? "," : "") << f[c];
+      out << "\n";
+    }
+  }
+  const fs::path t0 = d / "orig.csv", t1 = d / "lagged_trace.csv", t2 = d / "shifted_trace.csv";
+  REQUIRE(run_cli("monitor \"" + magcal::test::sample_log() + "\" -q -o \"" + ev.string() + "\" --trace \"" +
+                      t0.string() + "\"", err) == 0);
+  REQUIRE(run_cli("monitor \"" + lagged.string() + "\" -q -o \"" + ev.string() + "\" --trace \"" + t1.string() + "\"",
+                  err) == 0);
+  REQUIRE(run_cli("monitor \"" + lagged.string() + "\" --time-offset=-0.1 -o \"" + ev.string() + "\" --trace \"" +
+                      t2.string() + "\"",
+                  err) == 0);
+  const std::string said = slurp(err);
+  INFO(said);
+  CHECK(said.find("time offset -100.0 ms applied; 5 rows dropped") != std::string::npos);
+  const Trusted e0 = trusted_rows(t0), e1 = trusted_rows(t1), e2 = trusted_rows(t2);
+  INFO("trusted rows / mean error: original " << e0.n << " / " << e0.mean_deg << ", lagged " << e1.n << " / "
+                                                << e1.mean_deg << ", re-paired " << e2.n << " / " << e2.mean_deg);
+  // The re-pairing restores the original pairs (exact rows, no interpolation).
+  CHECK(e2.n > 1000);
+  CHECK(std::abs(e2.n - e0.n) <= 10);
+  CHECK(e2.mean_deg < 1.1 * e0.mean_deg);
+  // Left lagged, no candidate passes its checks (or, if one did, its heading is worse).
+  CHECK((e1.n == 0 || e1.mean_deg > 1.5 * e2.mean_deg));
+  // Out of range: a usage error before any output.
+  const fs::path none = d / "none.jsonl";
+  CHECK(run_cli("monitor \"" + lagged.string() + "\" --time-offset 2 -o \"" + none.string() + "\"", err) == 2);
+  CHECK_FALSE(fs::exists(none));
+}
+
 TEST_CASE("magcal monitor: a bad log fails with file:line and leaves no output", "[cli][monitor]") {
   const fs::path d = fresh_dir("cli_monitor_bad");
   const fs::path log = d / "log.csv", ev = d / "events.jsonl", err = d / "err.txt";
