@@ -136,7 +136,8 @@ void setup_monitor(CLI::App& app) {
   sub->add_option("--time-offset", opt->time_offset_s,
                   "pair each reading at t with the attitude at t + SECONDS (negative: the magnetometer lags the "
                   "reference), e.g. the offset magcal calibrate estimated; rows whose shifted time falls outside "
-                  "the log or in a gap of the reference are dropped")
+                  "the log or in a gap of the reference are dropped; default: the offset the --params calibration "
+                  "was fitted with, else 0")
       ->check(CLI::Range(-max_time_offset_s, max_time_offset_s))
       ->capture_default_str();
   sub->add_flag("--no-refine", opt->no_refine, "keep the accepted calibration unless the environment changes");
@@ -145,7 +146,10 @@ void setup_monitor(CLI::App& app) {
   sub->add_flag("-q,--quiet", opt->quiet, "no progress bar and no summary line on stderr");
   add_log_options(*sub, opt->log_options);
   add_model_options(*sub, opt->model);
-  sub->callback([opt]() { run_monitor(*opt); });
+  sub->callback([opt, sub]() {
+    opt->time_offset_given = sub->count("--time-offset") > 0;
+    run_monitor(*opt);
+  });
 }
 
 EventStream::EventStream(std::string path) : path_(std::move(path)) {
@@ -205,8 +209,16 @@ void run_monitor(const MonitorOptions& o) {
   cfg.fit.prior.reference_heading_sigma_deg = o.reference_heading_sigma_deg;
   std::unique_ptr<OnlineCalibrator<double>> oc;
   ModelOptions model_opts = o.model;
+  double time_offset_s = o.time_offset_s;
   if (!o.params.empty()) {
     const ParamsDoc doc = read_params(o.params);
+    // A calibration fitted on re-paired readings holds for readings paired the same way.
+    if (!o.time_offset_given && doc.time_offset) {
+      time_offset_s = doc.time_offset->applied_s;
+      if (!(std::fabs(time_offset_s) <= max_time_offset_s))
+        throw CliError(exit_input, o.params + ": time_offset.applied_s " + std::to_string(time_offset_s) +
+                                       " s is outside [-1, 1] s; pass --time-offset to override");
+    }
     require_passed(doc, o.params, o.force);
     // Monitor with the model the calibration was fitted with, unless --model names one.
     model_opts =
@@ -308,7 +320,7 @@ void run_monitor(const MonitorOptions& o) {
     }
   };
   std::optional<AttitudeShifter<double, LogRecord>> shift;
-  if (o.time_offset_s != 0) shift.emplace(o.time_offset_s);
+  if (time_offset_s != 0) shift.emplace(time_offset_s);
   LogRecord shifted;
   Eigen::Quaterniond q_shifted;
   const auto drain = [&]() {
@@ -348,7 +360,7 @@ void run_monitor(const MonitorOptions& o) {
   if (shift)
     std::fprintf(stderr, "magcal monitor: time offset %+.1f ms applied; %ld rows dropped (their shifted time outside "
                          "the log or in a gap of the reference)\n",
-                 1000 * o.time_offset_s, shift->dropped_at_ends() + shift->dropped_in_gaps());
+                 1000 * time_offset_s, shift->dropped_at_ends() + shift->dropped_in_gaps());
   if (!o.plot.empty()) std::fprintf(stderr, "wrote plot: %s\n", o.plot.c_str());
 }
 

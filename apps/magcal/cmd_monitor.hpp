@@ -30,8 +30,10 @@ struct MonitorOptions {
   double reference_heading_sigma_deg{1.0};  ///< stated reference heading accuracy (deg, 1σ): quality + monitor limits
   /// --time-offset SECONDS: each reading at t is paired with the attitude at
   /// t + SECONDS (time_offset.hpp AttitudeShifter; negative: the magnetometer lags),
-  /// e.g. the lag `magcal calibrate` estimated; 0: as logged.
+  /// e.g. the lag `magcal calibrate` estimated; 0: as logged. Not given: the
+  /// offset the --params calibration was fitted with (its time_offset.applied_s), else 0.
   double time_offset_s{0};
+  bool time_offset_given{false};  ///< --time-offset was on the command line
   bool no_refine{false};    ///< --no-refine: keep the calibration unless the environment changes
   bool force{false};        ///< --force: start from a --params calibration with "passed": false
   bool quiet{false};        ///< --quiet: no progress bar, no summary line on stderr

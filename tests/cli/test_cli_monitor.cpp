@@ -297,6 +297,7 @@ Trusted trusted_rows(const fs::path& trace) {
 }  // namespace
 
 TEST_CASE("magcal monitor --time-offset: a lagging magnetometer is paired with its own attitude", "[cli][monitor]") {
+  // (and a --params calibration fitted with an offset brings it along)
   // The bundled sample log with every attitude column moved 5 rows (0.1 s at 50 Hz)
   // earlier: the reading at t then reflects the attitude logged at t − 0.1 s.
   const fs::path d = fresh_dir("cli_monitor_time_offset");
@@ -345,6 +346,17 @@ TEST_CASE("magcal monitor --time-offset: a lagging magnetometer is paired with i
   CHECK(e2.mean_deg < 1.1 * e0.mean_deg);
   // Left lagged, no candidate passes its checks (or, if one did, its heading is worse).
   CHECK((e1.n == 0 || e1.mean_deg > 1.5 * e2.mean_deg));
+  // A calibration fitted on re-paired readings brings its offset to the monitor
+  // (time_offset.applied_s), unless --time-offset overrides it.
+  const fs::path pj = d / "params.json";
+  REQUIRE(run_cli("calibrate \"" + lagged.string() + "\" --time-offset=-0.1 -q -o \"" + pj.string() + "\"", err) == 0);
+  REQUIRE(run_cli("monitor \"" + lagged.string() + "\" --params \"" + pj.string() + "\" -o \"" + ev.string() + "\"",
+                  err) == 0);
+  CHECK(slurp(err).find("time offset -100.0 ms applied") != std::string::npos);
+  REQUIRE(run_cli("monitor \"" + lagged.string() + "\" --params \"" + pj.string() + "\" --time-offset 0 -o \"" +
+                      ev.string() + "\"",
+                  err) == 0);
+  CHECK(slurp(err).find("time offset") == std::string::npos);
   // Out of range: a usage error before any output.
   const fs::path none = d / "none.jsonl";
   CHECK(run_cli("monitor \"" + lagged.string() + "\" --time-offset 2 -o \"" + none.string() + "\"", err) == 2);
