@@ -8,6 +8,7 @@
 #include "params_json.hpp"
 #include "plot_reports.hpp"
 #include "progress.hpp"
+#include "time_offset_option.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -100,6 +101,10 @@ void setup_heading(CLI::App& app) {
                   "leave rows with |pitch| above this (deg) out of the statistics (kept in the trace, "
                   "in_stats = 0)")
       ->check(CLI::Range(0.0, 90.0));
+  sub->add_option("--time-offset", opt->time_offset_s,
+                  "pair each reading at t with the attitude at t + SECONDS (negative: the magnetometer lags); "
+                  "default: the offset the calibration was fitted with (params time_offset.applied_s), else 0")
+      ->check(CLI::Range(-max_time_offset_s, max_time_offset_s));
   sub->add_option("--plot", opt->plot,
                   "also write an SVG figure: headings over time and the error panel; batch: a directory, one "
                   "NAME.heading.svg per log");
@@ -146,6 +151,8 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
   const ModelOptions model_opts =
       with_recorded_model(o.model, doc.reference_field ? doc.reference_field->model : std::string(), o.params);
   const ReferenceField model = load_model_for_log(model_opts, o.input, o.log, !o.quiet);
+  const double time_offset_s = resolve_time_offset(o.time_offset_s, doc, o.params);
+  long shifted_dropped = 0;
   ReadProgress progress(o.quiet || !o.progress, "heading", file_size_bytes(o.input));
   // The figure is fed in the same pass as the trace (the same numbers).
   std::unique_ptr<HeadingPlot> plot_data;
@@ -158,6 +165,7 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
     std::ostream& out = trace.stream();
     out << heading_trace_header() << "\n";
     LogSampleReader reader(o.input, o.log, model, model_opts, true, o.reader_thread);
+    reader.set_time_offset(time_offset_s);
     LogSample ls;
     // Rows are formatted with append_fixed (= printf "%.6f"/"%.4f", faster) and
     // written in blocks of about 64 kB.
@@ -223,6 +231,7 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
       end_row(counted ? "1\n" : "0\n");
     }
     out.write(block.data(), static_cast<std::streamsize>(block.size()));
+    shifted_dropped = reader.time_offset_dropped();
     apply_unit_check(o.input, units, o.log);  // before any output is committed
     std::unique_ptr<AtomicOutputFile> plot;
     if (plot_data) {
@@ -243,6 +252,10 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
       j["rows_without_heading"] = no_heading;
       j["rows_excluded_pitch"] = excluded_pitch;
       if (o.max_abs_pitch_deg) j["max_abs_pitch_deg"] = *o.max_abs_pitch_deg;
+      if (time_offset_s != 0) {
+        j["time_offset_applied_s"] = time_offset_s;
+        j["rows_dropped_time_offset"] = shifted_dropped;
+      }
       j["p95_resolution_deg"] = HeadingErrorHistogram::fine_width_deg;
       j["calibrated"] = stats_json(cal_stats);
       j["raw"] = stats_json(raw_stats);
@@ -260,6 +273,12 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
   if (no_heading) out << ", " << no_heading << " without reference heading";
   if (excluded_pitch) out << ", " << excluded_pitch << " with |pitch| > " << *o.max_abs_pitch_deg << "°";
   out << "\n";
+  if (time_offset_s != 0) {
+    char ms[32];
+    std::snprintf(ms, sizeof ms, "%+.1f ms", 1000 * time_offset_s);
+    out << "time offset " << ms << " applied" << (o.time_offset_s ? "" : " (the calibration's)") << ": "
+        << shifted_dropped << " rows without a bracketing attitude dropped\n";
+  }
   out << "heading error (deg) vs reference, fit " << doc.fit << ":\n";
   out << "              mean|e|      RMS      p95      max\n";
   print_stats(out, "calibrated", cal_stats);

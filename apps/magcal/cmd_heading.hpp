@@ -36,6 +36,10 @@ struct HeadingOptions {
   std::string output;   ///< trace CSV
   std::string summary;  ///< optional summary JSON
   std::optional<double> max_abs_pitch_deg;  ///< rows with |pitch| above are left out of the statistics
+  /// --time-offset SECONDS: each reading at t is paired with the attitude at t + SECONDS
+  /// (negative: the magnetometer lags); not given: the offset the calibration was
+  /// fitted with (the params file's time_offset.applied_s), else 0.
+  std::optional<double> time_offset_s;
   std::string plot;     ///< optional SVG figure (plot_reports.hpp HeadingPlot, fed in the same pass)
   bool force{false};    ///< --force: apply a calibration whose checks failed ("passed": false)
   bool quiet{false};    ///< no progress bar, no statistics table

@@ -138,18 +138,14 @@ void setup_monitor(CLI::App& app) {
                   "reference), e.g. the offset magcal calibrate estimated; rows whose shifted time falls outside "
                   "the log or in a gap of the reference are dropped; default: the offset the --params calibration "
                   "was fitted with, else 0")
-      ->check(CLI::Range(-max_time_offset_s, max_time_offset_s))
-      ->capture_default_str();
+      ->check(CLI::Range(-max_time_offset_s, max_time_offset_s));
   sub->add_flag("--no-refine", opt->no_refine, "keep the accepted calibration unless the environment changes");
   sub->add_flag("--force", opt->force,
                 "start from a --params calibration even if it failed its quality checks (\"passed\": false)");
   sub->add_flag("-q,--quiet", opt->quiet, "no progress bar and no summary line on stderr");
   add_log_options(*sub, opt->log_options);
   add_model_options(*sub, opt->model);
-  sub->callback([opt, sub]() {
-    opt->time_offset_given = sub->count("--time-offset") > 0;
-    run_monitor(*opt);
-  });
+  sub->callback([opt]() { run_monitor(*opt); });
 }
 
 EventStream::EventStream(std::string path) : path_(std::move(path)) {
@@ -209,16 +205,10 @@ void run_monitor(const MonitorOptions& o) {
   cfg.fit.prior.reference_heading_sigma_deg = o.reference_heading_sigma_deg;
   std::unique_ptr<OnlineCalibrator<double>> oc;
   ModelOptions model_opts = o.model;
-  double time_offset_s = o.time_offset_s;
+  double time_offset_s = o.time_offset_s.value_or(0.0);
   if (!o.params.empty()) {
     const ParamsDoc doc = read_params(o.params);
-    // A calibration fitted on re-paired readings holds for readings paired the same way.
-    if (!o.time_offset_given && doc.time_offset) {
-      time_offset_s = doc.time_offset->applied_s;
-      if (!(std::fabs(time_offset_s) <= max_time_offset_s))
-        throw CliError(exit_input, o.params + ": time_offset.applied_s " + std::to_string(time_offset_s) +
-                                       " s is outside [-1, 1] s; pass --time-offset to override");
-    }
+    time_offset_s = resolve_time_offset(o.time_offset_s, doc, o.params);
     require_passed(doc, o.params, o.force);
     // Monitor with the model the calibration was fitted with, unless --model names one.
     model_opts =

@@ -12,6 +12,7 @@
 
 #include <magcal/online_calibrator.hpp>
 
+#include <optional>
 #include <string>
 
 namespace magcal::cli {
@@ -32,8 +33,7 @@ struct MonitorOptions {
   /// t + SECONDS (time_offset.hpp AttitudeShifter; negative: the magnetometer lags),
   /// e.g. the lag `magcal calibrate` estimated; 0: as logged. Not given: the
   /// offset the --params calibration was fitted with (its time_offset.applied_s), else 0.
-  double time_offset_s{0};
-  bool time_offset_given{false};  ///< --time-offset was on the command line
+  std::optional<double> time_offset_s;
   bool no_refine{false};    ///< --no-refine: keep the calibration unless the environment changes
   bool force{false};        ///< --force: start from a --params calibration with "passed": false
   bool quiet{false};        ///< --quiet: no progress bar, no summary line on stderr

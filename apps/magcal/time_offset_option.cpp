@@ -30,6 +30,17 @@ std::string ms(double s) {
 
 }  // namespace
 
+double resolve_time_offset(const std::optional<double>& given, const ParamsDoc& doc, const std::string& params_path) {
+  if (given) return *given;
+  if (!doc.time_offset) return 0.0;
+  const double v = doc.time_offset->applied_s;
+  if (!(std::fabs(v) <= max_time_offset_s))
+    throw CliError(exit_input, params_path + ": time_offset.applied_s " + std::to_string(v) + " s is outside [-" +
+                                   std::to_string(int(max_time_offset_s)) + ", " + std::to_string(int(max_time_offset_s)) +
+                                   "] s; pass --time-offset to override");
+  return v;
+}
+
 void add_time_offset_option(CLI::App& sub, std::string& value) {
   sub.add_option("--time-offset", value,
                  "magnetometer-to-reference time offset: auto (estimate, apply when determined, re-fit) or "

@@ -22,6 +22,13 @@ namespace magcal::cli {
 /// stream offsets of real logs are tens of milliseconds.
 constexpr double max_time_offset_s = 1.0;
 
+/// The offset (s) `heading` and `monitor` pair readings with: `given` (their
+/// --time-offset SECONDS) when set, else the one the params file's calibration was
+/// fitted with (time_offset.applied_s: a calibration of re-paired readings holds for
+/// readings paired that way), else 0.
+/// @throws CliError(exit_input) for a recorded offset outside ±max_time_offset_s
+double resolve_time_offset(const std::optional<double>& given, const ParamsDoc& doc, const std::string& params_path);
+
 /// Registers --time-offset on a subcommand (value: "", "auto" or seconds).
 void add_time_offset_option(CLI::App& sub, std::string& value);
 

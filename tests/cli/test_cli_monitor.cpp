@@ -357,6 +357,20 @@ TEST_CASE("magcal monitor --time-offset: a lagging magnetometer is paired with i
                       ev.string() + "\"",
                   err) == 0);
   CHECK(slurp(err).find("time offset") == std::string::npos);
+  // `heading` likewise: the calibration's offset by default, --time-offset 0 to compare.
+  const fs::path tr = d / "heading.csv", sum0 = d / "sum0.json", sum1 = d / "sum1.json";
+  const fs::path report = d / "report.txt";
+  REQUIRE(run_cli("heading \"" + lagged.string() + "\" --params \"" + pj.string() + "\" -o \"" + tr.string() +
+                      "\" --summary \"" + sum1.string() + "\"",
+                  report, err) == 0);
+  CHECK(slurp(report).find("time offset -100.0 ms applied (the calibration's): 5 rows") != std::string::npos);
+  REQUIRE(run_cli("heading \"" + lagged.string() + "\" --params \"" + pj.string() + "\" --time-offset 0 -o \"" +
+                      tr.string() + "\" --summary \"" + sum0.string() + "\"",
+                  err) == 0);
+  const nlohmann::json j1 = nlohmann::json::parse(slurp(sum1)), j0 = nlohmann::json::parse(slurp(sum0));
+  CHECK(j1.at("time_offset_applied_s").get<double>() == -0.1);
+  CHECK_FALSE(j0.contains("time_offset_applied_s"));
+  CHECK(j1.at("calibrated").at("mean_abs_deg").get<double>() < j0.at("calibrated").at("mean_abs_deg").get<double>());
   // Out of range: a usage error before any output.
   const fs::path none = d / "none.jsonl";
   CHECK(run_cli("monitor \"" + lagged.string() + "\" --time-offset 2 -o \"" + none.string() + "\"", err) == 2);
