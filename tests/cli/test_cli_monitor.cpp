@@ -303,8 +303,8 @@ TEST_CASE("magcal monitor --time-offset: a lagging magnetometer is paired with i
   const fs::path d = fresh_dir("cli_monitor_time_offset");
   const fs::path lagged = d / "lagged.csv", err = d / "err.txt", ev = d / "events.jsonl";
   std::ifstream in(magcal::test::sample_log());
-  std::string header, line;
-  std::getline(in, header);
+  std::string columns, line;
+  std::getline(in, columns);
   std::vector<std::vector<std::string>> rows;
   while (std::getline(in, line)) {
     std::vector<std::string> f;
@@ -314,11 +314,11 @@ TEST_CASE("magcal monitor --time-offset: a lagging magnetometer is paired with i
   }
   REQUIRE(rows.size() > 100);
   // time_s,mag_x,mag_y,mag_z,heading_deg,pitch_deg,roll_deg,lat_deg,lon_deg,alt_m,decimal_year,qw,qx,qy,qz
-  REQUIRE(header.rfind("time_s,mag_x,mag_y,mag_z,heading_deg,pitch_deg,roll_deg,", 0) == 0);
+  REQUIRE(columns.rfind("time_s,mag_x,mag_y,mag_z,heading_deg,pitch_deg,roll_deg,", 0) == 0);
   const int k = 5;
   {
     std::ofstream out(lagged);
-    out << header << "\n";
+    out << columns << "\n";
     for (std::size_t i = 0; i + k < rows.size(); ++i) {
       std::vector<std::string> f = rows[i];
       for (int c : {4, 5, 6, 11, 12, 13, 14}) f[c] = rows[i + k][c];
