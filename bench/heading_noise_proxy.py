@@ -25,7 +25,6 @@ Usage: bench/heading_noise_proxy.py MAGCAL [--data DIR]
 Needs /usr/bin/python3 with numpy. Exit status 0 when the table was produced, 2 on bad usage.
 """
 
-import argparse
 import json
 import os
 import shlex
@@ -34,7 +33,7 @@ import tempfile
 
 import numpy as np
 
-from real_phones import Magcal, Recording, apply_params
+from real_phones import Magcal, Recording, apply_params, inria_parser
 
 
 def components(rec, params):
@@ -52,12 +51,7 @@ def components(rec, params):
 
 
 def main():
-    here = os.path.dirname(os.path.abspath(__file__))
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("magcal", help="the magcal CLI binary (e.g. build/bin/magcal)")
-    ap.add_argument("--data", default=os.path.join(here, "..", "..", "shared", "data", "real", "inria-phones"),
-                    help="the inria-phones folder (default ../shared/data/real/inria-phones)")
-    a = ap.parse_args()
+    a = inria_parser(__doc__.split("\n")[0]).parse_args()
     if not os.path.isfile(os.path.join(a.data, "trials.json")):
         print("heading_noise_proxy.py: no trials.json in %s (pass --data)" % a.data, file=sys.stderr)
         return 2

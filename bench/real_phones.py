@@ -306,12 +306,18 @@ def table(title, command, head, rows):
         print("| " + " | ".join(str(c) for c in r) + " |")
 
 
-def main():
+def inria_parser(description):
+    """An argument parser with what every inria-phones script takes: MAGCAL and --data."""
     here = os.path.dirname(os.path.abspath(__file__))
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("magcal", help="the magcal CLI binary (e.g. build/apps/magcal/magcal)")
+    ap = argparse.ArgumentParser(description=description)
+    ap.add_argument("magcal", help="the magcal CLI binary (e.g. build/bin/magcal)")
     ap.add_argument("--data", default=os.path.join(here, "..", "..", "shared", "data", "real", "inria-phones"),
                     help="the inria-phones folder (default ../shared/data/real/inria-phones)")
+    return ap
+
+
+def main():
+    ap = inria_parser(__doc__.split("\n")[0])
     ap.add_argument("--model", default="", help="magnetic model for every call (default: the CLI's, igrf14 "
                     "when that refuses the date)")
     ap.add_argument("--max-windows", type=int, default=3, help="windows per recording (default 3)")
