@@ -234,23 +234,3 @@ TEST_CASE("real phone: a texting calibration holds on the phone's AR recording",
   CHECK(map.local_field_offset_ned_uT.norm() > 3.0);
 }
 
-TEST_CASE("psd_factor: RᵀR reproduces a semi-definite matrix, drops a negative part", "[prior]") {
-  std::mt19937 rng(1);
-  std::normal_distribution<double> n01(0, 1);
-  Eigen::Matrix<double, 16, 13> X;
-  for (int i = 0; i < 16; ++i)
-    for (int j = 0; j < 13; ++j) X(i, j) = n01(rng);
-  const Eigen::Matrix<double, 16, 16> G = X * X.transpose();  // rank 13
-  Eigen::Matrix<double, 16, 16> R, work;
-  int perm[16];
-  REQUIRE(detail::psd_factor(G.data(), 16, R.data(), work.data(), perm));
-  CHECK((R.transpose() * R - G).norm() < 1e-10 * G.norm());
-  // A slightly negative direction (what an over-subtracted correction leaves) is dropped.
-  const Eigen::Matrix<double, 16, 1> v = X.col(0).normalized();
-  const Eigen::Matrix<double, 16, 16> H = G - 1e-9 * G.norm() * v * v.transpose();
-  REQUIRE(detail::psd_factor(H.data(), 16, R.data(), work.data(), perm));
-  CHECK((R.transpose() * R - H).norm() < 1e-6 * G.norm());
-  Eigen::Matrix<double, 16, 16> bad = G;
-  bad(3, 3) = std::numeric_limits<double>::quiet_NaN();
-  CHECK_FALSE(detail::psd_factor(bad.data(), 16, R.data(), work.data(), perm));
-}

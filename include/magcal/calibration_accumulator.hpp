@@ -34,9 +34,9 @@
 #include "magcal/model_choice.hpp"
 #include "magcal/precompiled.hpp"
 #include "magcal/sample.hpp"
+#include "magcal/small_dense.hpp"
 #include "magcal/status.hpp"
 
-#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
@@ -51,36 +51,42 @@ namespace magcal {
 using ModelSet = unsigned;
 
 namespace detail {
-/// A factor R (n×n, column-major as Eigen's default) with RᵀR = G of a symmetric matrix G (n×n)
-/// that is positive semi-definite up to rounding: pivoted Cholesky, stopped at the
-/// first pivot ≤ n·ε·max(diag G) (the rest, semi-definite or slightly negative, is
-/// taken as 0). Plain loops, not Eigen: cheap to compile. Returns false for a
-/// non-finite G (R untouched). `work` holds n·n scalars, `perm` n ints.
+/// The errors-in-variables correction of a plain fit R·x ≈ z (R n×n, z n×K, n ≤ 4):
+/// x = N⁻¹·Rᵀz with N = RᵀR − diag(sub) (sub: the raw noise's share of each
+/// column's sum of squares), and the sandwich covariance cu = N⁻¹·RᵀR·N⁻¹, which
+/// grows as the correction gets strong. False (outputs untouched) when N is not
+/// positive definite.
 template <class Scalar>
-bool psd_factor(const Scalar* G, int n, Scalar* R, Scalar* work, int* perm) {
-  Scalar dmax = 0;
-  for (int i = 0; i < n * n; ++i)
-    if (!std::isfinite(G[i])) return false;
-  for (int i = 0; i < n; ++i) dmax = std::max(dmax, G[i * n + i]);
-  for (int i = 0; i < n * n; ++i) { work[i] = G[i]; R[i] = Scalar(0); }
-  for (int i = 0; i < n; ++i) perm[i] = i;
-  const Scalar tol = Scalar(n) * std::numeric_limits<Scalar>::epsilon() * dmax;
-  for (int k = 0; k < n; ++k) {
-    int p = k;
-    for (int i = k + 1; i < n; ++i)
-      if (work[i * n + i] > work[p * n + p]) p = i;
-    if (!(work[p * n + p] > tol)) break;
-    if (p != k) {  // symmetric swap of rows/columns k and p
-      for (int j = 0; j < n; ++j) std::swap(work[k * n + j], work[p * n + j]);
-      for (int i = 0; i < n; ++i) std::swap(work[i * n + k], work[i * n + p]);
-      std::swap(perm[k], perm[p]);
+bool eiv_corrected(const Scalar* R, const Scalar* z, int n, int K, const Scalar* sub, Scalar* x, Scalar* cu) {
+  Scalar N0[16] = {}, N[16] = {}, Ni[16] = {}, rz[16] = {};
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      Scalar s = 0;
+      for (int k = 0; k < n; ++k) s += R[k + i * n] * R[k + j * n];
+      N0[i + j * n] = s;
+      N[i + j * n] = i == j ? s - sub[i] : s;
     }
-    const Scalar d = std::sqrt(work[k * n + k]);
-    // Column k of L is work[i][k]/d (i ≥ k); R = Lᵀ·Pᵀ: R(k, perm[i]) = L(i, k).
-    for (int i = k; i < n; ++i) R[perm[i] * n + k] = work[i * n + k] / d;
-    for (int i = k + 1; i < n; ++i)
-      for (int j = k + 1; j < n; ++j) work[i * n + j] -= work[i * n + k] * work[j * n + k] / (d * d);
-  }
+  if (!spd_inverse(N, n, Ni)) return false;
+  for (int i = 0; i < n; ++i)
+    for (int c = 0; c < K; ++c) {
+      Scalar s = 0;
+      for (int k = 0; k < n; ++k) s += R[k + i * n] * z[k + c * n];
+      rz[i + c * n] = s;
+    }
+  Scalar xc[16] = {}, cc[16] = {};
+  for (int i = 0; i < n; ++i)
+    for (int c = 0; c < K; ++c) {
+      Scalar s = 0;
+      for (int k = 0; k < n; ++k) s += Ni[i + k * n] * rz[k + c * n];
+      xc[i + c * n] = s;
+    }
+  sandwich(Ni, n, n, N0, cc);
+  for (int i = 0; i < n * K; ++i)
+    if (!std::isfinite(xc[i])) return false;
+  for (int i = 0; i < n * n; ++i)
+    if (!std::isfinite(cc[i])) return false;
+  std::copy(xc, xc + n * K, x);
+  std::copy(cc, cc + n * n, cu);
   return true;
 }
 }  // namespace detail
@@ -379,7 +385,7 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::from_affine_form(
   for (int i = 0; i < 3; ++i)
     for (int kk = 0; kk < 3; ++kk) J.template block<3, 1>(9, 3 * i + kk) = -Mi.col(i) * d(kk);
   J.template bottomRightCorner<3, 3>() = s0_ * Mi;
-  f.cov = J * cov_phi * J.transpose();
+  detail::sandwich(J.data(), 12, 12, cov_phi.data(), f.cov.data());
   f.has_cov = true;
   if (!detail::finite_cal(f.cal) || !detail::all_finite(f.cov)) {
     f.cal = Calibration<Scalar>::identity();
@@ -419,17 +425,9 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_model(FitKind k, 
       Eigen::Matrix<Scalar, 4, 3> x = s.x;
       Eigen::Matrix<Scalar, 4, 4> cu = s.cov_unit;
       if (eiv > 0) {
-        const Eigen::Matrix<Scalar, 4, 4> R = affine_.r();
-        Eigen::Matrix<Scalar, 4, 4> N = R.transpose() * R;
         const Scalar su2 = (eiv / s0_) * (eiv / s0_) * affine_.weight_sum();
-        for (int j = 0; j < 3; ++j) N(j, j) -= su2;
-        Eigen::LLT<Eigen::Matrix<Scalar, 4, 4>> llt(N);
-        if (llt.info() == Eigen::Success) {
-          const Eigen::Matrix<Scalar, 4, 3> xc = llt.solve(R.transpose() * affine_.qty());
-          const Eigen::Matrix<Scalar, 4, 4> cc = llt.solve(Eigen::Matrix<Scalar, 4, 4>::Identity());
-          // Sandwich covariance N_c⁻¹ N N_c⁻¹: grows as the correction gets strong.
-          if (detail::all_finite(xc) && detail::all_finite(cc)) { x = xc; cu = cc * (R.transpose() * R) * cc; }
-        }
+        const Scalar sub[4] = {su2, su2, su2, Scalar(0)};  // the constant column has no noise
+        detail::eiv_corrected(affine_.r().data(), affine_.qty().data(), 4, 3, sub, x.data(), cu.data());
       }
       Eigen::Matrix<Scalar, 3, 1> sig2 = s.sigma2;
       if (eiv > 0 && s.n_rows > s.rank) {
@@ -462,15 +460,8 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_model(FitKind k, 
         Eigen::Matrix<Scalar, 2, 1> x = s.x;
         Eigen::Matrix<Scalar, 2, 2> cu = s.cov_unit;
         if (eiv > 0) {
-          const Eigen::Matrix<Scalar, 2, 2> R = diagonal_[i].r();
-          Eigen::Matrix<Scalar, 2, 2> N = R.transpose() * R;
-          N(0, 0) -= (eiv / s0_) * (eiv / s0_) * diagonal_[i].weight_sum();
-          Eigen::LLT<Eigen::Matrix<Scalar, 2, 2>> llt(N);
-          if (llt.info() == Eigen::Success) {
-            const Eigen::Matrix<Scalar, 2, 1> xc = llt.solve(R.transpose() * diagonal_[i].qty());
-            const Eigen::Matrix<Scalar, 2, 2> cc = llt.solve(Eigen::Matrix<Scalar, 2, 2>::Identity());
-            if (detail::all_finite(xc) && detail::all_finite(cc)) { x = xc; cu = cc * (R.transpose() * R) * cc; }
-          }
+          const Scalar sub[2] = {(eiv / s0_) * (eiv / s0_) * diagonal_[i].weight_sum(), Scalar(0)};
+          detail::eiv_corrected(diagonal_[i].r().data(), diagonal_[i].qty().data(), 2, 1, sub, x.data(), cu.data());
         }
         Scalar sig2 = s.sigma2(0);
         if (eiv > 0 && s.n_rows > s.rank) {
@@ -630,7 +621,12 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
   // Σ_i e_i² at θ over the rows of a QR (plain or differenced).
   const auto sum_sq3 = [&](const IncrementalQR<Scalar, 16, 1>& q, const VecP& th) {
     Scalar t = 0;
-    for (int i = 0; i < 3; ++i) t += (q.r() * coef(th, i)).squaredNorm();
+    for (int i = 0; i < 3; ++i) {
+      const Vec16 c = coef(th, i);
+      Vec16 rc;
+      detail::multiply(q.r().data(), 16, 16, c.data(), 1, rc.data());
+      for (int r = 0; r < 16; ++r) t += rc(r) * rc(r);
+    }
     return t;
   };
   // The data rows' factor with the reference noise's share removed from the normal
@@ -642,7 +638,8 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
   Mat16 Rd = local_.r();
   if (p.reference_heading_sigma_deg > Scalar(0) || p.reference_tilt_sigma_deg > Scalar(0)) {
     const Scalar sh = deg_to_rad(p.reference_heading_sigma_deg), st = deg_to_rad(p.reference_tilt_sigma_deg);
-    Mat16 G = Rd.transpose() * Rd;
+    Mat16 G;
+    detail::gram(Rd.data(), 16, 16, G.data());
     // A reference attitude error δ about the NED axis a makes B = R_b←NED into
     // B·(I − δ·K_a), K_a = [e_a]×, so a row z = (B row-major, v = B·F/s0, 1, u) moves
     // by −δ·n_a, n_a = (B·K_a, B·K_a·F/s0) = T_a·vec(B): linear in vec(B) for a
@@ -691,8 +688,12 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
     for (int it = 0; it < 30; ++it) {
       IncrementalQR<Scalar, NP, 1> q;
       for (int i = 0; i < 3; ++i) {
-        const Eigen::Matrix<Scalar, 16, NP> RJ = Rd * jac(th, i);
-        const Vec16 Rc = Rd * coef(th, i);
+        const Eigen::Matrix<Scalar, 16, NP> J = jac(th, i);
+        const Vec16 c = coef(th, i);
+        Eigen::Matrix<Scalar, 16, NP> RJ;
+        Vec16 Rc;
+        detail::multiply(Rd.data(), 16, 16, J.data(), NP, RJ.data());
+        detail::multiply(Rd.data(), 16, 16, c.data(), 1, Rc.data());
         for (int r = 0; r < 16; ++r) {
           VecP a = RJ.row(r).transpose() / sig;
           for (int j = 0; j < NP; ++j)
@@ -794,14 +795,17 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
   Eigen::Matrix<Scalar, 12, 12> cov_a = sol.cov_unit.template topLeftCorner<12, 12>();
   for (int j = 0; j < 12; ++j)
     if (!free[j]) { cov_a.row(j).setZero(); cov_a.col(j).setZero(); }
-  const Eigen::Matrix<Scalar, 12, 12> cov_phi = G * cov_a * G.transpose();
+  Eigen::Matrix<Scalar, 12, 12> cov_phi;
+  detail::sandwich(G.data(), 12, 12, cov_a.data(), cov_phi.data());
   f = from_affine_form(k, M, c, cov_phi);
   f.n = n_ref_;
   if (f.status != Status::ok) return f;
   // Calibrated residual RMS per axis: M·e, from the residuals' cross sums.
+  Eigen::Matrix<Scalar, 16, 3> C, RC;
+  for (int i = 0; i < 3; ++i) C.col(i) = coef(theta, i);
+  detail::multiply(local_.r().data(), 16, 16, C.data(), 3, RC.data());
   Matrix3<Scalar> E;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) E(i, j) = (local_.r() * coef(theta, i)).dot(local_.r() * coef(theta, j));
+  detail::gram(RC.data(), 16, 3, E.data());
   const Matrix3<Scalar> Ec = M * E * M.transpose();
   for (int i = 0; i < 3; ++i)
     f.rms(i) = local_.weight_sum() > 0 ? std::sqrt(std::max(Scalar(0), Ec(i, i)) / local_.weight_sum()) * s0_ : Scalar(0);

@@ -13,6 +13,7 @@
 #include "magcal/calibration.hpp"
 #include "magcal/frames.hpp"
 #include "magcal/heading.hpp"
+#include "magcal/small_dense.hpp"
 #include "magcal/status.hpp"
 
 #include <algorithm>
@@ -327,7 +328,7 @@ Scalar predicted_heading_variance(const Calibration<Scalar>& cal, const Calibrat
   const int n = ev.count();
   for (int j = 0; j < n; ++j) {
     const Eigen::Matrix<Scalar, 12, 1> g = heading_gradient(cal, ev.attitude(j), field_ned_uT);
-    const Scalar v = std::max(Scalar(0), Scalar(g.dot(cov * g)));
+    const Scalar v = std::max(Scalar(0), detail::quadratic_form(g.data(), cov.data(), 12));
     if (var_out) var_out[j] = v;
     sum += v;
   }
@@ -348,7 +349,7 @@ void predicted_heading_sigma_by_ring_deg(const Calibration<Scalar>& cal, const C
     const int r = ev.ring_of(j);
     if (r >= 16) continue;
     const Eigen::Matrix<Scalar, 12, 1> g = heading_gradient(cal, ev.attitude(j), field_ned_uT);
-    sigma_out[r] += std::max(Scalar(0), Scalar(g.dot(cov * g)));
+    sigma_out[r] += std::max(Scalar(0), detail::quadratic_form(g.data(), cov.data(), 12));
     ++counts[r];
   }
   for (int r = 0; r < nr && r < 16; ++r)
