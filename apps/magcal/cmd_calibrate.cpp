@@ -1,4 +1,5 @@
 #include "cmd_calibrate.hpp"
+#include "text.hpp"
 
 #include "atomic_output.hpp"
 #include "batch.hpp"
@@ -37,11 +38,6 @@ namespace {
 constexpr double log_median_min = 1e-3;
 constexpr double log_median_step = 1.0025;
 
-std::string fmt(const char* f, double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, std::isfinite(v) ? v : 0.0);
-  return b;
-}
 
 std::string deg(double v) { return fmt("%.0f°", v); }
 

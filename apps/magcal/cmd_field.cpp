@@ -1,4 +1,5 @@
 #include "cmd_field.hpp"
+#include "text.hpp"
 
 #include "atomic_output.hpp"
 #include "errors.hpp"
@@ -31,11 +32,6 @@ bool parse_double(const std::string& s, double& out) {
   return r.ec == std::errc() && r.ptr == e && std::isfinite(out);
 }
 
-std::string shortest(double x) {
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, x);
-  return std::string(buf, r.ptr);
-}
 
 std::string fixed(double x, int decimals) {
   char buf[64];

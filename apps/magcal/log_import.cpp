@@ -1,4 +1,5 @@
 #include "log_import.hpp"
+#include "text.hpp"
 
 #include "atomic_output.hpp"
 #include "csv_reader.hpp"
@@ -35,12 +36,6 @@ bool parse_time_unit(const std::string& text, TimeUnit& out) {
 
 namespace {
 
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t");
-  if (b == std::string::npos) return std::string();
-  const auto e = s.find_last_not_of(" \t");
-  return s.substr(b, e - b + 1);
-}
 
 std::string join(const std::vector<std::string>& v, const char* sep = ", ") {
   std::string s;
@@ -48,11 +43,6 @@ std::string join(const std::vector<std::string>& v, const char* sep = ", ") {
   return s;
 }
 
-std::string fmt(const char* f, double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
 
 // Index of header column `name`; `origin` says where the name came from.
 std::size_t find_column(const CsvReader& csv, const std::string& name, const std::string& origin) {

@@ -1,4 +1,5 @@
 #include "log_options.hpp"
+#include "text.hpp"
 
 #include "magcal/date.hpp"
 
@@ -48,12 +49,6 @@ const std::vector<std::string>& log_column_keys() {
 }
 
 namespace {
-std::string trim(const std::string& s) {
-  std::size_t b = 0, e = s.size();
-  while (b < e && (s[b] == ' ' || s[b] == '\t')) ++b;
-  while (e > b && (s[e - 1] == ' ' || s[e - 1] == '\t')) --e;
-  return s.substr(b, e - b);
-}
 std::string join_keys() {
   std::string s;
   for (const auto& k : log_column_keys()) s += (s.empty() ? "" : ", ") + k;

@@ -1,4 +1,5 @@
 #include "log_reader.hpp"
+#include "text.hpp"
 
 #include "errors.hpp"
 #include "export_hint.hpp"
@@ -26,12 +27,6 @@ enum Key : int {
   k_lat, k_lon, k_alt, k_year, k_date, k_count
 };
 
-/// Shortest round-trip text of a number, for messages.
-std::string fmt(double v) {
-  char b[32];
-  const auto r = std::to_chars(b, b + sizeof b, v);
-  return std::string(b, r.ptr);
-}
 
 char lower(char c) { return c >= 'A' && c <= 'Z' ? static_cast<char>(c - 'A' + 'a') : c; }
 
@@ -99,7 +94,7 @@ struct LogReader::Impl {
     const double v = num(k_heading);
     if (!(v >= -360.0 && v < 720.0) && !warned_heading) {
       warned_heading = true;
-      warning(line, "column '" + name[k_heading] + "': heading " + fmt(v) +
+      warning(line, "column '" + name[k_heading] + "': heading " + shortest(v) +
                         " deg is outside [-360, 720): wrapped into [0, 360) (further such values are not reported)");
     }
     if (v >= 0.0 && v < 360.0) return v;
@@ -110,8 +105,8 @@ struct LogReader::Impl {
   double ranged(int k, double lo, double hi, bool hi_open, const char* what) const {
     const double v = num(k);
     if (v < lo || (hi_open ? v >= hi : v > hi))
-      fail(k, std::string("expected ") + what + " in [" + fmt(lo) + ", " + fmt(hi) +
-                  (hi_open ? ")" : "]") + " degrees, got " + fmt(v));
+      fail(k, std::string("expected ") + what + " in [" + shortest(lo) + ", " + shortest(hi) +
+                  (hi_open ? ")" : "]") + " degrees, got " + shortest(v));
     return v;
   }
 };
@@ -267,14 +262,14 @@ bool LogReader::next(LogRecord& r) {
   r.time_s = m.num(k_time);
   if (m.have_prev) {
     if (r.time_s < m.prev_time)
-      m.fail(k_time, "time goes backwards (" + fmt(r.time_s) + " s after " + fmt(m.prev_time) +
+      m.fail(k_time, "time goes backwards (" + shortest(r.time_s) + " s after " + shortest(m.prev_time) +
                          " s at line " + std::to_string(m.prev_line) +
                          "); time_s must not decrease");
     if (r.time_s == m.prev_time) {
       ++summary_.duplicate_times;
       if (m.dup_warnings < max_repeated_warnings) {
         ++m.dup_warnings;
-        std::string w = "duplicate time " + fmt(r.time_s) + " s (same as line " +
+        std::string w = "duplicate time " + shortest(r.time_s) + " s (same as line " +
                         std::to_string(m.prev_line) + "): the row is kept";
         if (m.dup_warnings == max_repeated_warnings) w += " (further duplicate-time warnings suppressed)";
         m.warning(r.line, w);
@@ -292,7 +287,7 @@ bool LogReader::next(LogRecord& r) {
     // A finite reading can overflow in the conversion (1e307 G is 1e309 uT).
     if (!std::isfinite(r.mag_uT[a]))
       m.fail(k, "number out of range in uT (--mag-unit " + std::string(to_string(m.opts.mag_unit)) +
-                    "), got " + fmt(raw));
+                    "), got " + shortest(raw));
   }
 
   r.has_heading = true;
@@ -301,7 +296,7 @@ bool LogReader::next(LogRecord& r) {
       const Eigen::Quaterniond q(m.num(k_qw), m.num(k_qx), m.num(k_qy), m.num(k_qz));
       const double n = q.norm();
       if (std::abs(n - 1.0) > 0.01)
-        m.fail(k_qw, "quaternion (qw, qx, qy, qz) has norm " + fmt(n) +
+        m.fail(k_qw, "quaternion (qw, qx, qy, qz) has norm " + shortest(n) +
                          ", expected 1 within 0.01 (scaled, or not a quaternion?)");
       if (std::abs(n - 1.0) > 1e-6) ++summary_.normalised_quaternions;
       r.q_nb = q.normalized();
@@ -333,7 +328,7 @@ bool LogReader::next(LogRecord& r) {
   if (m.idx[k_lat] >= 0) {
     const double v = m.num(k_lat);
     if (v < -90.0 || v > 90.0)
-      m.fail(k_lat, "expected latitude in [-90, 90] degrees, got " + fmt(v));
+      m.fail(k_lat, "expected latitude in [-90, 90] degrees, got " + shortest(v));
     r.lat_deg = v;
   } else {
     r.lat_deg = *m.opts.lat_deg;
@@ -341,7 +336,7 @@ bool LogReader::next(LogRecord& r) {
   if (m.idx[k_lon] >= 0) {
     const double v = m.num(k_lon);
     if (v < -360.0 || v > 360.0)
-      m.fail(k_lon, "expected longitude in [-360, 360] degrees, got " + fmt(v));
+      m.fail(k_lon, "expected longitude in [-360, 360] degrees, got " + shortest(v));
     r.lon_deg = v;
   } else {
     r.lon_deg = *m.opts.lon_deg;

@@ -1,4 +1,5 @@
 #include "model_convert.hpp"
+#include "text.hpp"
 
 #include "atomic_output.hpp"
 #include "errors.hpp"
@@ -284,12 +285,6 @@ ConvertedModel read_shc(const std::string& path, const ConvertOptions& opt) {
   return m;
 }
 
-std::string fmt(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.15g", v);
-  return buf;
-}
-
 void put_u32(std::string& out, std::uint32_t v) {
   for (int i = 0; i < 4; ++i) out.push_back(static_cast<char>((v >> (8 * i)) & 0xFFu));
 }
@@ -364,14 +359,14 @@ std::string wmm_text(const ConvertedModel& m) {
   kv("URL", m.url);
   kv("Publisher", m.publisher);
   kv("ReleaseDate", m.release_date);
-  kv("Radius", fmt(m.radius_m));
+  kv("Radius", fmt("%.15g", m.radius_m));
   kv("NumModels", std::to_string(m.models.size()));
-  kv("Epoch", fmt(m.epoch));
-  kv("DeltaEpoch", fmt(m.delta_epoch));
-  kv("MinTime", fmt(m.min_time));
-  kv("MaxTime", fmt(m.max_time));
-  kv("MinHeight", fmt(m.min_height_m));
-  kv("MaxHeight", fmt(m.max_height_m));
+  kv("Epoch", fmt("%.15g", m.epoch));
+  kv("DeltaEpoch", fmt("%.15g", m.delta_epoch));
+  kv("MinTime", fmt("%.15g", m.min_time));
+  kv("MaxTime", fmt("%.15g", m.max_time));
+  kv("MinHeight", fmt("%.15g", m.min_height_m));
+  kv("MaxHeight", fmt("%.15g", m.max_height_m));
   kv("Normalization", "schmidt");
   kv("Type", "linear");
   kv("ByteOrder", "little");

@@ -1,4 +1,5 @@
 #include "model_options.hpp"
+#include "text.hpp"
 
 #include "data_dir.hpp"
 #include "errors.hpp"
@@ -16,11 +17,6 @@ namespace magcal::cli {
 
 namespace {
 
-std::string fmt(const char* f, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
 
 /// Loads a bundled model by name, or nothing if it is not installed or broken
 /// (only the models actually found are offered or named).

@@ -1,4 +1,5 @@
 #include "plot_reports.hpp"
+#include "text.hpp"
 
 #include "log_samples.hpp"
 #include "svg_plot.hpp"
@@ -92,11 +93,6 @@ Series series(const std::string& label, const char* color, const MinMaxDecimator
   return s;
 }
 
-std::string fmt(const char* f, double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, std::isfinite(v) ? v : 0.0);
-  return b;
-}
 
 /// The heading-error panel of the heading and monitor plots: raw and calibrated
 /// minus reference (deg, wrapped), with the zero line.

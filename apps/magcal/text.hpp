@@ -1,0 +1,32 @@
+#pragma once
+// Small text helpers the CLI's messages, tables and files share.
+#include <charconv>
+#include <cstdio>
+#include <string>
+
+namespace magcal::cli {
+
+/// One number through a printf format ("%.2f", "%.0f°", "%.15g"): at most 63 characters.
+inline std::string fmt(const char* printf_format, double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, printf_format, v);
+  return b;
+}
+
+/// The shortest text that reads back as the same double (std::to_chars), for messages
+/// that quote a value from the input.
+inline std::string shortest(double v) {
+  char b[32];
+  const auto r = std::to_chars(b, b + sizeof b, v);
+  return std::string(b, r.ptr);
+}
+
+/// `s` without leading and trailing spaces and tabs.
+inline std::string trim(const std::string& s) {
+  std::size_t b = 0, e = s.size();
+  while (b < e && (s[b] == ' ' || s[b] == '\t')) ++b;
+  while (e > b && (s[e - 1] == ' ' || s[e - 1] == '\t')) --e;
+  return s.substr(b, e - b);
+}
+
+}  // namespace magcal::cli
