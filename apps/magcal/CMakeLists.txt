@@ -9,6 +9,10 @@ find_package(Threads REQUIRED)
 
 add_library(magcal_app STATIC ${MAGCAL_APP_SOURCES} "${CMAKE_CURRENT_SOURCE_DIR}/errors.hpp")
 target_include_directories(magcal_app PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
+# A unity build in batches of eight: CLI11, nlohmann/json, Eigen and GeographicLib
+# are parsed and instantiated once per batch, not once per file (docs/performance.md,
+# compile time). File-local helpers therefore need names unique across the CLI.
+set_target_properties(magcal_app PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
 target_link_libraries(magcal_app PUBLIC magcal_precompiled_double magcal::json CLI11::CLI11 nlohmann_json::nlohmann_json
                       Threads::Threads PRIVATE magcal_warnings)
 # MAGCAL_VERSION comes from <magcal/version.hpp>.
