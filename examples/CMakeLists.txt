@@ -19,7 +19,9 @@ add_test(NAME example_online_field_cache COMMAND example_online_field_cache "${M
 # (d) a device build: no exceptions, float, the field given as numbers.
 add_executable(example_device_noexcept device_noexcept.cpp)
 target_link_libraries(example_device_noexcept PRIVATE magcal::magcal magcal_warnings)
-target_compile_options(example_device_noexcept PRIVATE -fno-exceptions)
+# -Os, as firmware is usually built (it is also the cheapest of the optimising levels
+# to compile: this file instantiates every template it uses, header-only).
+target_compile_options(example_device_noexcept PRIVATE -fno-exceptions $<$<NOT:$<CONFIG:Debug>>:-Os>)
 add_test(NAME example_device_noexcept COMMAND example_device_noexcept "${MAGCAL_EXAMPLE_LOG}")
 
 # (b) batch fit → params.json, then (a) the navigation loop reads it.

@@ -22,12 +22,15 @@ if(MAGCAL_SANITIZE)
 endif()
 add_executable(magcal_tests $<TARGET_OBJECTS:magcal_catch_main> ${MAGCAL_TEST_SOURCES})
 # Compile cost (docs/performance.md, compile time): the test files are built in
-# batches of six (a unity build: Catch2, Eigen and magcal are parsed and their
-# templates instantiated once per batch, not once per file), and at -O1: the code
-# under test is the library, whose instances (magcal::precompiled) and CLI keep the
-# build type's optimisation; the tests' own code needs no -O3. test_alloc_counter
-# replaces operator new: it stays its own file.
-set_target_properties(magcal_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)
+# two batches, one per core of the 2-core reference machine (a unity build:
+# Catch2, Eigen and magcal are parsed and their templates instantiated once per
+# batch, not once per file), and at -O1: the code under test is the library, whose
+# instances (magcal::precompiled) and CLI keep the build type's optimisation; the
+# tests' own code needs no -O3. test_alloc_counter replaces operator new: it stays
+# its own file.
+list(LENGTH MAGCAL_TEST_SOURCES MAGCAL_TEST_COUNT)
+math(EXPR MAGCAL_TEST_BATCH "(${MAGCAL_TEST_COUNT} + 1) / 2")
+set_target_properties(magcal_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${MAGCAL_TEST_BATCH})
 target_compile_options(magcal_tests PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O1>)
 set_source_files_properties(test_alloc_counter.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 target_link_libraries(magcal_tests PRIVATE magcal::precompiled magcal_warnings Catch2::Catch2)

@@ -20,7 +20,7 @@ namespace {
 
 using magcal::test::model_dir;
 
-std::string error_of(const std::string& name, const std::vector<std::string>& dirs) {
+std::string load_error_of(const std::string& name, const std::vector<std::string>& dirs) {
   try {
     (void)ReferenceField::load(name, dirs);
   } catch (const ReferenceFieldError& e) {
@@ -157,12 +157,12 @@ TEST_CASE("ReferenceField reports metadata and validity", "[reference_field]") {
 TEST_CASE("ReferenceField errors name the model and the directories searched", "[reference_field]") {
   const std::string a = "/nonexistent/dir-a", b = (magcal::test::tmp_dir() / "empty-models").string();
   fs::create_directories(b);
-  const std::string missing = error_of("wmm1999", {a, b});
+  const std::string missing = load_error_of("wmm1999", {a, b});
   CHECK(missing == "magnetic model 'wmm1999' not found (looked for wmm1999.wmm; searched: " + a + ", " + b + ")");
-  CHECK(error_of("igrf14", {}) == "magnetic model 'igrf14' not found (looked for igrf14.wmm; no model directories given)");
-  CHECK(error_of("", {a}).find("empty model name") != std::string::npos);
-  CHECK(error_of("/nonexistent/x.wmm", {}) == "magnetic model '/nonexistent/x.wmm': no such file");
-  CHECK(error_of("some/dir/x.txt", {}).find("must name a .wmm file") != std::string::npos);
+  CHECK(load_error_of("igrf14", {}) == "magnetic model 'igrf14' not found (looked for igrf14.wmm; no model directories given)");
+  CHECK(load_error_of("", {a}).find("empty model name") != std::string::npos);
+  CHECK(load_error_of("/nonexistent/x.wmm", {}) == "magnetic model '/nonexistent/x.wmm': no such file");
+  CHECK(load_error_of("some/dir/x.txt", {}).find("must name a .wmm file") != std::string::npos);
 
   const fs::path dir = magcal::test::tmp_dir() / "corrupt-models";
   fs::create_directories(dir);
@@ -172,7 +172,7 @@ TEST_CASE("ReferenceField errors name the model and the directories searched", "
     std::ifstream cof(src / "wmm2025.wmm.cof", std::ios::binary);
     std::string bytes((std::istreambuf_iterator<char>(cof)), std::istreambuf_iterator<char>());
     std::ofstream(dir / "wmm2025.wmm.cof", std::ios::binary).write(bytes.data(), 1000);
-    const std::string e = error_of("wmm2025", {dir.string()});
+    const std::string e = load_error_of("wmm2025", {dir.string()});
     INFO(e);
     CHECK(e.rfind("magnetic model 'wmm2025': cannot load " + (dir / "wmm2025.wmm").string() + ": ", 0) == 0);
     CHECK(e.find("searched: " + dir.string()) != std::string::npos);
@@ -180,14 +180,14 @@ TEST_CASE("ReferenceField errors name the model and the directories searched", "
   SECTION("coefficient file missing") {
     fs::copy_file(src / "igrf14.wmm", dir / "igrf14.wmm", fs::copy_options::overwrite_existing);
     fs::remove(dir / "igrf14.wmm.cof");
-    const std::string e = error_of("igrf14", {dir.string(), model_dir()});
+    const std::string e = load_error_of("igrf14", {dir.string(), model_dir()});
     INFO(e);
     CHECK(e.find("cannot load") != std::string::npos);  // the first hit is used, not skipped
     CHECK(e.find(model_dir()) != std::string::npos);
   }
   SECTION("garbage .wmm") {
     std::ofstream(dir / "junk.wmm") << "this is not a model\n";
-    const std::string e = error_of("junk", {dir.string()});
+    const std::string e = load_error_of("junk", {dir.string()});
     INFO(e);
     CHECK(e.rfind("magnetic model 'junk': cannot load", 0) == 0);
   }
@@ -197,7 +197,7 @@ TEST_CASE("ReferenceField errors name the model and the directories searched", "
     std::string bytes((std::istreambuf_iterator<char>(cof)), std::istreambuf_iterator<char>());
     bytes[0] = 'X';
     std::ofstream(dir / "wmm2025.wmm.cof", std::ios::binary) << bytes;
-    CHECK(error_of("wmm2025", {dir.string()}).find("cannot load") != std::string::npos);
+    CHECK(load_error_of("wmm2025", {dir.string()}).find("cannot load") != std::string::npos);
   }
   SECTION("no validity limits") {
     std::ifstream in(src / "wmm2025.wmm");
@@ -207,7 +207,7 @@ TEST_CASE("ReferenceField errors name the model and the directories searched", "
       if (l.rfind("MinTime", 0) != 0) out << l << "\n";
     out.close();
     fs::copy_file(src / "wmm2025.wmm.cof", dir / "wmm2025.wmm.cof", fs::copy_options::overwrite_existing);
-    CHECK(error_of("wmm2025", {dir.string()}).find("lacks a valid MinTime") != std::string::npos);
+    CHECK(load_error_of("wmm2025", {dir.string()}).find("lacks a valid MinTime") != std::string::npos);
   }
 }
 

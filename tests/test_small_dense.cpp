@@ -28,17 +28,17 @@ TEST_CASE("small_dense: products, sandwich and quadratic form equal Eigen's", "[
   const Eigen::Matrix<double, 12, 12> C = X * X.transpose();
   const Eigen::Matrix<double, 12, 3> B = small_dense_random<12, 3>(rng);
   Eigen::Matrix<double, 5, 3> JB;
-  detail::multiply(J.data(), 5, 12, B.data(), 3, JB.data());
+  magcal::detail::multiply(J.data(), 5, 12, B.data(), 3, JB.data());
   CHECK((JB - J * B).norm() < 1e-12 * (J * B).norm());
   Eigen::Matrix<double, 3, 3> G;
-  detail::gram(B.data(), 12, 3, G.data());
+  magcal::detail::gram(B.data(), 12, 3, G.data());
   CHECK((G - B.transpose() * B).norm() < 1e-12 * G.norm());
   Eigen::Matrix<double, 5, 5> S;
-  detail::sandwich(J.data(), 5, 12, C.data(), S.data());
+  magcal::detail::sandwich(J.data(), 5, 12, C.data(), S.data());
   const Eigen::Matrix<double, 5, 5> S_eigen = J * C * J.transpose();
   CHECK((S - S_eigen).norm() < 1e-12 * S_eigen.norm());
   const Eigen::Matrix<double, 12, 1> g = B.col(0);
-  CHECK(detail::quadratic_form(g.data(), C.data(), 12) == Approx(g.dot(C * g)).epsilon(1e-12));
+  CHECK(magcal::detail::quadratic_form(g.data(), C.data(), 12) == Approx(g.dot(C * g)).epsilon(1e-12));
 }
 
 TEST_CASE("small_dense: spd_inverse inverts a positive definite matrix, refuses an indefinite one", "[small_dense]") {
@@ -46,17 +46,17 @@ TEST_CASE("small_dense: spd_inverse inverts a positive definite matrix, refuses 
   const Eigen::Matrix<double, 4, 4> X = small_dense_random<4, 4>(rng);
   const Eigen::Matrix<double, 4, 4> N = X * X.transpose() + 0.1 * Eigen::Matrix<double, 4, 4>::Identity();
   Eigen::Matrix<double, 4, 4> inv;
-  REQUIRE(detail::spd_inverse(N.data(), 4, inv.data()));
+  REQUIRE(magcal::detail::spd_inverse(N.data(), 4, inv.data()));
   CHECK((inv * N - Eigen::Matrix<double, 4, 4>::Identity()).norm() < 1e-10);
   CHECK((inv - inv.transpose()).norm() == 0.0);
   Eigen::Matrix<double, 4, 4> indefinite = N;
   indefinite(2, 2) = -1.0;
   const Eigen::Matrix<double, 4, 4> before = inv;
-  CHECK_FALSE(detail::spd_inverse(indefinite.data(), 4, inv.data()));
+  CHECK_FALSE(magcal::detail::spd_inverse(indefinite.data(), 4, inv.data()));
   CHECK(inv == before);  // untouched
   Eigen::Matrix<double, 4, 4> nan = N;
   nan(1, 1) = std::numeric_limits<double>::quiet_NaN();
-  CHECK_FALSE(detail::spd_inverse(nan.data(), 4, inv.data()));
+  CHECK_FALSE(magcal::detail::spd_inverse(nan.data(), 4, inv.data()));
 }
 
 TEST_CASE("psd_factor: RᵀR reproduces a semi-definite matrix, drops a negative part", "[small_dense]") {
@@ -68,14 +68,14 @@ TEST_CASE("psd_factor: RᵀR reproduces a semi-definite matrix, drops a negative
   const Eigen::Matrix<double, 16, 16> G = X * X.transpose();  // rank 13
   Eigen::Matrix<double, 16, 16> R, work;
   int perm[16];
-  REQUIRE(detail::psd_factor(G.data(), 16, R.data(), work.data(), perm));
+  REQUIRE(magcal::detail::psd_factor(G.data(), 16, R.data(), work.data(), perm));
   CHECK((R.transpose() * R - G).norm() < 1e-10 * G.norm());
   // A slightly negative direction (what an over-subtracted correction leaves) is dropped.
   const Eigen::Matrix<double, 16, 1> v = X.col(0).normalized();
   const Eigen::Matrix<double, 16, 16> H = G - 1e-9 * G.norm() * v * v.transpose();
-  REQUIRE(detail::psd_factor(H.data(), 16, R.data(), work.data(), perm));
+  REQUIRE(magcal::detail::psd_factor(H.data(), 16, R.data(), work.data(), perm));
   CHECK((R.transpose() * R - H).norm() < 1e-6 * G.norm());
   Eigen::Matrix<double, 16, 16> bad = G;
   bad(3, 3) = std::numeric_limits<double>::quiet_NaN();
-  CHECK_FALSE(detail::psd_factor(bad.data(), 16, R.data(), work.data(), perm));
+  CHECK_FALSE(magcal::detail::psd_factor(bad.data(), 16, R.data(), work.data(), perm));
 }

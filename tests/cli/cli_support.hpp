@@ -20,10 +20,14 @@ struct CliRun {
   std::string out, err;
 };
 
-/// An empty scratch directory tmp_dir()/name (removed and re-created).
 /// The simulator's default site and date (Calgary, 2026-06-01) as magcal options.
 inline const std::string calgary_site = "--lat 51.08 --lon -114.13 --alt 1100 --date 2026-06-01 ";
 
+/// Every subcommand of magcal.
+inline const char* const cli_subcommands[] = {"field", "convert-model", "simulate", "calibrate",
+                                              "heading", "import", "monitor"};
+
+/// An empty scratch directory tmp_dir()/name (removed and re-created).
 inline std::filesystem::path fresh_dir(const std::string& name) {
   const std::filesystem::path d = tmp_dir() / name;
   std::filesystem::remove_all(d);

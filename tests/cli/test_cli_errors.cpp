@@ -14,13 +14,12 @@
 
 namespace fs = std::filesystem;
 
+using magcal::test::cli_subcommands;
 using magcal::test::fresh_dir;
 using magcal::test::run_cli;
 using magcal::test::source_dir;
 
 namespace {
-
-const char* const subcommands[] = {"field", "convert-model", "simulate", "calibrate", "heading", "import", "monitor"};
 
 std::string sample() { return "'" + (source_dir() / "data" / "samples" / "dangling_walk.csv").string() + "'"; }
 
@@ -155,7 +154,7 @@ TEST_CASE("a missing input file is an input error (exit 3) naming the file", "[c
 
 TEST_CASE("magcal: --version works on every subcommand, before any other check", "[cli][errors]") {
   const std::string version = std::string("magcal ") + MAGCAL_VERSION + "\n";
-  for (const char* name : subcommands) {
+  for (const char* name : cli_subcommands) {
     INFO(name);
     const magcal::test::CliRun r = run_cli(std::string(name) + " --version");
     CHECK(r.code == 0);

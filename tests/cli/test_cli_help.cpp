@@ -13,17 +13,12 @@
 #include <sstream>
 
 using namespace magcal::cli;
-
-namespace {
-
-const char* const subcommands[] = {"field", "convert-model", "simulate", "calibrate", "heading", "import", "monitor"};
-
-}  // namespace
+using magcal::test::cli_subcommands;
 
 TEST_CASE("help examples: 2 to 3 per subcommand, every option they use is declared", "[cli][help]") {
   CLI::App app;
   setup_commands(app);
-  for (const char* name : subcommands) {
+  for (const char* name : cli_subcommands) {
     INFO(name);
     CLI::App* sub = app.get_subcommand(name);
     const std::vector<std::string>& ex = help_examples(name);
@@ -51,7 +46,7 @@ TEST_CASE("help examples: 2 to 3 per subcommand, every option they use is declar
 #ifdef MAGCAL_CLI
 
 TEST_CASE("magcal SUB --help: exit 0, usage and examples", "[cli][help]") {
-  for (const char* name : subcommands) {
+  for (const char* name : cli_subcommands) {
     INFO(name);
     const magcal::test::CliRun r = magcal::test::run_cli(std::string(name) + " --help");
     CHECK(r.code == 0);

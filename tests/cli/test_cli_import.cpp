@@ -37,7 +37,7 @@ std::vector<std::vector<std::string>> read_csv(const std::string& path) {
   return rows;
 }
 
-const char* header =
+const char* import_header =
     "time_s,mag_x,mag_y,mag_z,heading_deg,pitch_deg,roll_deg,lat_deg,lon_deg,alt_m,decimal_year,qw,qx,qy,qz";
 
 bool contains(const std::string& s, const std::string& what) { return s.find(what) != std::string::npos; }
@@ -59,7 +59,7 @@ TEST_CASE("magcal import --preset px4 on the real sample log", "[cli][import][px
   CHECK(contains(r.err, "date from UTC column 'time_utc_usec': 2021-04-21T06:30:58 UTC, decimal year 2021.30"));
   const auto rows = read_csv(out);
   REQUIRE(rows.size() == 319);  // header + 318
-  CHECK(slurp(out).rfind(std::string(header) + "\n", 0) == 0);
+  CHECK(slurp(out).rfind(std::string(import_header) + "\n", 0) == 0);
   CHECK(rows[1][0] == "20.470848");
   CHECK(rows[1][1] == "43.5125");  // 0.435125 G
   const double heading = std::stod(rows[1][4]);
