@@ -63,7 +63,7 @@ inline std::vector<MonitorSample<double>> monitor_samples(const MonitorWalk& w) 
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j) E(i, j) += rng.normal(w.cal_error);
   cal.soft_iron = (E * cal.soft_iron).eval();
-  for (int i = 0; i < 3; ++i) cal.bias(i) += rng.normal(0.5 / std::sqrt(3.0));
+  for (int i = 0; i < 3; ++i) cal.bias_uT(i) += rng.normal(0.5 / std::sqrt(3.0));
 
   const Eigen::Matrix3d D = log.sensor.distortion();
   std::vector<MonitorSample<double>> out(log.samples.size());

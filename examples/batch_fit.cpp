@@ -41,8 +41,7 @@ int main(int argc, char** argv) {
     const FieldValue f = model.evaluate(first.decimal_year, first.lat_deg, first.lon_deg, first.alt_m);
     const ReferenceFieldDoc field{model.name(), first.decimal_year, "", first.lat_deg, first.lon_deg,
                                   first.alt_m, f.ned_uT(), f.declination_deg, f.inclination_deg, f.total_uT()};
-    const bool local_field = config.fit.prior.enabled && config.fit.prior.estimate_local_field;
-    const ParamsDoc doc = params_doc_of(verdict, field, local_field);  // the file `magcal calibrate` writes
+    const ParamsDoc doc = params_doc_of(verdict, field);  // the file `magcal calibrate` writes
     write_params(argv[2], doc);  // all or nothing
     std::printf("fit %s, %s (heading mean error %.2f deg, p95 %.2f deg), wrote %s\n", doc.fit.c_str(),
                 doc.passed ? "passed" : "refused", verdict.stats.heading_mean_abs_deg, verdict.stats.heading_p95_deg, argv[2]);

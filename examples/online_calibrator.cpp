@@ -24,7 +24,7 @@ int main() {
       (void)h_body_uT;  // ... heading_from_field(h_body_uT, s.q_ref, declination_rad)
     }
   }
-  std::printf("state %s, bias %.2f %.2f %.2f uT\n", to_string(calibrator.state()), calibrator.calibration().bias.x(),
-              calibrator.calibration().bias.y(), calibrator.calibration().bias.z());
+  std::printf("state %s, bias %.2f %.2f %.2f uT\n", to_string(calibrator.state()), calibrator.calibration().bias_uT.x(),
+              calibrator.calibration().bias_uT.y(), calibrator.calibration().bias_uT.z());
   return calibrator.has_calibration() ? 0 : 1;
 }

@@ -29,7 +29,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     return 0;
   }
   const Calibration<double> cal = calibration_of(doc);
-  if (!cal.soft_iron.allFinite() || !cal.bias.allFinite()) die("accepted calibration is not finite");
+  if (!cal.soft_iron.allFinite() || !cal.bias_uT.allFinite()) die("accepted calibration is not finite");
   FitKind kind{};
   if (!parse_fit_kind(doc.fit.c_str(), kind)) die("accepted an unknown fit '" + doc.fit + "'");
   if (doc.unit != "uT") die("accepted unit '" + doc.unit + "'");

@@ -33,7 +33,7 @@ TEMPLATE_TEST_CASE("zero-noise data recovers every reference-aided model", "[fit
     REQUIRE(r.ok());
     const Calibration<double> t = sen.truth(k);
     const double scale_err = (r.calibration.soft_iron.template cast<double>() - t.soft_iron).cwiseAbs().maxCoeff();
-    const double bias_err = (r.calibration.bias.template cast<double>() - t.bias).cwiseAbs().maxCoeff();
+    const double bias_err = (r.calibration.bias_uT.template cast<double>() - t.bias_uT).cwiseAbs().maxCoeff();
     CHECK(scale_err < tol_params<S>());
     CHECK(bias_err < tol_params<S>() * 60);
     CHECK(r.calibration.fit == k);
@@ -59,7 +59,7 @@ TEMPLATE_TEST_CASE("reference-free sphere and ellipsoid recover a tumbled sensor
   INFO(r.reason);
   REQUIRE(r.ok());
   const double t = std::is_same<S, float>::value ? 5e-3 : 1e-7;
-  CHECK((r.calibration.bias.template cast<double>() - sen.b).cwiseAbs().maxCoeff() < t * 60);
+  CHECK((r.calibration.bias_uT.template cast<double>() - sen.b).cwiseAbs().maxCoeff() < t * 60);
   CHECK((r.calibration.soft_iron.template cast<double>() - sen.T.inverse()).cwiseAbs().maxCoeff() < t);
   // Sphere on a pure hard-iron sensor.
   SyntheticSensor hard;
@@ -68,7 +68,7 @@ TEMPLATE_TEST_CASE("reference-free sphere and ellipsoid recover a tumbled sensor
   o.kind = FitKind::sphere;
   const FitResult<S> rs = fit_calibration(s2, o);
   REQUIRE(rs.ok());
-  CHECK((rs.calibration.bias.template cast<double>() - sen.b).cwiseAbs().maxCoeff() < t * 60);
+  CHECK((rs.calibration.bias_uT.template cast<double>() - sen.b).cwiseAbs().maxCoeff() < t * 60);
   CHECK(std::abs(double(rs.calibration.soft_iron(0, 0)) - 1) < t);
   // Ellipsoid from a flat data set (poor coverage) is refused, finite.
   const auto flat = make_walk<S>(noise_free(30, 0.0), sen, rng);
@@ -95,7 +95,7 @@ TEMPLATE_TEST_CASE("streaming accumulator equals the batch fit", "[fit]", float,
   REQUIRE(a.status == b.status);
   CHECK(a.kind == b.kind);
   CHECK(a.calibration.soft_iron == b.calibration.soft_iron);
-  CHECK(a.calibration.bias == b.calibration.bias);
+  CHECK(a.calibration.bias_uT == b.calibration.bias_uT);
   CHECK(a.predicted_heading_sigma_deg == b.predicted_heading_sigma_deg);
   CHECK(acc.samples() == w.n);
   CHECK(std::abs(double(acc.estimated_mag_noise_uT().mean()) - 0.3) < 0.05);

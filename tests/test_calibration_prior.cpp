@@ -61,8 +61,8 @@ EivEffect eiv_effect(const SimConfig& c, const Eigen::Vector3d& ned_uT, int seed
     REQUIRE(off.ok());
     e.err_on += level_heading_error_deg(on.calibration, log.sensor, ned_uT) / seeds;
     e.err_off += level_heading_error_deg(off.calibration, log.sensor, ned_uT) / seeds;
-    e.bias_on += (on.calibration.bias - log.sensor.hard_iron_uT).norm() / seeds;
-    e.bias_off += (off.calibration.bias - log.sensor.hard_iron_uT).norm() / seeds;
+    e.bias_on += (on.calibration.bias_uT - log.sensor.hard_iron_uT).norm() / seeds;
+    e.bias_off += (off.calibration.bias_uT - log.sensor.hard_iron_uT).norm() / seeds;
   }
   return e;
 }

@@ -81,7 +81,7 @@ TEMPLATE_TEST_CASE("heading gradient matches finite differences of heading_error
   using S = TestType;
   Calibration<S> cal;
   cal.soft_iron << S(1.05), S(0.02), S(-0.01), S(0.01), S(0.95), S(0.03), S(-0.02), S(0.01), S(1.1);
-  cal.bias = Vector3<S>(S(20), S(-35), S(12));
+  cal.bias_uT = Vector3<S>(S(20), S(-35), S(12));
   const Vector3<S> F(S(15.8), S(3.8), S(52.6));
   const Quaternion<S> q = att<S>(123, 8, -6);
   const Eigen::Matrix<S, 12, 1> g = heading_gradient(cal, q, F);
@@ -90,7 +90,7 @@ TEMPLATE_TEST_CASE("heading gradient matches finite differences of heading_error
     Calibration<double> cp = cal.template cast<double>(), cm = cp;
     const double step = k < 9 ? hstep * 1e-2 : hstep;
     if (k < 9) { cp.soft_iron(k / 3, k % 3) += step; cm.soft_iron(k / 3, k % 3) -= step; }
-    else { cp.bias(k - 9) += step; cm.bias(k - 9) -= step; }
+    else { cp.bias_uT(k - 9) += step; cm.bias_uT(k - 9) -= step; }
     const Calibration<double> truth = cal.template cast<double>();
     const Quaternion<double> qd = q.template cast<double>();
     const Vector3<double> Fd = F.template cast<double>();

@@ -91,7 +91,7 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: clean log calibrates once coverage allows,
   CHECK(deviation_scale(mc) < 1.2);
   // The calibration inverts the simulated sensor errors.
   const Calibration<double> truth = log.truth_calibration();
-  CHECK((oc.calibration().bias.template cast<double>() - truth.bias).norm() < 1.5);
+  CHECK((oc.calibration().bias_uT.template cast<double>() - truth.bias_uT).norm() < 1.5);
   CHECK((oc.calibration().soft_iron.template cast<double>() - truth.soft_iron).norm() < 0.05);
   // Selection: far fewer samples accepted than seen, memory bounded by the store.
   CHECK(oc.accepted_samples() <= oc.samples());
@@ -125,7 +125,7 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: a persistent device-fixed change is flagge
   CHECK(oc.state() == OnlineState::monitoring);
   // The new calibration holds the new hard iron: raw = D(h + d) + b → bias' = b + D d.
   const Eigen::Vector3d new_bias = log.sensor.hard_iron_uT + log.sensor.distortion() * d.field_uT;
-  CHECK((oc.calibration().bias.template cast<double>() - new_bias).norm() < 2.0);
+  CHECK((oc.calibration().bias_uT.template cast<double>() - new_bias).norm() < 2.0);
 }
 
 TEMPLATE_TEST_CASE("OnlineCalibrator: a world-fixed change cannot be calibrated away and is rejected", "[online]",

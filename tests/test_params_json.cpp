@@ -274,7 +274,7 @@ TEST_CASE("params: calibration in and out", "[params]") {
   magcal::Calibration<double> c;
   c.fit = magcal::FitKind::diagonal;
   c.soft_iron = Eigen::Vector3d(0.5, 2.0, 1.25).asDiagonal();
-  c.bias = Eigen::Vector3d(1, -2, 3);
+  c.bias_uT = Eigen::Vector3d(1, -2, 3);
   ParamsDoc d;
   set_calibration(d, c);
   CHECK(d.fit == "diagonal");
@@ -284,7 +284,7 @@ TEST_CASE("params: calibration in and out", "[params]") {
   const magcal::Calibration<double> back = calibration_of(r);
   CHECK(back.fit == magcal::FitKind::diagonal);
   CHECK(back.soft_iron == c.soft_iron);
-  CHECK(back.bias == c.bias);
+  CHECK(back.bias_uT == c.bias_uT);
   c.fit = magcal::FitKind::affine;
   set_calibration(d, c);
   CHECK_FALSE(d.scale);

@@ -210,7 +210,7 @@ TEMPLATE_TEST_CASE("an implausible bias fails the bias check with its message", 
   CHECK(r.failed_count() == 1);
   // And a wrong bias (off by 20 µT on x) breaks the data checks too.
   Calibration<S> wrong = right_calibration<S>(make_sensor());
-  wrong.bias.x() += S(20);
+  wrong.bias_uT.x() += S(20);
   const QualityReport r2 = check_quality(wrong, make_walk<S>(make_sensor()), good_fit<S>());
   CHECK_FALSE(r2.passed());
   CHECK(r2.find("bias")->passed);
@@ -459,7 +459,7 @@ TEMPLATE_TEST_CASE("QualityAccumulator::merge of two halves equals one pass over
   // A second model field part-way (a moved device): the accumulator's model cache must follow it.
   for (std::size_t i = 2000; i < walk.size(); ++i) walk[i].field_ned_uT = (calgary<double>() * 1.01).cast<S>();
   Calibration<S> cal = right_calibration<S>(sensor);
-  cal.bias.x() += S(2);  // a visible heading error, so that the heading sums are not ~0
+  cal.bias_uT.x() += S(2);  // a visible heading error, so that the heading sums are not ~0
   QualityAccumulator<S> whole(cal), first(cal), second(cal);
   const std::size_t half = 1234;
   for (std::size_t i = 0; i < walk.size(); ++i) {

@@ -122,7 +122,7 @@ TEST_CASE("no soft iron: diagonal truth with the paper's scale factors", "[simul
   const Calibration<double> cal = diag.calibration();
   CHECK(cal.fit == FitKind::diagonal);
   CHECK((cal.scale() - diag.scale).norm() < 1e-14);
-  CHECK(cal.bias == diag.hard_iron_uT);
+  CHECK(cal.bias_uT == diag.hard_iron_uT);
 }
 
 TEST_CASE("simulate is deterministic: same seed same bytes, different seed different", "[simulate]") {

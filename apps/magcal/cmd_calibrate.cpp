@@ -437,7 +437,7 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   rf.declination_deg = rad_to_deg(declination_of(rf.field_ned_uT));
   rf.inclination_deg = rad_to_deg(inclination_of(rf.field_ned_uT));
   rf.total_uT = rf.field_ned_uT.norm();
-  ParamsDoc doc = params_doc_of(verdict, rf, local_field);
+  ParamsDoc doc = params_doc_of(verdict, rf);
   doc.time_offset = time_offset_doc(toff);
 
   const bool write = passed || o.force;

@@ -99,7 +99,7 @@ std::string truth_json(const SimLog& log, const SimulateOptions& o, const FieldS
                  {"noise_uT", log.sensor.noise_uT}};
   // Same keys as magcal's params file: calibrated = soft_iron · (raw − bias).
   json c = {{"format_version", 1}, {"fit", to_string(cal.fit)}, {"unit", "uT"},
-            {"bias_uT", vec_json(cal.bias)}, {"soft_iron", mat_json(cal.soft_iron)}};
+            {"bias_uT", vec_json(cal.bias_uT)}, {"soft_iron", mat_json(cal.soft_iron)}};
   if (cal.fit == FitKind::diagonal || cal.fit == FitKind::bias) c["scale"] = vec_json(cal.scale());
   j["calibration"] = c;
   const Eigen::Vector3d& f = src.field_ned_uT;

@@ -4,7 +4,7 @@
 ///     calibrated = soft_iron · (raw − bias).
 ///
 /// The paper's per-axis model h = (h' − b) / γ is soft_iron = diag(1/γ).
-/// Frames: body (frames.hpp). Units: bias in the reading unit (µT in the CLI).
+/// Frames: body (frames.hpp). Units: µT, as Sample::mag_raw_uT.
 
 #include "magcal/frames.hpp"
 
@@ -47,10 +47,10 @@ inline bool parse_fit_kind(const char* name, FitKind& out) {
 template <class Scalar> struct Calibration {
   FitKind fit{FitKind::diagonal};  ///< the error model that produced it
   Matrix3<Scalar> soft_iron{Matrix3<Scalar>::Identity()};  ///< dimensionless
-  Vector3<Scalar> bias{Vector3<Scalar>::Zero()};           ///< hard iron b, reading unit
+  Vector3<Scalar> bias_uT{Vector3<Scalar>::Zero()};        ///< hard iron b (µT), body frame
 
-  /// Applies the calibration to a raw body-frame reading.
-  Vector3<Scalar> apply(const Vector3<Scalar>& raw) const { return soft_iron * (raw - bias); }
+  /// Applies the calibration to a raw body-frame reading (µT, as bias_uT).
+  Vector3<Scalar> apply(const Vector3<Scalar>& raw_uT) const { return soft_iron * (raw_uT - bias_uT); }
 
   /// Per-axis scale factors γ (paper eqs. 4–6): 1 / soft_iron diagonal. Meaningful
   /// for bias and diagonal fits; for others it is the diagonal's reciprocal.
@@ -61,7 +61,7 @@ template <class Scalar> struct Calibration {
 
   /// The same calibration in another scalar type (e.g. float for a device).
   template <class Other> Calibration<Other> cast() const {
-    return Calibration<Other>{fit, soft_iron.template cast<Other>(), bias.template cast<Other>()};
+    return Calibration<Other>{fit, soft_iron.template cast<Other>(), bias_uT.template cast<Other>()};
   }
 };
 

@@ -379,7 +379,7 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::from_affine_form(
   const Vector3<Scalar> d = s0_ * (Mi * c);
   f.cal.fit = k;
   f.cal.soft_iron = M;
-  f.cal.bias = o_ + d;
+  f.cal.bias_uT = o_ + d;
   Eigen::Matrix<Scalar, 12, 12> J = Eigen::Matrix<Scalar, 12, 12>::Zero();
   J.template topLeftCorner<9, 9>().setIdentity();
   for (int i = 0; i < 3; ++i)
@@ -506,7 +506,7 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_model(FitKind k, 
       if (!(r2 > 0) || !(F > 0)) return fail(Status::check_failed, "non-positive fitted radius² or model field", s.rank, 4, s.condition);
       const Scalar r = std::sqrt(r2);
       f.cal.fit = k;
-      f.cal.bias = o_ + s0_ * b;
+      f.cal.bias_uT = o_ + s0_ * b;
       f.cal.soft_iron = (F / (s0_ * r)) * Matrix3<Scalar>::Identity();
       // Algebraic residual e ≈ 2 r δ (normalised units) → radial residual, raw µT.
       f.rms.setConstant(s.residual_rms(0) / (2 * r) * s0_);
@@ -538,7 +538,7 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_model(FitKind k, 
       if (!(F > 0)) return fail(Status::invalid_input, "model field is zero", s.rank, 9, s.condition);
       const Matrix3<Scalar> W = es.eigenvectors() * ev.cwiseSqrt().asDiagonal() * es.eigenvectors().transpose();
       f.cal.fit = k;
-      f.cal.bias = o_ + s0_ * ctr;
+      f.cal.bias_uT = o_ + s0_ * ctr;
       f.cal.soft_iron = W * (F / s0_);
       f.rms.setConstant(s.residual_rms(0) / (2 * sc) * F);
       f.rank = s.rank;
@@ -860,6 +860,7 @@ FitResult<Scalar> CalibrationAccumulator<Scalar>::solve(const FitOptions<Scalar>
     // The heading uncertainty is evaluated in the field the sensor sees (model + δF).
     F += chosen.dF;
     r.prior_used = true;
+    r.local_field_estimated = opt.prior.estimate_local_field;
     r.local_field_offset_ned_uT = chosen.dF;
     r.local_field_stddev_uT = chosen.dF_std;
     r.data_sigma_uT = chosen.data_sigma;

@@ -372,7 +372,7 @@ template <class Scalar>
 Scalar heading_difference(const Calibration<Scalar>& cal, const Calibration<Scalar>& truth,
                           const Quaternion<Scalar>& q_nb, const Vector3<Scalar>& field_ned_uT) {
   const Vector3<Scalar> h = q_nb.normalized().conjugate() * field_ned_uT;
-  const Vector3<Scalar> raw = truth.soft_iron.inverse() * h + truth.bias;
+  const Vector3<Scalar> raw = truth.soft_iron.inverse() * h + truth.bias_uT;
   const Scalar D = declination_of(field_ned_uT);
   return heading_error(cal.apply(raw), q_nb, D);
 }

@@ -93,6 +93,8 @@ template <class Scalar> struct FitResult {
   Scalar mag_noise_uT{0};
   /// The MAP fit with priors was used (FitOptions::prior.enabled, reference-aided model).
   bool prior_used{false};
+  /// The MAP fit estimated the local field (CalibrationPrior::estimate_local_field).
+  bool local_field_estimated{false};
   /// Estimated local field minus the model field, NED (µT); zero unless the local
   /// field was estimated (CalibrationPrior::estimate_local_field).
   Vector3<Scalar> local_field_offset_ned_uT{Vector3<Scalar>::Zero()};
@@ -123,7 +125,7 @@ template <class Scalar> struct ModelFit {
 };
 
 template <class Scalar> bool finite_cal(const Calibration<Scalar>& c) {
-  return all_finite(c.soft_iron) && all_finite(c.bias);
+  return all_finite(c.soft_iron) && all_finite(c.bias_uT);
 }
 
 inline std::string fmt(double v, const char* f = "%.3g") {

@@ -188,7 +188,7 @@ inline Calibration<double> calibration_of(const ParamsDoc& doc) {
   Calibration<double> c;
   if (!parse_fit_kind(doc.fit.c_str(), c.fit)) c.fit = FitKind::affine;
   c.soft_iron = doc.soft_iron;
-  c.bias = doc.bias_uT;
+  c.bias_uT = doc.bias_uT;
   return c;
 }
 
@@ -198,7 +198,7 @@ inline Calibration<double> calibration_of(const ParamsDoc& doc) {
 /// @param cal the calibration (bias in µT)
 inline void set_calibration(ParamsDoc& doc, const Calibration<double>& cal) {
   doc.fit = to_string(cal.fit);
-  doc.bias_uT = cal.bias;
+  doc.bias_uT = cal.bias_uT;
   doc.soft_iron = cal.soft_iron;
   if (cal.fit == FitKind::bias || cal.fit == FitKind::diagonal) doc.scale = cal.scale();
   else doc.scale.reset();
@@ -227,11 +227,7 @@ template <class Scalar> struct CalibrationVerdict;  // calibrate.hpp (included b
 /// caller: magcal_version (params_to_json fills it) and time_offset.
 /// @param v the verdict (CalibrationVerdict<double>; include magcal/calibrate.hpp)
 /// @param field the reference field section
-/// @param local_field_estimated the fit estimated the local field (FitOptions::prior:
-///        enabled and estimate_local_field; CalibrateConfig::fit)
-template <class Scalar>
-ParamsDoc params_doc_of(const CalibrationVerdict<Scalar>& v, const ReferenceFieldDoc& field,
-                        bool local_field_estimated) {
+template <class Scalar> ParamsDoc params_doc_of(const CalibrationVerdict<Scalar>& v, const ReferenceFieldDoc& field) {
   const auto& r = v.fit;
   ParamsDoc doc;
   const Calibration<double> cal = r.calibration.template cast<double>();
@@ -257,7 +253,7 @@ ParamsDoc params_doc_of(const CalibrationVerdict<Scalar>& v, const ReferenceFiel
     e.expected_heading_accuracy_deg = v.expected_heading_accuracy_deg();
     doc.envelope = e;
   }
-  if (r.prior_used && local_field_estimated)
+  if (r.local_field_estimated)
     doc.local_field_offset_ned_uT = r.local_field_offset_ned_uT.template cast<double>();
   doc.auto_reason = r.auto_reason;
   doc.passed = v.passed();

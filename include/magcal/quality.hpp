@@ -789,7 +789,7 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
                                     "(body x forward, y right, z down)"));
     }
   }
-  r.checks.push_back(make_check("bias", static_cast<double>(cal.bias.template cast<double>().norm()),
+  r.checks.push_back(make_check("bias", static_cast<double>(cal.bias_uT.template cast<double>().norm()),
                                 L(limits.max_bias_uT), CheckBound::maximum, "uT", " µT",
                                 QualityReason::bias_too_large, "hard-iron bias magnitude", "%.1f",
                                 std::string("check the magnetometer unit, move the sensor away from magnets or steel "

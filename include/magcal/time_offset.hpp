@@ -253,7 +253,7 @@ template <class Scalar> TimeOffsetEstimate<Scalar> TimeOffsetAccumulator<Scalar>
     // v = M u − c  ⇔  h = M (raw − o) − s0 c = M (raw − bias), bias = o + s0 M⁻¹ c.
     e.calibration.fit = FitKind::affine;
     e.calibration.soft_iron = M;
-    e.calibration.bias = o_ + s0_ * (lu.inverse() * x.template segment<3>(9));
+    e.calibration.bias_uT = o_ + s0_ * (lu.inverse() * x.template segment<3>(9));
   }
   e.status = Status::ok;
   if (!has_cal_) {

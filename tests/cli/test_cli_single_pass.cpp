@@ -165,7 +165,7 @@ TEST_CASE("single pass: quality and plot over the spool equal the same passes ov
   magcal::Calibration<double> cal;
   cal.fit = magcal::FitKind::diagonal;
   cal.soft_iron = Eigen::Vector3d(1.05, 0.97, 1.01).asDiagonal();
-  cal.bias = Eigen::Vector3d(3.0, -7.5, 12.25);
+  cal.bias_uT = Eigen::Vector3d(3.0, -7.5, 12.25);
   magcal::QualityAccumulator<double> from_log(cal), from_spool(cal);
   SampleSpool spool(sample_log());
   {
