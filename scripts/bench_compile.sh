@@ -49,6 +49,18 @@ if [ "${1:-}" = "--project" ]; then
     "$(echo "($user + $sys) / 60" | bc -l)"
   if [ -f "$tmp/project/.ninja_log" ]; then
     echo
+    echo "| part (ninja log: compile time summed over its files) | compile |"
+    echo "|---|---:|"
+    awk -F'\t' 'NR > 1 && $4 ~ /\.o$/ {
+        p = "other"
+        if ($4 ~ /^CMakeFiles\/magcal_precompiled/) p = "instances (src/)"
+        else if ($4 ~ /^apps\//) p = "CLI (apps/)"
+        else if ($4 ~ /^tests\//) p = "tests"
+        else if ($4 ~ /^examples\//) p = "examples"
+        else if ($4 ~ /^bench\//) p = "benchmarks"
+        t[p] += $2 - $1 }
+      END { for (p in t) printf "| %s | %.0f s |\n", p, t[p] / 1000 }' "$tmp/project/.ninja_log" | sort
+    echo
     echo "| costliest files (ninja log) | compile |"
     echo "|---|---:|"
     awk -F'\t' 'NR > 1 && $4 ~ /\.o$/ { printf "%d\t%s\n", $2 - $1, $4 }' "$tmp/project/.ninja_log" |
