@@ -58,28 +58,15 @@ namespace detail {
 /// positive definite.
 template <class Scalar>
 bool eiv_corrected(const Scalar* R, const Scalar* z, int n, int K, const Scalar* sub, Scalar* x, Scalar* cu) {
-  Scalar N0[16] = {}, N[16] = {}, Ni[16] = {}, rz[16] = {};
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) {
-      Scalar s = 0;
-      for (int k = 0; k < n; ++k) s += R[k + i * n] * R[k + j * n];
-      N0[i + j * n] = s;
-      N[i + j * n] = i == j ? s - sub[i] : s;
-    }
+  Scalar N0[16] = {}, N[16] = {}, Ni[16] = {}, Rt[16] = {}, rz[16] = {}, xc[16] = {}, cc[16] = {};
+  gram(R, n, n, N0);
+  for (int i = 0; i < n * n; ++i) N[i] = N0[i];
+  for (int i = 0; i < n; ++i) N[i + i * n] -= sub[i];
   if (!spd_inverse(N, n, Ni)) return false;
   for (int i = 0; i < n; ++i)
-    for (int c = 0; c < K; ++c) {
-      Scalar s = 0;
-      for (int k = 0; k < n; ++k) s += R[k + i * n] * z[k + c * n];
-      rz[i + c * n] = s;
-    }
-  Scalar xc[16] = {}, cc[16] = {};
-  for (int i = 0; i < n; ++i)
-    for (int c = 0; c < K; ++c) {
-      Scalar s = 0;
-      for (int k = 0; k < n; ++k) s += Ni[i + k * n] * rz[k + c * n];
-      xc[i + c * n] = s;
-    }
+    for (int j = 0; j < n; ++j) Rt[i + j * n] = R[j + i * n];
+  multiply(Rt, n, n, z, K, rz);  // Rᵀz
+  multiply(Ni, n, n, rz, K, xc);
   sandwich(Ni, n, n, N0, cc);
   for (int i = 0; i < n * K; ++i)
     if (!std::isfinite(xc[i])) return false;
