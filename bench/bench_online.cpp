@@ -39,11 +39,13 @@ template <class S> const std::vector<Sample<S>>& samples() {
   return s;
 }
 
-// Monitoring: started from the true calibration, no refinement (the steady state).
-template <class S> void BM_update_monitoring(benchmark::State& state) {
+// Monitoring: started from the true calibration, no refinement (the steady state);
+// the _no_time_offset variant without the time-offset estimate (its share).
+template <class S, bool kTimeOffset = true> void BM_update_monitoring(benchmark::State& state) {
   const std::vector<Sample<S>>& v = samples<S>();
   OnlineConfig<S> cfg;
   cfg.refine = false;
+  cfg.estimate_time_offset = kTimeOffset;
   cfg.field_ned_uT = kField.cast<S>();
   OnlineCalibrator<S> oc(cfg, walk().truth_calibration().cast<S>());
   std::size_t i = 0;
@@ -57,6 +59,8 @@ template <class S> void BM_update_monitoring(benchmark::State& state) {
 }
 BENCHMARK_TEMPLATE(BM_update_monitoring, double);
 BENCHMARK_TEMPLATE(BM_update_monitoring, float);
+BENCHMARK_TEMPLATE(BM_update_monitoring, double, false)->Name("BM_update_monitoring_no_time_offset<double>");
+BENCHMARK_TEMPLATE(BM_update_monitoring, float, false)->Name("BM_update_monitoring_no_time_offset<float>");
 
 // Collecting: a calibrator that never reaches coverage (solves disabled by an
 // unreachable heading span), so every iteration is selection + accumulation.

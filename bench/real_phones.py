@@ -451,6 +451,9 @@ def main():
             events = [json.loads(l) for l in open(evp) if l.strip()]
             for e in events:
                 out["events"][e["event"]] = out["events"].get(e["event"], 0) + 1
+                if e["event"] == "time_offset" and "toff" not in out:  # the first: after the first calibration
+                    out["toff"] = (1000 * e["time_offset"]["estimated_s"], 1000 * e["time_offset"]["stddev_s"],
+                                   float(e["time_s"]) - r.t[0])
             cal = np.full(r.mag.shape, np.nan)
             first = None
             for e in events:
@@ -613,28 +616,49 @@ def main():
           % (n_over, len(over), fmt(float(np.median([sg for _, sg in over])) if over else None),
              fmt(float(np.median([e for e, _ in over])) if over else None)))
 
+    # The batch estimate of each recording's time offset: `calibrate`'s report on the whole recording.
+    batch_toff = {}
+    for st in sets:
+        prm = st["forced"]["params"] if st["kind"] == "whole" and st.get("forced") else None
+        to = (prm or {}).get("time_offset") or {}
+        if to.get("determined") and "estimated_s" in to:
+            batch_toff[st["rec"].name] = (1000 * to["estimated_s"], 1000 * to.get("stddev_s", 0.0))
+    toff_diffs = []
     orows, ok_online = [], []
     for o in online:
         r = o["rec"]
         if not o["ok"]:
-            orows.append([r.phone, r.motion, r.date, "refused: " + o["reason"][:90]] + ["—"] * 8)
+            orows.append([r.phone, r.motion, r.date, "refused: " + o["reason"][:90]] + ["—"] * 9)
             continue
         ev = ", ".join("%s %d" % kv for kv in sorted(o["events"].items())) or "none"
+        toff = "—"
+        if "toff" in o:
+            toff = "%.1f ± %.1f at %.0f s" % o["toff"]
+            if r.name in batch_toff:
+                toff += " / %.1f ± %.1f" % batch_toff[r.name]
+                toff_diffs.append(o["toff"][0] - batch_toff[r.name][0])
         orows.append([r.phone, r.motion, r.date, fmt(o["first_s"], 1), "%.0f%%" % (100 * o["calibrated_frac"]),
                       "%.0f%%" % (100 * o["trusted_frac"]), fmt(o.get("magcal")), fmt(o.get("trusted_err")),
-                      fmt(o.get("os")), fmt(o.get("oracle")), ev])
+                      fmt(o.get("os")), fmt(o.get("oracle")), toff, ev])
         if o.get("n"):
             ok_online.append(o)
     n_first = sum(1 for o in online if o.get("first_s") is not None and o["first_s"] <= FIRST_CAL_LIMIT_S)
     orows.append(["**all**", "%d recordings" % len(online), "", "%d/%d within %.0f s" % (n_first, len(online), FIRST_CAL_LIMIT_S),
                   "", "%.0f%%" % (100 * (mean([o.get("trusted_frac", 0.0) for o in online]) or 0.0)),
                   fmt(mean([o["magcal"] for o in ok_online])), fmt(mean([o.get("trusted_err") for o in ok_online])),
-                  fmt(mean([o["os"] for o in ok_online if o["os"] is not None])), fmt(mean([o["oracle"] for o in ok_online])), ""])
+                  fmt(mean([o["os"] for o in ok_online if o["os"] is not None])), fmt(mean([o["oracle"] for o in ok_online])),
+                  "%d/%d reported" % (sum("toff" in o for o in online), len(online)), ""])
     table("Online: `magcal monitor` from an uncalibrated start (heading error from the first accepted calibration on)",
           command, ["phone", "recording", "date", "first calibration (s)", "samples calibrated", "heading trusted",
-                    "magcal (deg)", "magcal when trusted", "OS same samples", "oracle same samples", "events"], orows)
+                    "magcal (deg)", "magcal when trusted", "OS same samples", "oracle same samples",
+                    "time offset (ms): online event / batch", "events"], orows)
     print("\n\"heading trusted\": the trace's status ok (calibrated, and the environment monitor sees no "
-          "deviation); \"magcal when trusted\": the heading error over those samples.")
+          "deviation); \"magcal when trusted\": the heading error over those samples. \"time offset\": the "
+          "monitor's `time_offset` event (estimate ± σ, and when it came) / `calibrate`'s estimate on the whole "
+          "recording (`time_offset.estimated_s` of its params file, when determined).")
+    if toff_diffs:
+        print("Online minus batch time offset over %d recordings: mean %+.1f ms, largest |difference| %.1f ms."
+              % (len(toff_diffs), float(np.mean(toff_diffs)), float(np.max(np.abs(toff_diffs)))))
 
     drows = []
     for o in online_dist:

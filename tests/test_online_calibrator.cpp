@@ -178,25 +178,45 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: starts monitoring from an initial calibrat
 TEMPLATE_TEST_CASE("OnlineCalibrator: no heap allocation per sample", "[online][alloc]", float, double) {
   const SimLog log = tumble_log(60, {});
   const std::vector<Sample<TestType>> samples = to_samples<TestType>(log);
-  SECTION("monitoring (initial calibration, no refinement): never") {
+  SECTION("monitoring (initial calibration, no refinement, no time-offset estimate): never") {
     OnlineConfig<TestType> cfg;
     cfg.refine = false;
+    cfg.estimate_time_offset = false;
     OnlineCalibrator<TestType> oc(cfg, log.truth_calibration().cast<TestType>());
     const long before = test::allocation_count();
     long events = 0;
     for (const Sample<TestType>& s : samples) events += oc.update(s).count;
     CHECK(test::allocation_count() == before);
     CHECK(events == 0);
+    CHECK(oc.time_offset_attempts() == 0);
+  }
+  SECTION("monitoring with the time-offset estimate: only its solves allocate, a few of them") {
+    OnlineConfig<TestType> cfg;
+    cfg.refine = false;
+    OnlineCalibrator<TestType> oc(cfg, log.truth_calibration().cast<TestType>());
+    long allocating_updates = 0;
+    for (const Sample<TestType>& s : samples) {
+      const long attempts = oc.time_offset_attempts();
+      const long before = test::allocation_count();
+      for (const OnlineEvent<TestType>& e : oc.update(s)) CHECK(e.kind == OnlineEventKind::time_offset);
+      if (test::allocation_count() != before) {
+        ++allocating_updates;
+        CHECK(oc.time_offset_attempts() == attempts + 1);
+      }
+    }
+    CHECK(oc.time_offset_attempts() >= 1);
+    CHECK(oc.time_offset_attempts() <= 15);  // at most one per block_s (4 s) of 60 s
+    CHECK(allocating_updates <= oc.time_offset_attempts());
   }
   SECTION("collecting: only the updates that solved allocate") {
     OnlineCalibrator<TestType> oc;
     long allocating_updates = 0, solving_updates = 0;
     for (const Sample<TestType>& s : samples) {
-      const long solves = oc.solve_attempts();
+      const long solves = oc.solve_attempts() + oc.time_offset_attempts();
       const long before = test::allocation_count();
       (void)oc.update(s);
       const bool allocated = test::allocation_count() != before;
-      const bool solved = oc.solve_attempts() != solves;
+      const bool solved = oc.solve_attempts() + oc.time_offset_attempts() != solves;
       allocating_updates += allocated ? 1 : 0;
       solving_updates += solved ? 1 : 0;
       if (allocated) CHECK(solved);

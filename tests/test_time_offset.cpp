@@ -2,6 +2,7 @@
 // offset (synthetic walks with a known shift; the Inria phone recordings against
 // their trials.json checks.mag_latency_check) and the re-pairing (AttitudeShifter).
 #include "magcal/calibration_accumulator.hpp"
+#include "magcal/online_calibrator.hpp"
 #include "magcal/simulate.hpp"
 #include "magcal/time_offset.hpp"
 #include "inria_recordings.hpp"
@@ -72,6 +73,48 @@ TEMPLATE_TEST_CASE("time offset: a known shift of a simulated walk is recovered 
       CHECK(e.stddev_s >= e.white_stddev_s * TestType(0.5));
     }
   }
+}
+
+TEMPLATE_TEST_CASE("time offset: the online calibrator reports the lag of the walk it monitors, once",
+                   "[time_offset][online]", float, double) {
+  for (const double truth : {-0.030, 0.0}) {
+    const std::vector<Sample<TestType>> v = shifted_walk<TestType>(truth, 4);
+    // Monitoring from a calibration unaffected by the lag (the joint fit's own).
+    const TimeOffsetEstimate<TestType> batch = estimate(v);
+    REQUIRE(batch.ok());
+    OnlineConfig<TestType> cfg;
+    cfg.refine = false;
+    cfg.fit.prior.reference_heading_sigma_deg = TestType(0.05);
+    OnlineCalibrator<TestType> oc(cfg, batch.calibration);
+    int events = 0;
+    TestType reported = 0, sigma = 0;
+    for (const Sample<TestType>& s : v)
+      for (const OnlineEvent<TestType>& e : oc.update(s)) {
+        if (e.kind != OnlineEventKind::time_offset) continue;
+        INFO(e.reason());
+        CHECK(e.has_time_offset);
+        CHECK(std::string(e.reason()).find(truth < 0 ? "lags" : "") != std::string::npos);
+        ++events;
+        reported = e.time_offset_s;
+        sigma = e.time_offset_stddev_s;
+      }
+    const TimeOffsetEstimate<TestType> final_estimate = oc.time_offset();
+    INFO("truth " << truth << " s: event " << reported << " ± " << sigma << " s, at the end " << final_estimate.offset_s
+                  << " ± " << final_estimate.stddev_s << " s");
+    CHECK(events == 1);
+    REQUIRE(final_estimate.determined);
+    // First order (no re-pairing): the linearisation loses (2πfδ)²/6 of δ, under
+    // 1 % for the walk's 0.9 Hz swing; 3σ per case.
+    CHECK(std::abs(double(reported) - truth) <= 3 * double(sigma) + 0.01 * std::abs(truth));
+    CHECK(std::abs(double(final_estimate.offset_s) - truth) <= 3 * double(final_estimate.stddev_s) + 0.01 * std::abs(truth));
+  }
+  OnlineConfig<TestType> off;
+  off.estimate_time_offset = false;
+  OnlineCalibrator<TestType> oc(off, Calibration<TestType>::identity());
+  for (const Sample<TestType>& s : shifted_walk<TestType>(-0.03, 5))
+    for (const OnlineEvent<TestType>& e : oc.update(s)) CHECK(e.kind != OnlineEventKind::time_offset);
+  CHECK_FALSE(oc.time_offset().ok());
+  CHECK(oc.time_offset_attempts() == 0);
 }
 
 TEST_CASE("time offset: the joint fit returns the affine calibration and the residual drop", "[time_offset]") {

@@ -65,7 +65,7 @@ MonitorConfig<double> with_calibration_noise(MonitorConfig<double> m, const Para
 
 }  // namespace
 
-std::string event_json_line(const OnlineEvent<double>& e) {
+std::string event_json_line(const OnlineEvent<double>& e, double applied_time_offset_s) {
   nlohmann::ordered_json j;
   j["time_s"] = r6(e.time_s);
   j["event"] = to_string(e.kind);
@@ -93,6 +93,13 @@ std::string event_json_line(const OnlineEvent<double>& e) {
     d["onset_time_s"] = r6(e.monitor.onset_time_s);
     d["monitor_reason"] = to_string(e.monitor.reason);
     j["deviation"] = d;
+  }
+  if (e.has_time_offset) {  // the library's estimate is relative to the pairing it was fed
+    nlohmann::ordered_json d;
+    d["estimated_s"] = r6(applied_time_offset_s + e.time_offset_s);
+    d["stddev_s"] = r6(e.time_offset_stddev_s);
+    d["applied_s"] = r6(applied_time_offset_s);
+    j["time_offset"] = d;
   }
   // Replace invalid UTF-8 (a truncated reason) instead of throwing.
   return j.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
@@ -287,7 +294,7 @@ void run_monitor(const MonitorOptions& o) {
     }
     // Each event leaves at once, one write per line: a live stream never ends.
     for (const OnlineEvent<double>& e : oc->update(s)) {
-      events.write_line(event_json_line(e));
+      events.write_line(event_json_line(e, time_offset_s));
       if (plot) plot->add_event(e.time_s, to_string(e.kind));
       ++n_events;
     }
@@ -351,6 +358,15 @@ void run_monitor(const MonitorOptions& o) {
     std::fprintf(stderr, "magcal monitor: time offset %+.1f ms applied; %ld rows dropped (their shifted time outside "
                          "the log or in a gap of the reference)\n",
                  1000 * time_offset_s, shift->dropped_at_ends() + shift->dropped_in_gaps());
+  TimeOffsetEstimate<double> toff = oc->time_offset();
+  if (toff.ok()) {
+    toff.offset_s += time_offset_s;
+    std::fprintf(stderr, "magcal monitor: time offset: %s (estimated while the heading was trusted%s%s)\n",
+                 describe_time_offset(toff).c_str(), toff.determined ? "" : ", not determined: ",
+                 toff.determined ? "" : toff.reason.c_str());
+  } else {
+    std::fprintf(stderr, "magcal monitor: time offset: not estimated (%s)\n", toff.reason.c_str());
+  }
   if (!o.plot.empty()) std::fprintf(stderr, "wrote plot: %s\n", o.plot.c_str());
 }
 

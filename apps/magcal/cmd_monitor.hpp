@@ -44,8 +44,10 @@ struct MonitorOptions {
 /// heading_std_deg, residual_rms_uT, samples) for calibrated/refined/recalibrated,
 /// `candidate` for rejected (when a fit existed), `deviation` (deviation_uT,
 /// intensity_diff_uT, inclination_diff_deg, heading_diff_deg, onset_time_s) for
-/// monitor events.
-std::string event_json_line(const OnlineEvent<double>& event);
+/// monitor events, `time_offset` (estimated_s = applied_time_offset_s + the
+/// library's estimate, stddev_s, applied_s) for time_offset events.
+/// @param applied_time_offset_s the offset (s) the monitor applied to the pairing it fed
+std::string event_json_line(const OnlineEvent<double>& event, double applied_time_offset_s = 0);
 
 /// The heading trace header: time_s,status,heading_ref_deg,heading_mag_deg,error_deg.
 std::string trace_header();

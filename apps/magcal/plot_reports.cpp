@@ -168,6 +168,7 @@ const char* event_color(const std::string& kind) {
   if (kind == "environment_changed") return "#d62728";
   if (kind == "recalibrating") return "#9467bd";
   if (kind == "cleared") return "#17becf";
+  if (kind == "time_offset") return "#bcbd22";
   return "#8c564b";
 }
 

@@ -4,6 +4,8 @@
 /// as the attitude coverage allows, checks every candidate (quality.hpp), keeps the
 /// last good calibration until a better one passes, and watches the environment
 /// (environment_monitor.hpp) on every sample, recalibrating when it changed.
+/// While the heading is trusted it also estimates the magnetometer-to-reference
+/// time offset of its input (time_offset.hpp) and reports it once determined.
 ///
 /// Frames and units: frames.hpp (NED; body x fwd, y right, z down); µT; seconds.
 /// O(1) memory in the number of samples; never throws (no exceptions in the core).
@@ -19,6 +21,7 @@
 #include "magcal/quality.hpp"
 #include "magcal/sample.hpp"
 #include "magcal/status.hpp"
+#include "magcal/time_offset.hpp"
 
 #include <algorithm>
 #include <array>
@@ -62,6 +65,7 @@ enum class OnlineEventKind {
   environment_changed,  ///< the monitor reports a steady change
   recalibrating,        ///< the change persisted: a new calibration is being collected
   cleared,              ///< the field agrees with the model again
+  time_offset,          ///< the time offset of the input was determined (once per calibration)
 };
 
 /// Stable lower-case name of an event kind (the `event` field of `magcal monitor`).
@@ -75,6 +79,7 @@ inline const char* to_string(OnlineEventKind k) {
     case OnlineEventKind::environment_changed: return "environment_changed";
     case OnlineEventKind::recalibrating: return "recalibrating";
     case OnlineEventKind::cleared: return "cleared";
+    case OnlineEventKind::time_offset: return "time_offset";
   }
   return "unknown";
 }
@@ -95,6 +100,11 @@ template <class Scalar> struct OnlineEvent {
   /// disturbed/environment_changed/recalibrating/cleared: the monitor's event.
   MonitorEvent<Scalar> monitor{};
   bool has_monitor{false};  ///< `monitor` is set (monitor events)
+  /// time_offset: δ (s; a reading at t reflects the attitude at t + δ, relative to
+  /// the pairing of the samples fed) and its standard error (s).
+  Scalar time_offset_s{0};
+  Scalar time_offset_stddev_s{0};  ///< see time_offset_s
+  bool has_time_offset{false};     ///< time_offset_s is set (time_offset events)
 
   /// The reason text.
   const char* reason() const { return reason_text.data(); }
@@ -127,13 +137,18 @@ template <class Scalar> struct OnlineConfig {
   long min_accepted_samples{200};
   Scalar improvement_ratio{Scalar(0.9)};  ///< σ_new ≤ ratio·σ_cur counts as better
   bool refine{true};                     ///< keep refining while monitoring
+  /// Estimate the time offset of the input while the heading is trusted, and emit
+  /// a time_offset event when it is determined (TimeOffsetOptions::max_stddev_s).
+  bool estimate_time_offset{true};
+  TimeOffsetOptions<Scalar> time_offset{};  ///< its options (time_offset.hpp)
   /// Fixed reference field [N, E, D] (µT) used by update(time, raw, q, heading_valid).
   Vector3<Scalar> field_ned_uT{Vector3<Scalar>::Zero()};
 };
 
 /// The online calibrator (docs/design/online_calibrator.md). All allocation happens in the
-/// constructor, in solve attempts (at most one per solve_interval_s) and in
-/// nothing else. Not thread-safe; one per sensor.
+/// constructor, in solve attempts (at most one per solve_interval_s), in time-offset
+/// solves (at most one per TimeOffsetOptions::block_s, each after a quarter more
+/// rotation, until determined) and in nothing else. Not thread-safe; one per sensor.
 template <class Scalar> class OnlineCalibrator {
  public:
   /// Starts collecting (no calibration).
@@ -156,6 +171,7 @@ template <class Scalar> class OnlineCalibrator {
     has_cal_ = true;
     cal_sigma_deg_ = initial_heading_sigma_deg > 0 ? initial_heading_sigma_deg : Scalar(0);
     state_ = OnlineState::monitoring;
+    start_time_offset();
   }
 
   /// Feeds one sample with its own model field (s.field_ned_uT, µT; the caller
@@ -203,6 +219,20 @@ template <class Scalar> class OnlineCalibrator {
   long rejected_candidates() const { return rejections_; }  ///< candidates not accepted (emitted or not)
   std::size_t stored_samples() const { return store_.size(); }  ///< samples held for checking candidates (≤ store_capacity)
 
+  /// The time offset of the input, estimated (first order, without re-pairing)
+  /// from the samples fed while the heading was trusted since the current
+  /// calibration was accepted (calibrated, recalibrated or given; a refinement
+  /// keeps the samples). Relative to the pairing of the samples fed: add any
+  /// offset the caller applied. Status invalid_input before a calibration or
+  /// with estimate_time_offset off. Solves now (allocates).
+  TimeOffsetEstimate<Scalar> time_offset() const {
+    if (toff_on_) return toff_.solve();
+    TimeOffsetEstimate<Scalar> e;
+    e.reason = cfg_.estimate_time_offset ? "no calibration yet" : "not estimated (estimate_time_offset is off)";
+    return e;
+  }
+  long time_offset_attempts() const { return toff_attempts_; }  ///< time-offset solves by update() so far
+
  private:
   static OnlineConfig<Scalar> sanitized(OnlineConfig<Scalar> c) {
     const OnlineConfig<Scalar> d{};
@@ -217,6 +247,7 @@ template <class Scalar> class OnlineCalibrator {
     if (c.min_new_samples < 1) c.min_new_samples = 1;
     if (!std::isfinite(c.improvement_ratio) || !(c.improvement_ratio > 0)) c.improvement_ratio = d.improvement_ratio;
     if (!c.field_ned_uT.allFinite()) c.field_ned_uT.setZero();
+    if (!std::isfinite(c.time_offset.block_s) || !(c.time_offset.block_s > 0)) c.time_offset.block_s = d.time_offset.block_s;
     return c;
   }
 
@@ -374,9 +405,11 @@ template <class Scalar> class OnlineCalibrator {
                to_string(fit.kind), why_better, fit.n_samples, double(core_sigma),
                double(ev.residual_rms_uT), cand.heading_mean_abs_deg, cand.heading_p95_deg, rep.checks.size());
     if (before != OnlineState::monitoring && before != OnlineState::disturbed) {
-      // collecting or recalibrating: a fresh calibration, a fresh monitor.
+      // collecting or recalibrating: a fresh calibration, a fresh monitor, a fresh
+      // time-offset estimate.
       monitor_.reset();
       state_ = OnlineState::monitoring;
+      start_time_offset();
     }
     ev.state = state_;
   }
@@ -386,6 +419,48 @@ template <class Scalar> class OnlineCalibrator {
   void drop_if_refining() {
     ++rejections_;
     if (state_ == OnlineState::monitoring || state_ == OnlineState::disturbed) --events_.count;
+  }
+
+  // ---- time offset -----------------------------------------------------------
+  void start_time_offset() {
+    toff_on_ = cfg_.estimate_time_offset;
+    if (!toff_on_) return;
+    toff_ = TimeOffsetAccumulator<Scalar>(cal_, cfg_.time_offset);
+    toff_reported_ = false;
+    toff_last_info_ = 0;
+    toff_have_last_ = false;
+  }
+
+  /// Feeds a trusted sample; solves at most once per block_s and only once the
+  /// information about δ grew by a quarter since the last solve (a device held
+  /// still adds none: no solve, no allocation), until it is determined.
+  void feed_time_offset(const Sample<Scalar>& s) {
+    toff_.add(s);
+    if (toff_reported_ || (toff_have_last_ && s.time_s - toff_last_t_ < cfg_.time_offset.block_s)) return;
+    const Scalar info = toff_.information();
+    if (toff_.samples() < 13 || !(info > Scalar(1.25) * toff_last_info_)) return;
+    toff_last_t_ = s.time_s;
+    toff_have_last_ = true;
+    toff_last_info_ = info;
+    ++toff_attempts_;
+    const TimeOffsetEstimate<Scalar> e = toff_.solve();
+    if (!e.determined) return;
+    toff_reported_ = true;
+    OnlineEvent<Scalar>& ev = next_event(OnlineEventKind::time_offset, s.time_s);
+    ev.has_time_offset = true;
+    ev.time_offset_s = e.offset_s;
+    ev.time_offset_stddev_s = e.stddev_s;
+    ev.samples = e.samples;
+    char what[128];
+    describe_time_offset(e, what, sizeof what);
+    // Below 3σ or 2 ms (0.1° of heading at 1 rad/s) a correction changes nothing.
+    const bool negligible = std::abs(e.offset_s) <= std::max(3 * e.stddev_s, Scalar(0.002));
+    set_reason(ev,
+               "%s, relative to the attitude paired with each reading (first-order estimate from %ld samples while "
+               "the heading was trusted, the field turning at %.0f uT/s RMS in the body frame): %s%+.1f ms%s",
+               what, e.samples, double(e.field_rate_rms_uT_s),
+               negligible ? "negligible, " : "pair each reading at t with the attitude at t ",
+               double(e.offset_s) * 1000.0, negligible ? " is within 3 sigma or 2 ms" : " to remove it");
   }
 
   // ---- monitoring ------------------------------------------------------------
@@ -450,7 +525,7 @@ template <class Scalar> class OnlineCalibrator {
   }
 
   OnlineEvent<Scalar>& next_event(OnlineEventKind kind, Scalar t) {
-    // Capacity 4 ≥ 2 monitor events + 1 solve per update; the last slot is reused if ever full.
+    // Capacity 4 ≥ 2 monitor events + 1 solve + 1 time offset per update; the last slot is reused if ever full.
     const int i = events_.count < OnlineEvents<Scalar>::capacity ? events_.count++ : OnlineEvents<Scalar>::capacity - 1;
     OnlineEvent<Scalar>& ev = events_.events[static_cast<std::size_t>(i)];
     ev.kind = kind;
@@ -463,6 +538,8 @@ template <class Scalar> class OnlineCalibrator {
     ev.residual_rms_uT = 0;
     ev.samples = 0;
     ev.has_monitor = false;
+    ev.has_time_offset = false;
+    ev.time_offset_s = ev.time_offset_stddev_s = 0;
     return ev;
   }
 
@@ -486,6 +563,10 @@ template <class Scalar> class OnlineCalibrator {
   long n_{0}, rejected_{0}, accepted_{0}, new_since_solve_{0}, solves_{0}, rejections_{0};
   Scalar last_solve_s_{0};
   bool have_last_solve_{false};
+  TimeOffsetAccumulator<Scalar> toff_{};
+  bool toff_on_{false}, toff_reported_{false}, toff_have_last_{false};
+  Scalar toff_last_t_{0}, toff_last_info_{0};
+  long toff_attempts_{0};
 };
 
 template <class Scalar> const OnlineEvents<Scalar>& OnlineCalibrator<Scalar>::update(const Sample<Scalar>& s) {
@@ -507,6 +588,7 @@ template <class Scalar> const OnlineEvents<Scalar>& OnlineCalibrator<Scalar>::up
     store(s);
   }
   if (collect && due(s.time_s)) attempt(s.time_s);
+  if (toff_on_ && state_ == OnlineState::monitoring) feed_time_offset(s);
   return events_;
 }
 

@@ -18,6 +18,7 @@
 #include <Eigen/LU>
 
 #include <cmath>
+#include <cstddef>
 #include <cstdio>
 #include <deque>
 #include <string>
@@ -119,6 +120,10 @@ template <class Scalar> class TimeOffsetAccumulator {
   TimeOffsetEstimate<Scalar> solve() const;
 
   long samples() const { return n_; }  ///< samples with a central difference so far
+  /// Σ |ḣ|² / |F|² over the samples so far (1/s²): what they tell about δ. It grows
+  /// only while the field turns in the body frame, and the variance of δ scales
+  /// with its inverse, so a new solve() is worth it only once it has grown.
+  Scalar information() const { return sww_; }
 
  private:
   struct Win {
@@ -427,17 +432,23 @@ TimeOffsetEstimate<Scalar> estimate_time_offset(ForEach&& for_each_sample,
 
 /// "the magnetometer lags the reference by 27 ms ± 3 ms" (δ < 0) or "leads ... by"
 /// (δ > 0), from an estimate (milliseconds: whole ones when σ ≥ 1 ms, else one
-/// decimal; the ± part only when stddev_s > 0).
-template <class Scalar> std::string describe_time_offset(const TimeOffsetEstimate<Scalar>& e) {
-  char b[128];
+/// decimal; the ± part only when stddev_s > 0), into `out` (NUL-terminated,
+/// truncated to `size`; no allocation).
+template <class Scalar> void describe_time_offset(const TimeOffsetEstimate<Scalar>& e, char* out, std::size_t size) {
   const double ms = double(e.offset_s) * 1000.0, sd = double(e.stddev_s) * 1000.0;
   const char* way = ms < 0 ? "lags" : "leads";
   if (sd >= 1)
-    std::snprintf(b, sizeof b, "the magnetometer %s the reference by %.0f ms ± %.0f ms", way, std::fabs(ms), sd);
+    std::snprintf(out, size, "the magnetometer %s the reference by %.0f ms ± %.0f ms", way, std::fabs(ms), sd);
   else if (sd > 0)
-    std::snprintf(b, sizeof b, "the magnetometer %s the reference by %.1f ms ± %.1f ms", way, std::fabs(ms), sd);
+    std::snprintf(out, size, "the magnetometer %s the reference by %.1f ms ± %.1f ms", way, std::fabs(ms), sd);
   else
-    std::snprintf(b, sizeof b, "the magnetometer %s the reference by %.1f ms", way, std::fabs(ms));
+    std::snprintf(out, size, "the magnetometer %s the reference by %.1f ms", way, std::fabs(ms));
+}
+
+/// The same as a string.
+template <class Scalar> std::string describe_time_offset(const TimeOffsetEstimate<Scalar>& e) {
+  char b[128];
+  describe_time_offset(e, b, sizeof b);
   return b;
 }
 

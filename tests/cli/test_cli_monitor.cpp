@@ -260,8 +260,14 @@ TEST_CASE("magcal monitor: clean log has no disturbance events, --params starts 
   REQUIRE(run_cli("monitor \"" + log.string() + "\" --params \"" + pj.string() + "\" --no-refine -o \"" + ev.string() +
                       "\" --trace \"" + tr.string() + "\"",
                   err) == 0);
+  // At most the time offset of the input, which the simulator does not shift.
   events = read_events(ev);
-  CHECK(events.empty());
+  CHECK(events.size() <= 1);
+  for (const auto& e : events) {
+    CHECK(e.at("event") == "time_offset");
+    const double dt = e.at("time_offset").at("estimated_s").get<double>();
+    CHECK(std::abs(dt) <= 3 * e.at("time_offset").at("stddev_s").get<double>() + 0.002);
+  }
   std::ifstream t(tr);
   std::string line;
   std::getline(t, line);
@@ -356,7 +362,7 @@ TEST_CASE("magcal monitor --time-offset: a lagging magnetometer is paired with i
   REQUIRE(run_cli("monitor \"" + lagged.string() + "\" --params \"" + pj.string() + "\" --time-offset 0 -o \"" +
                       ev.string() + "\"",
                   err) == 0);
-  CHECK(slurp(err).find("time offset") == std::string::npos);
+  CHECK(slurp(err).find("ms applied") == std::string::npos);
   // `heading` likewise: the calibration's offset by default, --time-offset 0 to compare.
   const fs::path tr = d / "heading.csv", sum0 = d / "sum0.json", sum1 = d / "sum1.json";
   const fs::path report = d / "report.txt";
@@ -402,6 +408,21 @@ TEST_CASE("magcal monitor: event JSON line of a monitor event", "[cli][monitor]"
   CHECK(j.at("time_s").get<double>() == 12.5);
   CHECK(j.at("deviation").at("deviation_uT").get<double>() == 6.5);
   CHECK_FALSE(j.contains("params"));
+  CHECK_FALSE(j.contains("time_offset"));
+}
+
+TEST_CASE("magcal monitor: event JSON line of a time offset adds the applied offset", "[cli][monitor]") {
+  magcal::OnlineEvent<double> e;
+  e.kind = magcal::OnlineEventKind::time_offset;
+  e.state = magcal::OnlineState::monitoring;
+  e.has_time_offset = true;
+  e.time_offset_s = -0.004;
+  e.time_offset_stddev_s = 0.002;
+  const auto j = nlohmann::json::parse(magcal::cli::event_json_line(e, -0.025));
+  CHECK(j.at("event") == "time_offset");
+  CHECK(j.at("time_offset").at("estimated_s").get<double>() == Approx(-0.029));
+  CHECK(j.at("time_offset").at("stddev_s").get<double>() == Approx(0.002));
+  CHECK(j.at("time_offset").at("applied_s").get<double>() == Approx(-0.025));
 }
 
 #endif  // MAGCAL_CLI
