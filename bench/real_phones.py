@@ -110,9 +110,21 @@ class Recording:
     def motion(self):
         return self.meta["motion"]
 
-    def heading_errors_deg(self, calibrated, declination_deg, mask=None):
-        """|azimuth of R * calibrated - declination| per sample (deg)."""
-        R = self.R if mask is None else self.R[mask]
+    def shifted_R(self, offset_s):
+        """Body->NED rotations at t + offset_s (normalised linear interpolation of the quaternions
+        between the bracketing rows; the end rows are held): the pairing `--time-offset` gives."""
+        tt = self.t + offset_s
+        j = np.clip(np.searchsorted(self.t, tt), 1, len(self.t) - 1)
+        a = np.clip((tt - self.t[j - 1]) / (self.t[j] - self.t[j - 1]), 0.0, 1.0)[:, None]
+        q0, q1 = self.q[j - 1], self.q[j]
+        q1 = q1 * np.sign(np.sum(q0 * q1, axis=1))[:, None]
+        q = (1 - a) * q0 + a * q1
+        return rotation_matrices(q / np.linalg.norm(q, axis=1)[:, None])
+
+    def heading_errors_deg(self, calibrated, declination_deg, mask=None, R=None):
+        """|azimuth of R * calibrated - declination| per sample (deg); R: the logged rotations
+        (default) or others, one per sample."""
+        R = (self.R if R is None else R) if mask is None else (self.R if R is None else R)[mask]
         n = np.einsum("nij,nj->ni", R, calibrated)
         return np.abs(wrap_deg(np.degrees(np.arctan2(n[:, 1], n[:, 0])) - declination_deg))
 
@@ -437,13 +449,17 @@ def main():
         # Online: monitor on every recording (undisturbed first, then the disturbed ones).
         mon_recs = list(recs.values()) + disturbed
 
-        def monitor(k):
+        def monitor(k, auto=False):
+            """One monitor run; auto: with --time-offset auto, evaluated with the pairing it applied
+            (the reference attitude at t + offset from each re-pairing on)."""
             r = mon_recs[k]
-            evp, trp = os.path.join(tmp, "m%d.jsonl" % k), os.path.join(tmp, "m%d_trace.csv" % k)
+            tag = "m%d%s" % (k, "_auto" if auto else "")
+            evp, trp = os.path.join(tmp, tag + ".jsonl"), os.path.join(tmp, tag + "_trace.csv")
             for f in (evp, trp):
                 if os.path.exists(f):
                     os.remove(f)
-            res, _ = mc.run(["monitor", r.path, "-o", evp, "--trace", trp, "--quiet"], r.date)
+            res, _ = mc.run(["monitor", r.path, "-o", evp, "--trace", trp, "--quiet"] +
+                            (["--time-offset", "auto"] if auto else []), r.date)
             out = {"rec": r, "ok": res.returncode == 0 and os.path.exists(evp), "reason": "", "events": {}}
             if not out["ok"]:
                 out["reason"] = refusal_reason(res, None)
@@ -454,6 +470,12 @@ def main():
                 if e["event"] == "time_offset" and "toff" not in out:  # the first: after the first calibration
                     out["toff"] = (1000 * e["time_offset"]["estimated_s"], 1000 * e["time_offset"]["stddev_s"],
                                    float(e["time_s"]) - r.t[0])
+            # The pairing per sample: the logged one until a re-pairing (auto), then its offset.
+            R_used = r.R.copy()
+            for e in events:
+                if e["event"] == "time_offset" and "applied_from_now_s" in e["time_offset"]:
+                    later = r.t > float(e["time_s"])
+                    R_used[later] = r.shifted_R(e["time_offset"]["applied_from_now_s"])[later]
             cal = np.full(r.mag.shape, np.nan)
             first = None
             for e in events:
@@ -475,7 +497,7 @@ def main():
             if out["n"]:
                 decl = fields[r.date][1]
                 err = np.full(len(r.t), np.nan)
-                err[sel] = r.heading_errors_deg(cal[sel], decl, sel)
+                err[sel] = r.heading_errors_deg(cal[sel], decl, sel, R_used)
                 out["magcal"] = float(np.nanmean(err[sel]))
                 for tag, st in (("trusted_err", "ok"), ("flagged_err", "disturbed")):
                     m = sel & (trace_status == st) if len(trace_status) == len(r.t) else np.zeros(len(r.t), bool)
@@ -486,6 +508,7 @@ def main():
 
         with concurrent.futures.ThreadPoolExecutor(max(1, a.jobs)) as ex:
             online_all = list(ex.map(monitor, range(len(mon_recs))))
+            online_auto = list(ex.map(lambda k: monitor(k, True), range(len(recs))))
         online, online_dist = online_all[:len(recs)], online_all[len(recs):]
         calls = mc.calls
         fallback = mc.fallback_used
@@ -625,10 +648,11 @@ def main():
             batch_toff[st["rec"].name] = (1000 * to["estimated_s"], 1000 * to.get("stddev_s", 0.0))
     toff_diffs = []
     orows, ok_online = [], []
-    for o in online:
+    for o, oa in zip(online, online_auto):
         r = o["rec"]
+        o["auto"] = oa.get("magcal")
         if not o["ok"]:
-            orows.append([r.phone, r.motion, r.date, "refused: " + o["reason"][:90]] + ["—"] * 9)
+            orows.append([r.phone, r.motion, r.date, "refused: " + o["reason"][:90]] + ["—"] * 10)
             continue
         ev = ", ".join("%s %d" % kv for kv in sorted(o["events"].items())) or "none"
         toff = "—"
@@ -639,7 +663,7 @@ def main():
                 toff_diffs.append(o["toff"][0] - batch_toff[r.name][0])
         orows.append([r.phone, r.motion, r.date, fmt(o["first_s"], 1), "%.0f%%" % (100 * o["calibrated_frac"]),
                       "%.0f%%" % (100 * o["trusted_frac"]), fmt(o.get("magcal")), fmt(o.get("trusted_err")),
-                      fmt(o.get("os")), fmt(o.get("oracle")), toff, ev])
+                      fmt(o.get("os")), fmt(o.get("oracle")), toff, fmt(o.get("auto")), ev])
         if o.get("n"):
             ok_online.append(o)
     n_first = sum(1 for o in online if o.get("first_s") is not None and o["first_s"] <= FIRST_CAL_LIMIT_S)
@@ -647,15 +671,18 @@ def main():
                   "", "%.0f%%" % (100 * (mean([o.get("trusted_frac", 0.0) for o in online]) or 0.0)),
                   fmt(mean([o["magcal"] for o in ok_online])), fmt(mean([o.get("trusted_err") for o in ok_online])),
                   fmt(mean([o["os"] for o in ok_online if o["os"] is not None])), fmt(mean([o["oracle"] for o in ok_online])),
-                  "%d/%d reported" % (sum("toff" in o for o in online), len(online)), ""])
+                  "%d/%d reported" % (sum("toff" in o for o in online), len(online)),
+                  fmt(mean([o["auto"] for o in ok_online if o.get("auto") is not None])), ""])
     table("Online: `magcal monitor` from an uncalibrated start (heading error from the first accepted calibration on)",
           command, ["phone", "recording", "date", "first calibration (s)", "samples calibrated", "heading trusted",
                     "magcal (deg)", "magcal when trusted", "OS same samples", "oracle same samples",
-                    "time offset (ms): online event / batch", "events"], orows)
+                    "time offset (ms): online event / batch", "magcal, --time-offset auto (deg)", "events"], orows)
     print("\n\"heading trusted\": the trace's status ok (calibrated, and the environment monitor sees no "
           "deviation); \"magcal when trusted\": the heading error over those samples. \"time offset\": the "
           "monitor's `time_offset` event (estimate ± σ, and when it came) / `calibrate`'s estimate on the whole "
-          "recording (`time_offset.estimated_s` of its params file, when determined).")
+          "recording (`time_offset.estimated_s` of its params file, when determined). \"--time-offset auto\": the "
+          "same run re-pairing the rows with the reported offset from that event on, evaluated with that pairing "
+          "(the reference attitude at t + offset).")
     if toff_diffs:
         print("Online minus batch time offset over %d recordings: mean %+.1f ms, largest |difference| %.1f ms."
               % (len(toff_diffs), float(np.mean(toff_diffs)), float(np.max(np.abs(toff_diffs)))))

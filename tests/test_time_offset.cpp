@@ -125,7 +125,7 @@ TEST_CASE("time offset: the joint fit returns the affine calibration and the res
   CHECK(e.residual_rms_uT < 0.45);  // the sensor's 0.3 µT noise plus the reference's 0.05°·F
   CHECK(e.calibration.fit == FitKind::affine);
   CHECK(e.field_rate_rms_uT_s > 5);
-  CHECK(e.skipped == 2);  // the first and the last sample have no central difference
+  CHECK(e.skipped == 6);  // the 3 first and last samples (50 Hz) have no neighbour half_span_s (0.05 s) away
 }
 
 TEST_CASE("time offset: no rotation is rank deficient, too short is not determined", "[time_offset]") {
@@ -156,7 +156,9 @@ TEST_CASE("time offset: gaps break the central differences", "[time_offset]") {
   for (const auto& s : v) acc.add(s);
   const TimeOffsetEstimate<double> e = acc.solve();
   REQUIRE(e.ok());
-  CHECK(e.skipped == 4);  // both ends of the log and both sides of the hole
+  // Both ends of the log and both sides of the hole: the 3 samples at each end
+  // (±0.06 s at 50 Hz) that have no neighbour half_span_s (0.05 s) away.
+  CHECK(e.skipped == 12);
   CHECK(std::abs(e.offset_s + 0.02) < 0.003);
 }
 

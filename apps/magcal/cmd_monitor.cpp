@@ -65,7 +65,8 @@ MonitorConfig<double> with_calibration_noise(MonitorConfig<double> m, const Para
 
 }  // namespace
 
-std::string event_json_line(const OnlineEvent<double>& e, double applied_time_offset_s) {
+std::string event_json_line(const OnlineEvent<double>& e, double applied_time_offset_s,
+                            std::optional<double> applied_from_now_s) {
   nlohmann::ordered_json j;
   j["time_s"] = r6(e.time_s);
   j["event"] = to_string(e.kind);
@@ -99,6 +100,7 @@ std::string event_json_line(const OnlineEvent<double>& e, double applied_time_of
     d["estimated_s"] = r6(applied_time_offset_s + e.time_offset_s);
     d["stddev_s"] = r6(e.time_offset_stddev_s);
     d["applied_s"] = r6(applied_time_offset_s);
+    if (applied_from_now_s) d["applied_from_now_s"] = r6(*applied_from_now_s);
     j["time_offset"] = d;
   }
   // Replace invalid UTF-8 (a truncated reason) instead of throwing.
@@ -140,12 +142,12 @@ void setup_monitor(CLI::App& app) {
                   "stated accuracy of the log's reference heading (deg, 1 sigma): the candidates' heading "
                   "budget and fit correction, and above 1 it widens the monitor's heading limits (6/4 deg at 1 deg)")
       ->check(CLI::Range(0.01, 90.0))->capture_default_str();
-  sub->add_option("--time-offset", opt->time_offset_s,
-                  "pair each reading at t with the attitude at t + SECONDS (negative: the magnetometer lags the "
-                  "reference), e.g. the offset magcal calibrate estimated; rows whose shifted time falls outside "
-                  "the log or in a gap of the reference are dropped; default: the offset the --params calibration "
-                  "was fitted with, else 0")
-      ->check(CLI::Range(-max_time_offset_s, max_time_offset_s));
+  sub->add_option("--time-offset", opt->time_offset,
+                  "SECONDS: pair each reading at t with the attitude at t + SECONDS (negative: the magnetometer "
+                  "lags the reference), e.g. the offset magcal calibrate estimated; rows whose shifted time falls "
+                  "outside the log or in a gap of the reference are dropped; auto: from each time_offset event on "
+                  "(the offset the monitor estimates while the heading is trusted), pair the rows with it; default: "
+                  "the offset the --params calibration was fitted with, else 0 (the estimate is reported only)");
   sub->add_flag("--no-refine", opt->no_refine, "keep the accepted calibration unless the environment changes");
   sub->add_flag("--force", opt->force,
                 "start from a --params calibration even if it failed its quality checks (\"passed\": false)");
@@ -212,10 +214,14 @@ void run_monitor(const MonitorOptions& o) {
   cfg.fit.prior.reference_heading_sigma_deg = o.reference_heading_sigma_deg;
   std::unique_ptr<OnlineCalibrator<double>> oc;
   ModelOptions model_opts = o.model;
-  double time_offset_s = o.time_offset_s.value_or(0.0);
+  // --time-offset: seconds, auto, or not given (parsed before any output).
+  std::optional<double> given_offset;
+  const bool auto_offset = o.time_offset == "auto";
+  if (!o.time_offset.empty()) given_offset = parse_time_offset(o.time_offset);
+  double time_offset_s = given_offset.value_or(0.0);
   if (!o.params.empty()) {
     const ParamsDoc doc = read_params(o.params);
-    time_offset_s = resolve_time_offset(o.time_offset_s, doc, o.params);
+    time_offset_s = resolve_time_offset(given_offset, doc, o.params);
     require_passed(doc, o.params, o.force);
     // Monitor with the model the calibration was fitted with, unless --model names one.
     model_opts =
@@ -250,6 +256,8 @@ void run_monitor(const MonitorOptions& o) {
   LogReader reader(o.log, o.log_options, stderr_warnings());
 
   long n = 0, n_events = 0, trusted = 0, calibrated_samples = 0;
+  std::optional<double> pending_offset;  // --time-offset auto: the offset to pair the next rows with
+  int auto_switches = 0;
   bool have_place = false, warned_validity = false;
   double last_year = 0, last_alt = 0;
   LogRecord row;
@@ -294,7 +302,12 @@ void run_monitor(const MonitorOptions& o) {
     }
     // Each event leaves at once, one write per line: a live stream never ends.
     for (const OnlineEvent<double>& e : oc->update(s)) {
-      events.write_line(event_json_line(e, time_offset_s));
+      std::optional<double> from_now;
+      if (e.kind == OnlineEventKind::time_offset && auto_offset && auto_switches < max_auto_time_offsets &&
+          !negligible_time_offset(e.time_offset_s, e.time_offset_stddev_s) &&
+          std::fabs(time_offset_s + e.time_offset_s) <= max_time_offset_s)
+        from_now = pending_offset = time_offset_s + e.time_offset_s;
+      events.write_line(event_json_line(e, time_offset_s, from_now));
       if (plot) plot->add_event(e.time_s, to_string(e.kind));
       ++n_events;
     }
@@ -320,19 +333,40 @@ void run_monitor(const MonitorOptions& o) {
   if (time_offset_s != 0) shift.emplace(time_offset_s);
   LogRecord shifted;
   Eigen::Quaterniond q_shifted;
+  long shift_dropped = 0;  // by the shifters replaced by --time-offset auto
   const auto drain = [&]() {
     while (shift->pop(shifted, q_shifted, shifted.has_heading)) {
       shifted.q_nb = q_shifted;
       process(shifted);
     }
   };
+  // --time-offset auto: the rows still held are paired the old way, the following
+  // ones with the new offset (a new shifter drops about |offset| × rate rows at its
+  // start, as at the start of a log); the calibrator's estimate starts over.
+  const auto switch_offset = [&]() {
+    if (shift) {
+      shift->finish();
+      drain();
+      shift_dropped += shift->dropped_at_ends() + shift->dropped_in_gaps();
+    }
+    time_offset_s = *pending_offset;
+    pending_offset.reset();
+    ++auto_switches;
+    shift.reset();
+    if (time_offset_s != 0) shift.emplace(time_offset_s);
+    oc->restart_time_offset();
+    if (!o.quiet)
+      std::fprintf(stderr, "magcal monitor: t=%.2f s: time offset %+.1f ms applied from here (--time-offset auto)\n",
+                   row.time_s, 1000 * time_offset_s);
+  };
   while (reader.next(row)) {
     if (!shift) {
       process(row);
-      continue;
+    } else {
+      shift->push(row, row.time_s, row.q_nb, row.has_heading);
+      drain();
     }
-    shift->push(row, row.time_s, row.q_nb, row.has_heading);
-    drain();
+    if (pending_offset) switch_offset();
   }
   if (shift) {
     shift->finish();
@@ -354,10 +388,11 @@ void run_monitor(const MonitorOptions& o) {
                n, n_events, to_string(oc->state()), n ? 100.0 * double(trusted) / double(n) : 0.0,
                n ? 100.0 * double(calibrated_samples) / double(n) : 0.0, oc->solve_attempts(),
                field ? field->evaluations() : std::size_t(0), field ? field->calls() : std::size_t(0));
-  if (shift)
-    std::fprintf(stderr, "magcal monitor: time offset %+.1f ms applied; %ld rows dropped (their shifted time outside "
+  if (shift || auto_switches > 0)
+    std::fprintf(stderr, "magcal monitor: time offset %+.1f ms applied%s; %ld rows dropped (their shifted time outside "
                          "the log or in a gap of the reference)\n",
-                 1000 * time_offset_s, shift->dropped_at_ends() + shift->dropped_in_gaps());
+                 1000 * time_offset_s, auto_switches > 0 ? " at the end (--time-offset auto)" : "",
+                 shift_dropped + (shift ? shift->dropped_at_ends() + shift->dropped_in_gaps() : 0));
   TimeOffsetEstimate<double> toff = oc->time_offset();
   if (toff.ok()) {
     toff.offset_s += time_offset_s;

@@ -31,13 +31,19 @@ struct MonitorOptions {
   double reference_heading_sigma_deg{1.0};  ///< stated reference heading accuracy (deg, 1σ): quality + monitor limits
   /// --time-offset SECONDS: each reading at t is paired with the attitude at
   /// t + SECONDS (time_offset.hpp AttitudeShifter; negative: the magnetometer lags),
-  /// e.g. the lag `magcal calibrate` estimated; 0: as logged. Not given: the
-  /// offset the --params calibration was fitted with (its time_offset.applied_s), else 0.
-  std::optional<double> time_offset_s;
+  /// e.g. the lag `magcal calibrate` estimated; 0: as logged. `auto`: start as if
+  /// not given, and from each time_offset event on pair the rows with the offset
+  /// it estimated (at most max_auto_time_offsets times). Not given: the offset the
+  /// --params calibration was fitted with (its time_offset.applied_s), else 0.
+  std::string time_offset;
   bool no_refine{false};    ///< --no-refine: keep the calibration unless the environment changes
   bool force{false};        ///< --force: start from a --params calibration with "passed": false
   bool quiet{false};        ///< --quiet: no progress bar, no summary line on stderr
 };
+
+/// Most re-pairings by `--time-offset auto` in one run: the first applies the
+/// first-order estimate, the second its remainder (1–3 ms on fast motions).
+constexpr int max_auto_time_offsets = 2;
 
 /// One event as a JSON object (one line, no trailing newline): time_s, event,
 /// state, reason, and per kind: `params` (fit, bias_uT, soft_iron,
@@ -45,9 +51,12 @@ struct MonitorOptions {
 /// `candidate` for rejected (when a fit existed), `deviation` (deviation_uT,
 /// intensity_diff_uT, inclination_diff_deg, heading_diff_deg, onset_time_s) for
 /// monitor events, `time_offset` (estimated_s = applied_time_offset_s + the
-/// library's estimate, stddev_s, applied_s) for time_offset events.
+/// library's estimate, stddev_s, applied_s, and `applied_from_now_s` when
+/// `--time-offset auto` re-pairs the rows after it) for time_offset events.
 /// @param applied_time_offset_s the offset (s) the monitor applied to the pairing it fed
-std::string event_json_line(const OnlineEvent<double>& event, double applied_time_offset_s = 0);
+/// @param applied_from_now_s the offset (s) it applies from this event on, if it changes
+std::string event_json_line(const OnlineEvent<double>& event, double applied_time_offset_s = 0,
+                            std::optional<double> applied_from_now_s = std::nullopt);
 
 /// The heading trace header: time_s,status,heading_ref_deg,heading_mag_deg,error_deg.
 std::string trace_header();

@@ -48,11 +48,24 @@ void add_time_offset_option(CLI::App& sub, std::string& value) {
                  "lags); default: estimate and report only");
 }
 
+std::optional<double> parse_time_offset(const std::string& option) {
+  if (option == "auto") return std::nullopt;
+  double v = 0;
+  const char* end = option.data() + option.size();
+  const auto r = std::from_chars(option.data(), end, v);
+  if (r.ec != std::errc() || r.ptr != end || !std::isfinite(v) || std::fabs(v) > max_time_offset_s)
+    throw CliError(exit_usage, "--time-offset: expected auto or a number of seconds in [-" +
+                                   std::to_string(int(max_time_offset_s)) + ", " + std::to_string(int(max_time_offset_s)) +
+                                   "], got '" + option + "'");
+  return v;
+}
+
 TimeOffsetRun plan_time_offset(const std::string& option, const std::string& input, const LogOptions& log,
                                const ReferenceField& model, const ModelOptions& model_opts) {
   TimeOffsetRun run;
   if (option.empty()) return run;
-  if (option == "auto") {
+  const std::optional<double> seconds = parse_time_offset(option);
+  if (!seconds) {
     run.mode = "auto";
     SampleSpool spool(input);
     {
@@ -64,15 +77,8 @@ TimeOffsetRun plan_time_offset(const std::string& option, const std::string& inp
     if (run.before->determined) run.applied_s = run.before->offset_s;
     return run;
   }
-  double v = 0;
-  const char* end = option.data() + option.size();
-  const auto r = std::from_chars(option.data(), end, v);
-  if (r.ec != std::errc() || r.ptr != end || !std::isfinite(v) || std::fabs(v) > max_time_offset_s)
-    throw CliError(exit_usage, "--time-offset: expected auto or a number of seconds in [-" +
-                                   std::to_string(int(max_time_offset_s)) + ", " + std::to_string(int(max_time_offset_s)) +
-                                   "], got '" + option + "'");
   run.mode = "given";
-  run.applied_s = v;
+  run.applied_s = *seconds;
   return run;
 }
 
@@ -105,8 +111,7 @@ std::string time_offset_line(const TimeOffsetDoc& d) {
   if (!d.determined) s += ", not determined: " + d.note;
   if (d.applied_s == 0.0) {
     s += "; not applied";
-    // Below 3σ or 2 ms (0.1° of heading at 1 rad/s) a correction changes nothing.
-    const bool negligible = std::fabs(d.estimated_s) <= std::max(3 * d.stddev_s, 0.002);
+    const bool negligible = negligible_time_offset(d.estimated_s, d.stddev_s);
     if (d.mode == "estimate" && d.determined)
       s += negligible ? " (negligible)" : "; use --time-offset auto to correct";
     if (d.mode == "auto" && !d.note.empty() && d.determined) s += "; " + d.note;

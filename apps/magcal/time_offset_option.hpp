@@ -29,6 +29,10 @@ constexpr double max_time_offset_s = 1.0;
 /// @throws CliError(exit_input) for a recorded offset outside ±max_time_offset_s
 double resolve_time_offset(const std::optional<double>& given, const ParamsDoc& doc, const std::string& params_path);
 
+/// Parses a --time-offset value: "auto" (nullopt) or a number of seconds.
+/// @throws CliError(exit_usage) for anything else, or seconds outside ±max_time_offset_s
+std::optional<double> parse_time_offset(const std::string& option);
+
 /// Registers --time-offset on a subcommand (value: "", "auto" or seconds).
 void add_time_offset_option(CLI::App& sub, std::string& value);
 

@@ -232,6 +232,12 @@ template <class Scalar> class OnlineCalibrator {
     return e;
   }
   long time_offset_attempts() const { return toff_attempts_; }  ///< time-offset solves by update() so far
+  /// The caller changed the pairing of its input (e.g. applied the reported
+  /// offset): the estimate starts over, relative to the new pairing, and is
+  /// reported again once determined. No effect without a calibration.
+  void restart_time_offset() {
+    if (has_cal_) start_time_offset();
+  }
 
  private:
   static OnlineConfig<Scalar> sanitized(OnlineConfig<Scalar> c) {
@@ -453,8 +459,7 @@ template <class Scalar> class OnlineCalibrator {
     ev.samples = e.samples;
     char what[128];
     describe_time_offset(e, what, sizeof what);
-    // Below 3σ or 2 ms (0.1° of heading at 1 rad/s) a correction changes nothing.
-    const bool negligible = std::abs(e.offset_s) <= std::max(3 * e.stddev_s, Scalar(0.002));
+    const bool negligible = negligible_time_offset(e.offset_s, e.stddev_s);
     set_reason(ev,
                "%s, relative to the attitude paired with each reading (first-order estimate from %ld samples while "
                "the heading was trusted, the field turning at %.0f uT/s RMS in the body frame): %s%+.1f ms%s",

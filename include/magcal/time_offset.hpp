@@ -17,6 +17,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdio>
@@ -33,6 +34,14 @@ template <class Scalar> struct TimeOffsetOptions {
   /// over ±Δt scales the rate of a rotation at ω by sinc(ωΔt): 0.966 at
   /// ω = 3 rad/s and Δt = 0.15 s (a 3 % bias of δ), 0.999 at 50 Hz.
   Scalar max_interval_s{Scalar(0.15)};
+  /// Half-span (s) of the central difference for ḣ: the nearest samples at least
+  /// this long before and after each sample. The rate noise of a noisy reference
+  /// attitude falls as 1/span and dilutes δ by noise²/(rate² + noise²): with 1° of
+  /// white heading noise at 50 Hz the neighbour difference (±0.02 s) loses 20 % of
+  /// δ, ±0.06 s 3 %; the span's own sinc(ωΔ) bias is 0.4 % at ω = 3 rad/s and
+  /// Δ = 0.05 s. At most window_capacity − 1 samples are spanned (above 600 Hz the
+  /// span is shorter).
+  Scalar half_span_s{Scalar(0.05)};
   /// Block length (s) for the correlated-noise standard error. 4 s spans a few
   /// gait cycles; on the Inria recordings σ grows from 1 s to 4 s blocks and
   /// then stays within its own scatter.
@@ -94,7 +103,7 @@ template <class Scalar> class TimeOffsetAccumulator {
     const Scalar qn = s.q_nb.norm();
     if (!detail::all_finite(s.mag_raw_uT) || !detail::all_finite(s.field_ned_uT) || !detail::all_finite(s.q_nb.coeffs()) ||
         !(qn > Scalar(1e-6)) || !std::isfinite(s.time_s)) {
-      n_win_ = 0;  // the chain of differences starts over after it
+      restart_window();  // the chain of differences starts over after it
       return;
     }
     const Vector3<Scalar> h = s.field_body_uT();
@@ -104,14 +113,15 @@ template <class Scalar> class TimeOffsetAccumulator {
       s0_ = f > 0 ? f : Scalar(1);
       have_norm_ = true;
     }
-    if (n_win_ > 0 && !interval_ok(win_[n_win_ - 1].t, s.time_s)) n_win_ = 0;  // a gap: start over
-    if (n_win_ == 3) {  // window of the last three samples, [0] the oldest
-      win_[0] = win_[1];
-      win_[1] = win_[2];
-      n_win_ = 2;
+    if (n_win_ > 0 && !interval_ok(at(n_win_ - 1).t, s.time_s)) restart_window();  // a gap: start over
+    if (n_win_ == window_capacity) {  // full: the oldest goes (the span shrinks at very high rates)
+      head_ = (head_ + 1) % window_capacity;
+      --n_win_;
+      if (mid_ > 0) --mid_;
     }
-    win_[n_win_++] = Win{s.time_s, s.mag_raw_uT, h};
-    if (n_win_ == 3) accumulate(win_[1], (win_[2].h - win_[0].h) / (win_[2].t - win_[0].t));
+    win_[(head_ + n_win_) % window_capacity] = Win{s.time_s, s.mag_raw_uT, h};
+    ++n_win_;
+    advance_window();
   }
 
   /// The estimate from the samples so far (see TimeOffsetEstimate). Status:
@@ -130,6 +140,37 @@ template <class Scalar> class TimeOffsetAccumulator {
     Scalar t{0};
     Vector3<Scalar> raw{Vector3<Scalar>::Zero()}, h{Vector3<Scalar>::Zero()};
   };
+  /// Samples kept for the central differences (a ring, oldest first).
+  static constexpr int window_capacity = 64;
+  const Win& at(int i) const { return win_[(head_ + i) % window_capacity]; }
+  void restart_window() { n_win_ = head_ = mid_ = 0; }
+  /// Accumulates every middle sample whose neighbours at ±half_span_s are in the
+  /// window, then drops the samples no later middle needs.
+  void advance_window() {
+    const Scalar H = opt_.half_span_s;
+    while (mid_ < n_win_ - 1) {
+      const Win& m = at(mid_);
+      const Win& newest = at(n_win_ - 1);
+      if (newest.t - m.t < H) return;  // its later neighbour has not come yet
+      int lo = -1;
+      for (int i = mid_ - 1; i >= 0; --i)
+        if (m.t - at(i).t >= H) { lo = i; break; }
+      if (lo < 0 && mid_ > 0 && n_win_ == window_capacity) lo = 0;  // the window cannot span more
+      if (lo >= 0) {
+        int hi = mid_ + 1;
+        while (at(hi).t - m.t < H) ++hi;
+        accumulate(m, (at(hi).h - at(lo).h) / (at(hi).t - at(lo).t));
+      }
+      ++mid_;
+      // Keep the latest sample at least H before the next middle, and what follows.
+      int keep = 0;
+      for (int i = mid_ - 1; i >= 0; --i)
+        if (at(mid_).t - at(i).t >= H) { keep = i; break; }
+      head_ = (head_ + keep) % window_capacity;
+      n_win_ -= keep;
+      mid_ -= keep;
+    }
+  }
   bool interval_ok(Scalar a, Scalar b) const { return b - a > 0 && b - a <= opt_.max_interval_s; }
   void accumulate(const Win& m, const Vector3<Scalar>& hdot);
   void close_block();
@@ -137,8 +178,8 @@ template <class Scalar> class TimeOffsetAccumulator {
   TimeOffsetOptions<Scalar> opt_;
   Calibration<Scalar> cal_{Calibration<Scalar>::identity()};
   bool has_cal_{false};
-  Win win_[3];
-  int n_win_{0};
+  Win win_[window_capacity];
+  int n_win_{0}, head_{0}, mid_{0};
   long added_{0};
   bool have_norm_{false};
   Vector3<Scalar> o_{Vector3<Scalar>::Zero()};
@@ -428,6 +469,14 @@ TimeOffsetEstimate<Scalar> estimate_time_offset(ForEach&& for_each_sample,
     e.offset_s = total;
   }
   return e;
+}
+
+/// An offset too small to be worth correcting: |δ| within 3σ, or below 2 ms (0.1°
+/// of heading at 1 rad/s of rotation).
+/// @param offset_s δ (s)
+/// @param stddev_s its standard error (s)
+template <class Scalar> bool negligible_time_offset(Scalar offset_s, Scalar stddev_s) {
+  return std::abs(offset_s) <= std::max(Scalar(3) * stddev_s, Scalar(0.002));
 }
 
 /// "the magnetometer lags the reference by 27 ms ± 3 ms" (δ < 0) or "leads ... by"

@@ -300,14 +300,9 @@ Trusted trusted_rows(const fs::path& trace) {
   return Trusted{n, n ? sum / double(n) : 0.0};
 }
 
-}  // namespace
-
-TEST_CASE("magcal monitor --time-offset: a lagging magnetometer is paired with its own attitude", "[cli][monitor]") {
-  // (and a --params calibration fitted with an offset brings it along)
-  // The bundled sample log with every attitude column moved 5 rows (0.1 s at 50 Hz)
-  // earlier: the reading at t then reflects the attitude logged at t − 0.1 s.
-  const fs::path d = fresh_dir("cli_monitor_time_offset");
-  const fs::path lagged = d / "lagged.csv", err = d / "err.txt", ev = d / "events.jsonl";
+// The bundled sample log with every attitude column moved k rows (k × 20 ms at
+// 50 Hz) earlier: the reading at t then reflects the attitude logged at t − k × 20 ms.
+void write_lagged_sample_log(const fs::path& path, int k) {
   std::ifstream in(magcal::test::sample_log());
   std::string columns, line;
   std::getline(in, columns);
@@ -321,17 +316,77 @@ TEST_CASE("magcal monitor --time-offset: a lagging magnetometer is paired with i
   REQUIRE(rows.size() > 100);
   // time_s,mag_x,mag_y,mag_z,heading_deg,pitch_deg,roll_deg,lat_deg,lon_deg,alt_m,decimal_year,qw,qx,qy,qz
   REQUIRE(columns.rfind("time_s,mag_x,mag_y,mag_z,heading_deg,pitch_deg,roll_deg,", 0) == 0);
-  const int k = 5;
-  {
-    std::ofstream out(lagged);
-    out << columns << "\n";
-    for (std::size_t i = 0; i + k < rows.size(); ++i) {
-      std::vector<std::string> f = rows[i];
-      for (int c : {4, 5, 6, 11, 12, 13, 14}) f[c] = rows[i + k][c];
-      for (std::size_t c = 0; c < f.size(); ++c) out << (c ? "," : "") << f[c];
-      out << "\n";
-    }
+  std::ofstream out(path);
+  out << columns << "\n";
+  for (std::size_t i = 0; i + std::size_t(k) < rows.size(); ++i) {
+    std::vector<std::string> f = rows[i];
+    for (int c : {4, 5, 6, 11, 12, 13, 14}) f[std::size_t(c)] = rows[i + std::size_t(k)][std::size_t(c)];
+    for (std::size_t c = 0; c < f.size(); ++c) out << (c ? "," : "") << f[c];
+    out << "\n";
   }
+}
+
+}  // namespace
+
+TEST_CASE("magcal monitor --time-offset auto: the reported lag re-pairs the rows after it", "[cli][monitor]") {
+  // A calibration of the sample log as logged, monitored on the log with a 40 ms lag.
+  const fs::path d = fresh_dir("cli_monitor_time_offset_auto");
+  const fs::path lagged = d / "lagged.csv", err = d / "err.txt", pj = d / "params.json";
+  write_lagged_sample_log(lagged, 2);
+  REQUIRE(run_cli("calibrate \"" + magcal::test::sample_log() + "\" -q -o \"" + pj.string() + "\"", err) == 0);
+  const fs::path ev0 = d / "plain.jsonl", ev1 = d / "auto.jsonl", t0 = d / "plain.csv", t1 = d / "auto.csv";
+  REQUIRE(run_cli("monitor \"" + lagged.string() + "\" --params \"" + pj.string() + "\" --no-refine -o \"" +
+                      ev0.string() + "\" --trace \"" + t0.string() + "\"",
+                  err) == 0);
+  REQUIRE(run_cli("monitor \"" + lagged.string() + "\" --params \"" + pj.string() + "\" --no-refine --time-offset auto -o \"" +
+                      ev1.string() + "\" --trace \"" + t1.string() + "\"",
+                  err) == 0);
+  const std::string said = slurp(err);
+  INFO(said);
+  CHECK(said.find("applied from here (--time-offset auto)") != std::string::npos);
+  // Reported (both runs) and, with auto, applied from the event on: within 3σ and
+  // the wide difference's few-percent dilution of −40 ms.
+  double plain_s = 0, from_now_s = 0, at_s = 0;
+  for (const auto& e : read_events(ev0))
+    if (e.at("event") == "time_offset") plain_s = e.at("time_offset").at("estimated_s").get<double>();
+  for (const auto& e : read_events(ev1))
+    if (e.at("event") == "time_offset" && e.at("time_offset").contains("applied_from_now_s")) {
+      from_now_s = e.at("time_offset").at("applied_from_now_s").get<double>();
+      at_s = e.at("time_s").get<double>();
+    }
+  CHECK(plain_s == Approx(from_now_s));
+  CHECK(from_now_s < -0.025);
+  CHECK(from_now_s > -0.045);
+  // After it the calibrated heading follows the reference more closely.
+  const auto after = [at_s](const fs::path& trace) {
+    std::ifstream t(trace);
+    std::string line;
+    std::getline(t, line);
+    double sum = 0;
+    long n = 0;
+    while (std::getline(t, line)) {
+      std::vector<std::string> f;
+      std::stringstream ss(line);
+      for (std::string c; std::getline(ss, c, ',');) f.push_back(c);
+      if (f.size() == 5 && f[1] == "ok" && !f[4].empty() && std::stod(f[0]) > at_s + 1) {
+        sum += std::abs(std::stod(f[4]));
+        ++n;
+      }
+    }
+    return n > 100 ? sum / double(n) : 1e9;
+  };
+  const double e0 = after(t0), e1 = after(t1);
+  INFO("mean |heading error| after the event: as logged " << e0 << " deg, re-paired " << e1 << " deg");
+  CHECK(e1 < 0.8 * e0);
+}
+
+TEST_CASE("magcal monitor --time-offset: a lagging magnetometer is paired with its own attitude", "[cli][monitor]") {
+  // (and a --params calibration fitted with an offset brings it along)
+  // The bundled sample log with every attitude column moved 5 rows (0.1 s at 50 Hz)
+  // earlier: the reading at t then reflects the attitude logged at t − 0.1 s.
+  const fs::path d = fresh_dir("cli_monitor_time_offset");
+  const fs::path lagged = d / "lagged.csv", err = d / "err.txt", ev = d / "events.jsonl";
+  write_lagged_sample_log(lagged, 5);
   const fs::path t0 = d / "orig.csv", t1 = d / "lagged_trace.csv", t2 = d / "shifted_trace.csv";
   REQUIRE(run_cli("monitor \"" + magcal::test::sample_log() + "\" -q -o \"" + ev.string() + "\" --trace \"" +
                       t0.string() + "\"", err) == 0);
