@@ -115,11 +115,11 @@ template <class Scalar> class TimeOffsetAccumulator {
     }
     if (n_win_ > 0 && !interval_ok(at(n_win_ - 1).t, s.time_s)) restart_window();  // a gap: start over
     if (n_win_ == window_capacity) {  // full: the oldest goes (the span shrinks at very high rates)
-      head_ = (head_ + 1) % window_capacity;
+      head_ = (head_ + 1) & (window_capacity - 1);
       --n_win_;
       if (mid_ > 0) --mid_;
     }
-    win_[(head_ + n_win_) % window_capacity] = Win{s.time_s, s.mag_raw_uT, h};
+    win_[(head_ + n_win_) & (window_capacity - 1)] = Win{s.time_s, s.mag_raw_uT, h};
     ++n_win_;
     advance_window();
   }
@@ -141,8 +141,9 @@ template <class Scalar> class TimeOffsetAccumulator {
     Vector3<Scalar> raw{Vector3<Scalar>::Zero()}, h{Vector3<Scalar>::Zero()};
   };
   /// Samples kept for the central differences (a ring, oldest first).
-  static constexpr int window_capacity = 64;
-  const Win& at(int i) const { return win_[(head_ + i) % window_capacity]; }
+  static constexpr int window_capacity = 64;  // a power of two: the ring index is a mask
+  static_assert((window_capacity & (window_capacity - 1)) == 0, "window_capacity must be a power of two");
+  const Win& at(int i) const { return win_[(head_ + i) & (window_capacity - 1)]; }
   void restart_window() { n_win_ = head_ = mid_ = 0; }
   /// Accumulates every middle sample whose neighbours at ±half_span_s are in the
   /// window, then drops the samples no later middle needs.
@@ -166,7 +167,7 @@ template <class Scalar> class TimeOffsetAccumulator {
       int keep = 0;
       for (int i = mid_ - 1; i >= 0; --i)
         if (at(mid_).t - at(i).t >= H) { keep = i; break; }
-      head_ = (head_ + keep) % window_capacity;
+      head_ = (head_ + keep) & (window_capacity - 1);
       n_win_ -= keep;
       mid_ -= keep;
     }
