@@ -282,7 +282,7 @@ struct Trusted {
   long n{0};
   double mean_deg{0};
 };
-Trusted trusted_rows(const fs::path& trace) {
+Trusted trusted_rows(const fs::path& trace, double after_s = -1e300) {
   std::ifstream t(trace);
   std::string line;
   std::getline(t, line);  // header
@@ -292,7 +292,7 @@ Trusted trusted_rows(const fs::path& trace) {
     std::vector<std::string> f;
     std::stringstream ss(line);
     for (std::string c; std::getline(ss, c, ',');) f.push_back(c);
-    if (f.size() == 5 && f[1] == "ok" && !f[4].empty()) {
+    if (f.size() == 5 && f[1] == "ok" && !f[4].empty() && std::stod(f[0]) > after_s) {
       sum += std::abs(std::stod(f[4]));
       ++n;
     }
@@ -358,26 +358,11 @@ TEST_CASE("magcal monitor --time-offset auto: the reported lag re-pairs the rows
   CHECK(from_now_s < -0.025);
   CHECK(from_now_s > -0.045);
   // After it the calibrated heading follows the reference more closely.
-  const auto after = [at_s](const fs::path& trace) {
-    std::ifstream t(trace);
-    std::string line;
-    std::getline(t, line);
-    double sum = 0;
-    long n = 0;
-    while (std::getline(t, line)) {
-      std::vector<std::string> f;
-      std::stringstream ss(line);
-      for (std::string c; std::getline(ss, c, ',');) f.push_back(c);
-      if (f.size() == 5 && f[1] == "ok" && !f[4].empty() && std::stod(f[0]) > at_s + 1) {
-        sum += std::abs(std::stod(f[4]));
-        ++n;
-      }
-    }
-    return n > 100 ? sum / double(n) : 1e9;
-  };
-  const double e0 = after(t0), e1 = after(t1);
-  INFO("mean |heading error| after the event: as logged " << e0 << " deg, re-paired " << e1 << " deg");
-  CHECK(e1 < 0.8 * e0);
+  const Trusted e0 = trusted_rows(t0, at_s + 1), e1 = trusted_rows(t1, at_s + 1);
+  REQUIRE(e0.n > 100);
+  REQUIRE(e1.n > 100);
+  INFO("mean |heading error| after the event: as logged " << e0.mean_deg << " deg, re-paired " << e1.mean_deg << " deg");
+  CHECK(e1.mean_deg < 0.8 * e0.mean_deg);
 }
 
 TEST_CASE("magcal monitor --time-offset: a lagging magnetometer is paired with its own attitude", "[cli][monitor]") {
