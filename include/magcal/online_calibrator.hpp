@@ -254,6 +254,8 @@ template <class Scalar> class OnlineCalibrator {
     if (!std::isfinite(c.improvement_ratio) || !(c.improvement_ratio > 0)) c.improvement_ratio = d.improvement_ratio;
     if (!c.field_ned_uT.allFinite()) c.field_ned_uT.setZero();
     if (!std::isfinite(c.time_offset.block_s) || !(c.time_offset.block_s > 0)) c.time_offset.block_s = d.time_offset.block_s;
+    if (!std::isfinite(c.time_offset.half_span_s) || !(c.time_offset.half_span_s >= 0))
+      c.time_offset.half_span_s = d.time_offset.half_span_s;
     return c;
   }
 
