@@ -40,12 +40,21 @@ namespace {
 double r6(double v) { return std::isfinite(v) ? std::round(v * 1e6) / 1e6 : 0.0; }
 
 /// An event's calibration as a params document (the one writer of every
-/// calibration the tools emit; written out, it is a valid --params file).
-nlohmann::ordered_json calibration_json(const OnlineEvent<double>& e, bool accepted) {
+/// calibration the tools emit; written out, it is a valid --params file). A
+/// nonzero `applied_time_offset_s` (the pairing its samples were fed with) is
+/// recorded as time_offset.applied_s, so that a later --params run pairs the same way.
+nlohmann::ordered_json calibration_json(const OnlineEvent<double>& e, bool accepted, double applied_time_offset_s) {
   ParamsDoc doc;
   set_calibration(doc, e.calibration);
   if (e.heading_sigma_deg > 0) doc.heading_std_deg = e.heading_sigma_deg;
   doc.passed = accepted;
+  if (applied_time_offset_s != 0) {
+    TimeOffsetDoc t;
+    t.mode = "given";
+    t.applied_s = applied_time_offset_s;
+    t.note = "the pairing magcal monitor fed this calibration's samples with";
+    doc.time_offset = t;
+  }
   return params_to_json_object(doc);
 }
 
@@ -75,9 +84,9 @@ std::string event_json_line(const OnlineEvent<double>& e, double applied_time_of
   switch (e.kind) {
     case OnlineEventKind::calibrated:
     case OnlineEventKind::refined:
-    case OnlineEventKind::recalibrated: j["params"] = calibration_json(e, true); break;
+    case OnlineEventKind::recalibrated: j["params"] = calibration_json(e, true, applied_time_offset_s); break;
     case OnlineEventKind::rejected:
-      if (e.has_calibration) j["candidate"] = calibration_json(e, false);
+      if (e.has_calibration) j["candidate"] = calibration_json(e, false, applied_time_offset_s);
       break;
     default: break;
   }

@@ -383,6 +383,14 @@ TEST_CASE("magcal monitor --time-offset: a lagging magnetometer is paired with i
   const std::string said = slurp(err);
   INFO(said);
   CHECK(said.find("time offset -100.0 ms applied; 5 rows dropped") != std::string::npos);
+  // Its calibrations record the pairing, so that one saved as a --params file brings it along.
+  long recorded = 0;
+  for (const auto& e : read_events(ev))
+    if (e.contains("params")) {
+      CHECK(e.at("params").at("time_offset").at("applied_s").get<double>() == -0.1);
+      ++recorded;
+    }
+  CHECK(recorded >= 1);
   const Trusted e0 = trusted_rows(t0), e1 = trusted_rows(t1), e2 = trusted_rows(t2);
   INFO("trusted rows / mean error: original " << e0.n << " / " << e0.mean_deg << ", lagged " << e1.n << " / "
                                                 << e1.mean_deg << ", re-paired " << e2.n << " / " << e2.mean_deg);
