@@ -59,6 +59,23 @@ TEST_CASE("small_dense: spd_inverse inverts a positive definite matrix, refuses 
   CHECK_FALSE(magcal::detail::spd_inverse(nan.data(), 4, inv.data()));
 }
 
+TEST_CASE("small_dense: cholesky_lower and forward_substitute solve a positive definite system", "[small_dense]") {
+  std::mt19937 rng(5);
+  const Eigen::Matrix<double, 13, 13> X = small_dense_random<13, 13>(rng);
+  const Eigen::Matrix<double, 13, 13> N = X * X.transpose() + 0.1 * Eigen::Matrix<double, 13, 13>::Identity();
+  Eigen::Matrix<double, 13, 13> L;
+  REQUIRE(magcal::detail::cholesky_lower(N.data(), 13, L.data()));
+  CHECK((L * L.transpose() - N).norm() < 1e-10 * N.norm());
+  CHECK(L.triangularView<Eigen::StrictlyUpper>().toDenseMatrix().norm() == 0.0);
+  const Eigen::Matrix<double, 13, 1> b = X.col(0);
+  Eigen::Matrix<double, 13, 1> z;
+  magcal::detail::forward_substitute(L.data(), 13, b.data(), z.data());
+  CHECK((L * z - b).norm() < 1e-10 * b.norm());
+  Eigen::Matrix<double, 13, 13> indefinite = N;
+  indefinite(6, 6) = -1.0;
+  CHECK_FALSE(magcal::detail::cholesky_lower(indefinite.data(), 13, L.data()));
+}
+
 TEST_CASE("psd_factor: RᵀR reproduces a semi-definite matrix, drops a negative part", "[small_dense]") {
   std::mt19937 rng(1);
   std::normal_distribution<double> n01(0, 1);

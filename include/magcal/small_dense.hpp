@@ -2,8 +2,8 @@
 /// @file small_dense.hpp
 /// @brief Plain-loop kernels for the fit's small dense algebra that runs once per
 /// solve, not per sample: covariance propagation J·C·Jᵀ, quadratic forms gᵀ·C·g,
-/// the inverse of a symmetric positive definite matrix and a factor of a
-/// semi-definite one. Fixed-size Eigen products and decompositions instantiate
+/// the Cholesky factor and inverse of a symmetric positive definite matrix, a
+/// triangular solve and a factor of a semi-definite one. Fixed-size Eigen products and decompositions instantiate
 /// a family of expression templates per size and scalar; these loops compile once
 /// per scalar (docs/performance.md, compile time).
 ///
@@ -61,11 +61,12 @@ template <class Scalar> Scalar quadratic_form(const Scalar* g, const Scalar* C, 
   return s;
 }
 
-/// The inverse of a symmetric positive definite N (n×n, n ≤ 16) by Cholesky,
-/// written to inv. Returns false (inv untouched) when N is not positive definite
-/// to rounding or not finite.
-template <class Scalar> bool spd_inverse(const Scalar* N, int n, Scalar* inv) {
-  Scalar L[16 * 16] = {};  // lower factor, N = L·Lᵀ
+/// The Cholesky factor of a symmetric positive definite N (n×n, only its lower
+/// triangle read): L lower triangular with N = L·Lᵀ (the upper factor R = Lᵀ,
+/// RᵀR = N). Returns false (L partly written) when N is not positive definite to
+/// rounding or not finite.
+template <class Scalar> bool cholesky_lower(const Scalar* N, int n, Scalar* L) {
+  for (int i = 0; i < n * n; ++i) L[i] = Scalar(0);
   for (int j = 0; j < n; ++j) {
     Scalar d = N[j + j * n];
     for (int k = 0; k < j; ++k) d -= L[j + k * n] * L[j + k * n];
@@ -78,6 +79,24 @@ template <class Scalar> bool spd_inverse(const Scalar* N, int n, Scalar* inv) {
       L[i + j * n] = s / ljj;
     }
   }
+  return true;
+}
+
+/// Solves L·x = b for x (n) with L (n×n) lower triangular, non-zero diagonal.
+template <class Scalar> void forward_substitute(const Scalar* L, int n, const Scalar* b, Scalar* x) {
+  for (int i = 0; i < n; ++i) {
+    Scalar s = b[i];
+    for (int k = 0; k < i; ++k) s -= L[i + k * n] * x[k];
+    x[i] = s / L[i + i * n];
+  }
+}
+
+/// The inverse of a symmetric positive definite N (n×n, n ≤ 16) by Cholesky,
+/// written to inv. Returns false (inv untouched) when N is not positive definite
+/// to rounding or not finite.
+template <class Scalar> bool spd_inverse(const Scalar* N, int n, Scalar* inv) {
+  Scalar L[16 * 16];  // lower factor, N = L·Lᵀ
+  if (!cholesky_lower(N, n, L)) return false;
   // L⁻¹ by forward substitution, then N⁻¹ = L⁻ᵀ·L⁻¹.
   Scalar Li[16 * 16] = {};
   for (int j = 0; j < n; ++j) {

@@ -12,9 +12,9 @@
 #include "magcal/lsq_solver.hpp"
 #include "magcal/precompiled.hpp"
 #include "magcal/sample.hpp"
+#include "magcal/small_dense.hpp"
 #include "magcal/status.hpp"
 
-#include <Eigen/Cholesky>
 #include <Eigen/LU>
 
 #include <algorithm>
@@ -262,29 +262,38 @@ template <class Scalar> TimeOffsetEstimate<Scalar> TimeOffsetAccumulator<Scalar>
   }
   N(12, 12) = sww_;
   b(12) = -swv_;
-  N = N.template selfadjointView<Eigen::Upper>();
+  for (int j = 0; j < P; ++j)  // the lower triangle from the upper one
+    for (int i = j + 1; i < P; ++i) N(i, j) = N(j, i);
   e.field_rate_rms_uT_s = s0_ * std::sqrt(sww_ / n);
-  // R with RᵀR = N (Cholesky), z = R⁻ᵀ b, RSS = yᵀy − |z|²: the project's common
-  // least-squares finish gives rank, condition and (RᵀR)⁻¹.
-  Eigen::LLT<MatP> llt(N);
-  if (llt.info() != Eigen::Success || !(sww_ > 0)) {
+  // R = Lᵀ with RᵀR = N (Cholesky), z = R⁻ᵀ b = L⁻¹ b, RSS = yᵀy − |z|²: the
+  // project's common least-squares finish gives rank, condition and (RᵀR)⁻¹.
+  // Plain loops (small_dense.hpp): a fixed 13×13 LLT would instantiate its own templates.
+  MatP L;
+  if (!(sww_ > 0) || !detail::cholesky_lower(N.data(), P, L.data())) {
     e.status = Status::rank_deficient;
     e.reason = !(sww_ > 0) ? "the field did not turn in the body frame (no rotation): the offset is not observable"
                            : "the affine parameters and the offset cannot be separated (too little rotation)";
     return e;
   }
-  const MatP R = llt.matrixU();
-  const VecP z = R.transpose().template triangularView<Eigen::Lower>().solve(b);
-  Eigen::Matrix<Scalar, 1, 1> rss;
+  VecP z;
+  detail::forward_substitute(L.data(), P, b.data(), z.data());
+  // The dynamic-size core (shared with the fit's solvers) rather than a 13×13 instance.
+  detail::DynMatrix<Scalar> R(P, P), zd(P, 1);
+  for (int j = 0; j < P; ++j) {
+    zd(j, 0) = z(j);
+    for (int i = 0; i < P; ++i) R(i, j) = L(j, i);
+  }
+  detail::DynVector<Scalar> rss(1);
   rss(0) = std::max(Scalar(0), svv_ - z.squaredNorm());
-  const auto sol = detail::finish_least_squares<Scalar, P, 1>(R, z, rss, 3 * n_, Scalar(3) * n,
-                                                              default_rank_tolerance<Scalar>());
-  if (!sol.ok()) {
+  const detail::LsqCore<Scalar> sol =
+      detail::finish_core<Scalar>(R, zd, rss, 3 * n_, Scalar(3) * n, default_rank_tolerance<Scalar>());
+  if (sol.status != Status::ok) {
     e.status = sol.status;
     e.reason = "offset and affine parameters: " + sol.reason + " (too little rotation)";
     return e;
   }
-  const VecP x = sol.x.col(0);
+  VecP x;
+  for (int i = 0; i < P; ++i) x(i) = sol.x(i, 0);
   e.offset_s = x(12);
   e.white_stddev_s = std::sqrt(std::max(Scalar(0), sol.sigma2(0) * sol.cov_unit(12, 12)));
   e.residual_rms_uT = s0_ * sol.residual_rms(0);
