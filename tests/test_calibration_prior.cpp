@@ -127,6 +127,52 @@ TEST_CASE("MAP fit estimates a local field anomaly instead of bending the soft i
   CHECK(err_dF < 1.5);
 }
 
+TEST_CASE("MAP fit: the predicted deviation from the local field covers the actual one at the attitudes of use",
+          "[prior]") {
+  // Texting walks (±6° of tilt): the calibration is weak along the directions the
+  // walk did not turn through. The deviation the environment monitor would see at
+  // the evaluation attitudes, from the calibration's error alone (noise-free
+  // readings), against FitResult::predicted_deviation_sigma_uT.
+  std::mt19937 rng(21);
+  const Vector3<double> model = calgary_field_ned();
+  const EvaluationAttitudes<double> ev;
+  double actual2 = 0, predicted2 = 0, marginal2 = 0;
+  const int seeds = 12;
+  for (int k = 0; k < seeds; ++k) {
+    const SyntheticSensor sen = phone(rng);
+    const auto walk = make_walk<double>(texting(), sen, rng);
+    FitOptions<double> o;
+    o.enforce_coverage = false;
+    o.kind = FitKind::affine;
+    const FitResult<double> f = fit_calibration(walk, o);
+    REQUIRE(f.ok());
+    REQUIRE(f.predicted_deviation_sigma_uT > 0);
+    const Vector3<double> local = model + f.local_field_offset_ned_uT;
+    double sum = 0;
+    for (int j = 0; j < ev.count(); ++j) {
+      const Matrix3<double> B = ev.attitude(j).normalized().toRotationMatrix().transpose();
+      const Vector3<double> raw = sen.T * (B * model) + sen.b;
+      sum += (f.calibration.apply(raw) - B * local).squaredNorm();
+    }
+    actual2 += sum / ev.count();
+    predicted2 += f.predicted_deviation_sigma_uT * f.predicted_deviation_sigma_uT;
+    const double m = predicted_field_sigma_uT(f.calibration, f.covariance, local, ev);
+    marginal2 += m * m;
+  }
+  const double actual = std::sqrt(actual2 / seeds), predicted = std::sqrt(predicted2 / seeds),
+               marginal = std::sqrt(marginal2 / seeds);
+  INFO("RMS deviation over " << seeds << " walks: actual " << actual << " uT, predicted " << predicted
+                             << " uT (joint with the local field), marginal " << marginal << " uT");
+  // The bias and the local field compensate each other: the joint prediction is
+  // below the calibration's marginal one (3.4× here), and it is the size of what
+  // happens, within a factor of 2 either way: 12 walks, and the simulated gains
+  // (0.85–1.15, σ ≈ 0.09) are wider than the prior's σ of 0.05, which the
+  // prediction takes as given (measured: actual 0.83 µT, predicted 0.47 µT).
+  CHECK(predicted < marginal);
+  CHECK(actual < 2 * predicted);
+  CHECK(predicted < 2 * actual);
+}
+
 TEST_CASE("MAP fit data weight: white residuals keep their count, motion-following ones count once per correlation time", "[prior]") {
   std::mt19937 rng(3);
   const SyntheticSensor sen = random_sensor(rng, FitKind::affine);

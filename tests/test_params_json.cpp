@@ -43,6 +43,13 @@ ParamsDoc full_doc() {
   u.soft_iron_std.diagonal() = Eigen::Vector3d(0.0017, 0.0033, 0.0096);
   d.uncertainty = u;
   d.heading_std_deg = 0.8;
+  EnvelopeDoc e;
+  e.tilt_deg = {0, 20, 40, 60};
+  e.heading_std_deg = {0.5, 0.8, 1.5, 2.5};
+  e.trusted_tilt_deg = 40;
+  e.expected_heading_accuracy_deg = 2.25;
+  e.predicted_deviation_uT = 0.75;
+  d.envelope = e;
   d.passed = true;
   d.checks.push_back(CheckDoc{"residual_rms", 0.33, 2.0, true, "ok", "residual 0.33 uT <= 2 uT"});
   d.checks.push_back(CheckDoc{"heading_span", 350, 180, true, "ok", "heading span 350 deg"});
@@ -144,6 +151,10 @@ TEST_CASE("params: round trip", "[params]") {
   REQUIRE(r.uncertainty);
   CHECK(r.uncertainty->soft_iron_std == d.uncertainty->soft_iron_std);
   CHECK(*r.heading_std_deg == 0.8);
+  REQUIRE(r.envelope);
+  CHECK(r.envelope->heading_std_deg == d.envelope->heading_std_deg);
+  CHECK(r.envelope->trusted_tilt_deg == 40);
+  CHECK(r.envelope->predicted_deviation_uT == 0.75);
   CHECK(r.passed);
   REQUIRE(r.checks.size() == 2);
   CHECK(r.checks[1].name == "heading_span");
@@ -163,6 +174,15 @@ TEST_CASE("params: a minimal hand-made file", "[params]") {
   CHECK_FALSE(r.scale);
   CHECK_FALSE(r.reference_field);
   CHECK(r.checks.empty());
+  // An envelope written before predicted_deviation_uT existed reads it as 0.
+  const ParamsDoc old_env = params_from_json(
+      R"({"format_version": 1, "fit": "affine", "unit": "uT", "bias": [1, 2, 3],
+          "soft_iron": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "passed": true,
+          "envelope": {"tilt_deg": [0], "heading_std_deg": [0.4], "trusted_tilt_deg": 0,
+                       "expected_heading_accuracy_deg": 1.9}})",
+      "old.json");
+  REQUIRE(old_env.envelope);
+  CHECK(old_env.envelope->predicted_deviation_uT == 0);
 }
 
 TEST_CASE("params: written file matches docs/params.schema.json", "[params]") {

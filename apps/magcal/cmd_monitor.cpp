@@ -68,7 +68,11 @@ MonitorConfig<double> with_calibration_noise(MonitorConfig<double> m, const Para
     if (c.name == "horizontal_diff_rms") h = c.value;
     if (c.name == "vertical_diff_rms") v = c.value;
   }
-  if (h >= 0 && v >= 0 && std::isfinite(h) && std::isfinite(v)) m.field_noise_uT = std::hypot(h, v);
+  const double own = doc.envelope && std::isfinite(doc.envelope->predicted_deviation_uT) &&
+                             doc.envelope->predicted_deviation_uT > 0
+                         ? doc.envelope->predicted_deviation_uT
+                         : 0.0;
+  if (h >= 0 && v >= 0 && std::isfinite(h) && std::isfinite(v)) m.field_noise_uT = std::hypot(std::hypot(h, v), own);
   return m;
 }
 

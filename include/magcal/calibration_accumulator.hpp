@@ -139,6 +139,33 @@ template <class Scalar> class CalibrationAccumulator {
   /// Solves with options `opt` (opt.robust is ignored here; see fit_calibration).
   FitResult<Scalar> solve(const FitOptions<Scalar>& opt = FitOptions<Scalar>()) const;
 
+  /// FitResult::predicted_deviation_sigma_uT of a MAP fit `f` in the local field
+  /// `field_ned_uT` (model + δF): the deviation d = M·(raw − bias) − B·(F + δF) at
+  /// each evaluation attitude (B = body←NED) moves by J·δ(A, b̃, g) with
+  /// ∂d/∂A_ij = −M_{:,i}·(B·F)_j, ∂d/∂b̃ = −s0·M, ∂d/∂g = −s0·B; RMS of tr(J Σ Jᵀ).
+  Scalar map_deviation_sigma_uT(const detail::ModelFit<Scalar>& f, const Vector3<Scalar>& field_ned_uT,
+                                const EvaluationAttitudes<Scalar>& ev) const {
+    const Matrix3<Scalar>& M = f.cal.soft_iron;
+    Scalar sum = 0;
+    const int n = ev.count();
+    for (int j = 0; j < n; ++j) {
+      const Matrix3<Scalar> B = ev.attitude(j).normalized().toRotationMatrix().transpose();
+      const Vector3<Scalar> w = B * field_ned_uT;
+      Eigen::Matrix<Scalar, 3, 15> J;
+      for (int r = 0; r < 3; ++r) {
+        for (int i = 0; i < 3; ++i) {
+          for (int c = 0; c < 3; ++c) J(r, 3 * i + c) = -M(r, i) * w(c);
+          J(r, 9 + i) = -s0_ * M(r, i);
+          J(r, 12 + i) = -s0_ * B(r, i);
+        }
+      }
+      Scalar JCJ[9];
+      detail::sandwich(J.data(), 3, 15, f.cov_map.data(), JCJ);
+      sum += std::max(Scalar(0), JCJ[0] + JCJ[4] + JCJ[8]);
+    }
+    return n ? std::sqrt(sum / Scalar(n)) : Scalar(0);
+  }
+
   /// Solves one model (no choice, no coverage decision). eiv_noise_uT > 0 applies
   /// the errors-in-variables correction with that raw-noise σ (affine, diagonal).
   detail::ModelFit<Scalar> solve_model(FitKind k, Scalar rank_tolerance = default_rank_tolerance<Scalar>(),
@@ -787,6 +814,8 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
   f = from_affine_form(k, M, c, cov_phi);
   f.n = n_ref_;
   if (f.status != Status::ok) return f;
+  for (int i = 0; i < NP; ++i)
+    for (int j = 0; j < NP; ++j) f.cov_map(i, j) = free[i] && free[j] ? sol.cov_unit(i, j) : Scalar(0);
   // Calibrated residual RMS per axis: M·e, from the residuals' cross sums.
   Eigen::Matrix<Scalar, 16, 3> C, RC;
   for (int i = 0; i < 3; ++i) C.col(i) = coef(theta, i);
@@ -865,6 +894,8 @@ FitResult<Scalar> CalibrationAccumulator<Scalar>::solve(const FitOptions<Scalar>
   r.condition = chosen.condition;
   r.n_samples = chosen.n;
   if (chosen.has_cov && chosen.status == Status::ok) {
+    r.predicted_deviation_sigma_uT = map ? map_deviation_sigma_uT(chosen, F, ev)
+                                         : predicted_field_sigma_uT(chosen.cal, chosen.cov, F, ev);
     r.predicted_heading_sigma_deg = predicted_heading_sigma_deg(chosen.cal, chosen.cov, F, ev);
     r.heading_sigma_by_ring_deg.resize(static_cast<std::size_t>(ev.rings()));
     predicted_heading_sigma_by_ring_deg(chosen.cal, chosen.cov, F, ev, r.heading_sigma_by_ring_deg.data());

@@ -365,6 +365,34 @@ Scalar predicted_heading_sigma_deg(const Calibration<Scalar>& cal, const Calibra
   return rad_to_deg(std::sqrt(predicted_heading_variance(cal, cov, field_ned_uT, ev)));
 }
 
+/// Predicted RMS error (µT, 1σ) of the calibrated field vector at the evaluation
+/// attitudes from the parameter covariance: sqrt(mean_j tr(J_j Σ_θ J_jᵀ)), J_j
+/// (3×12) the derivative of soft_iron·(h' − bias) w.r.t. θ at the raw reading h'
+/// the calibrated sensor would give at attitude j. What a calibration's own
+/// uncertainty makes the field deviate from the model at attitudes of use (the
+/// environment monitor's allowance for it, online_calibrator.hpp).
+template <class Scalar>
+Scalar predicted_field_sigma_uT(const Calibration<Scalar>& cal, const CalibrationCovariance<Scalar>& cov,
+                                const Vector3<Scalar>& field_ned_uT,
+                                const EvaluationAttitudes<Scalar>& ev = EvaluationAttitudes<Scalar>()) {
+  const Matrix3<Scalar> Mi = cal.soft_iron.inverse();
+  Scalar sum = 0;
+  const int n = ev.count();
+  for (int j = 0; j < n; ++j) {
+    const Vector3<Scalar> h = ev.attitude(j).normalized().toRotationMatrix().transpose() * field_ned_uT;
+    const Vector3<Scalar> u = Mi * h;  // raw − bias
+    Eigen::Matrix<Scalar, 3, 12> J = Eigen::Matrix<Scalar, 3, 12>::Zero();
+    for (int i = 0; i < 3; ++i) {
+      for (int k = 0; k < 3; ++k) J(i, 3 * i + k) = u(k);
+      for (int k = 0; k < 3; ++k) J(i, 9 + k) = -cal.soft_iron(i, k);
+    }
+    Scalar JCJ[9];
+    detail::sandwich(J.data(), 3, 12, cov.data(), JCJ);
+    sum += std::max(Scalar(0), JCJ[0] + JCJ[4] + JCJ[8]);
+  }
+  return n ? std::sqrt(sum / Scalar(n)) : Scalar(0);
+}
+
 /// Heading error (radians) of calibration `cal` at attitude q_nb when the sensor
 /// truly follows `truth` (e.g. the affine fit): ψ_err of cal.apply(h'), with h'
 /// the raw reading that `truth` maps onto the model field.

@@ -103,6 +103,13 @@ template <class Scalar> struct FitResult {
   /// inflated by sqrt(N / N_eff) for correlated residuals.
   Scalar data_sigma_uT{0};
   Scalar effective_samples{0};  ///< N_eff, the independent samples the data count as
+  /// RMS deviation (µT, 1σ) of the calibrated field from the fitted local field
+  /// (model + local_field_offset_ned_uT) that the parameter uncertainty alone
+  /// predicts at the evaluation attitudes (FitOptions::evaluation): the MAP fit's
+  /// joint posterior of calibration and local field, or, without a local field, the
+  /// calibration's covariance against the model. 0 if !has_covariance. What a
+  /// correct calibration makes the environment monitor see (online_calibrator.hpp).
+  Scalar predicted_deviation_sigma_uT{0};
   bool ok() const { return status == Status::ok; }  ///< status is Status::ok
 };
 
@@ -122,6 +129,9 @@ template <class Scalar> struct ModelFit {
   bool prior{false};  // a MAP fit (the fields below are set)
   Vector3<Scalar> dF{Vector3<Scalar>::Zero()}, dF_std{Vector3<Scalar>::Zero()};
   Scalar data_sigma{0}, neff{0};
+  // MAP: posterior covariance of (A = soft_iron⁻¹ row-major, b̃, g = δF/s0), zero
+  // rows/columns for unknowns held at the prior.
+  Eigen::Matrix<Scalar, 15, 15> cov_map{Eigen::Matrix<Scalar, 15, 15>::Zero()};
 };
 
 template <class Scalar> bool finite_cal(const Calibration<Scalar>& c) {

@@ -403,10 +403,13 @@ template <class Scalar> class OnlineCalibrator {
     cal_sigma_deg_ = fit.has_covariance ? core_sigma : Scalar(0);
     has_cal_ = true;
     // The monitor's limits follow the noise this calibration was accepted with
-    // (environment_monitor.hpp heading_noise_sigma_deg, field_noise_uT).
+    // (environment_monitor.hpp heading_noise_sigma_deg, field_noise_uT): its data's
+    // deviation from the local field, and the deviation its own uncertainty predicts
+    // at the attitudes of use (a weak first calibration is not a new environment).
     monitor_.set_calibration_noise(
         static_cast<Scalar>(verdict.expected_heading_accuracy_deg()),
-        static_cast<Scalar>(std::hypot(verdict.stats.horizontal_diff_rms_uT, verdict.stats.vertical_diff_rms_uT)));
+        static_cast<Scalar>(std::hypot(std::hypot(verdict.stats.horizontal_diff_rms_uT, verdict.stats.vertical_diff_rms_uT),
+                                       double(fit.predicted_deviation_sigma_uT))));
     set_reason(ev,
                "%s calibration accepted (%s): %ld samples, predicted heading sigma %.2f deg, residual RMS %.2f uT, "
                "mean heading error %.2f deg, p95 %.2f deg; all %zu quality checks passed",

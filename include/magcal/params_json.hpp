@@ -128,6 +128,10 @@ struct EnvelopeDoc {
   /// the hand-held tilt (±20°) combined with the per-sample noise of the
   /// calibration data (reference and field, quality.hpp heading_budget()).
   double expected_heading_accuracy_deg{0};
+  /// RMS deviation (µT, 1σ) of the calibrated field from its local field that the
+  /// calibration's own uncertainty predicts in use (FitResult::predicted_deviation_sigma_uT);
+  /// absent in files written before 0.1 (read as 0).
+  double predicted_deviation_uT{0};
 };
 
 /// The magnetometer-to-reference time offset (include/magcal/time_offset.hpp: a
@@ -251,6 +255,7 @@ template <class Scalar> ParamsDoc params_doc_of(const CalibrationVerdict<Scalar>
     for (const auto& s : r.heading_sigma_by_ring_deg) e.heading_std_deg.push_back(double(s));
     e.trusted_tilt_deg = v.envelope.trusted_tilt_deg;
     e.expected_heading_accuracy_deg = v.expected_heading_accuracy_deg();
+    e.predicted_deviation_uT = double(r.predicted_deviation_sigma_uT);
     doc.envelope = e;
   }
   if (r.local_field_estimated)
@@ -418,6 +423,7 @@ inline nlohmann::ordered_json params_to_json_object(const ParamsDoc& d) {
     o["trusted_tilt_deg"] = params_finite(d.envelope->trusted_tilt_deg, "envelope.trusted_tilt_deg");
     o["expected_heading_accuracy_deg"] =
         params_finite(d.envelope->expected_heading_accuracy_deg, "envelope.expected_heading_accuracy_deg");
+    o["predicted_deviation_uT"] = params_finite(d.envelope->predicted_deviation_uT, "envelope.predicted_deviation_uT");
     j["envelope"] = o;
   }
   if (d.local_field_offset_ned_uT)
@@ -585,6 +591,8 @@ inline ParamsDoc params_from_json(const std::string& text, const std::string& fi
     e.trusted_tilt_deg = r.need_number(o, "trusted_tilt_deg", "envelope.");
     e.expected_heading_accuracy_deg =
         r.need_number(o, "expected_heading_accuracy_deg", "envelope.");
+    if (o.contains("predicted_deviation_uT"))
+      e.predicted_deviation_uT = r.number(o["predicted_deviation_uT"], "envelope.predicted_deviation_uT");
     d.envelope = e;
   }
   if (j.contains("local_field_offset_ned_uT"))
