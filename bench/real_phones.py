@@ -740,6 +740,11 @@ def main():
          verdict(None if not on_mag_os else mean([x for x, _ in on_mag_os]) <= mean([y for _, y in on_mag_os]))],
         ["online: first calibration within the first minute on most recordings", "%d/%d" % (n_first, len(online)),
          verdict(2 * n_first > len(online))],
+        ["(item 4) online: no environment_changed event on the undisturbed recordings",
+         "%d events on %d of %d recordings" % (sum(o["events"].get("environment_changed", 0) for o in online),
+                                             sum(1 for o in online if o["events"].get("environment_changed", 0)),
+                                             len(online)),
+         verdict(not any(o["events"].get("environment_changed", 0) for o in online))],
     ]
     table("Targets (issue 13, item 5)", command, ["target", "measured", "result"], trows)
     print("\n\"—\": no accepted calibration (or no OS figure) to judge.")
