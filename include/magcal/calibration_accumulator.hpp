@@ -151,16 +151,16 @@ template <class Scalar> class CalibrationAccumulator {
     for (int j = 0; j < n; ++j) {
       const Matrix3<Scalar> B = ev.attitude(j).normalized().toRotationMatrix().transpose();
       const Vector3<Scalar> w = B * field_ned_uT;
-      Eigen::Matrix<Scalar, 3, 15> J;
+      Scalar J[3 * 15];  // 3×15 column-major
       for (int r = 0; r < 3; ++r) {
         for (int i = 0; i < 3; ++i) {
-          for (int c = 0; c < 3; ++c) J(r, 3 * i + c) = -M(r, i) * w(c);
-          J(r, 9 + i) = -s0_ * M(r, i);
-          J(r, 12 + i) = -s0_ * B(r, i);
+          for (int c = 0; c < 3; ++c) J[r + 3 * (3 * i + c)] = -M(r, i) * w(c);
+          J[r + 3 * (9 + i)] = -s0_ * M(r, i);
+          J[r + 3 * (12 + i)] = -s0_ * B(r, i);
         }
       }
       Scalar JCJ[9];
-      detail::sandwich(J.data(), 3, 15, f.cov_map.data(), JCJ);
+      detail::sandwich(J, 3, 15, f.cov_map.data(), JCJ);
       sum += std::max(Scalar(0), JCJ[0] + JCJ[4] + JCJ[8]);
     }
     return n ? std::sqrt(sum / Scalar(n)) : Scalar(0);
@@ -815,7 +815,8 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
   f.n = n_ref_;
   if (f.status != Status::ok) return f;
   for (int i = 0; i < NP; ++i)
-    for (int j = 0; j < NP; ++j) f.cov_map(i, j) = free[i] && free[j] ? sol.cov_unit(i, j) : Scalar(0);
+    for (int j = 0; j < NP; ++j)
+      f.cov_map[static_cast<std::size_t>(i + NP * j)] = free[i] && free[j] ? sol.cov_unit(i, j) : Scalar(0);
   // Calibrated residual RMS per axis: M·e, from the residuals' cross sums.
   Eigen::Matrix<Scalar, 16, 3> C, RC;
   for (int i = 0; i < 3; ++i) C.col(i) = coef(theta, i);

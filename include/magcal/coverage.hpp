@@ -381,13 +381,13 @@ Scalar predicted_field_sigma_uT(const Calibration<Scalar>& cal, const Calibratio
   for (int j = 0; j < n; ++j) {
     const Vector3<Scalar> h = ev.attitude(j).normalized().toRotationMatrix().transpose() * field_ned_uT;
     const Vector3<Scalar> u = Mi * h;  // raw − bias
-    Eigen::Matrix<Scalar, 3, 12> J = Eigen::Matrix<Scalar, 3, 12>::Zero();
+    Scalar J[3 * 12] = {};  // 3×12 column-major
     for (int i = 0; i < 3; ++i) {
-      for (int k = 0; k < 3; ++k) J(i, 3 * i + k) = u(k);
-      for (int k = 0; k < 3; ++k) J(i, 9 + k) = -cal.soft_iron(i, k);
+      for (int k = 0; k < 3; ++k) J[i + 3 * (3 * i + k)] = u(k);
+      for (int k = 0; k < 3; ++k) J[i + 3 * (9 + k)] = -cal.soft_iron(i, k);
     }
     Scalar JCJ[9];
-    detail::sandwich(J.data(), 3, 12, cov.data(), JCJ);
+    detail::sandwich(J, 3, 12, cov.data(), JCJ);
     sum += std::max(Scalar(0), JCJ[0] + JCJ[4] + JCJ[8]);
   }
   return n ? std::sqrt(sum / Scalar(n)) : Scalar(0);

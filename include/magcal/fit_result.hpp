@@ -11,6 +11,7 @@
 #include "magcal/robust_statistics.hpp"
 #include "magcal/status.hpp"
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <optional>
@@ -130,8 +131,9 @@ template <class Scalar> struct ModelFit {
   Vector3<Scalar> dF{Vector3<Scalar>::Zero()}, dF_std{Vector3<Scalar>::Zero()};
   Scalar data_sigma{0}, neff{0};
   // MAP: posterior covariance of (A = soft_iron⁻¹ row-major, b̃, g = δF/s0), zero
-  // rows/columns for unknowns held at the prior.
-  Eigen::Matrix<Scalar, 15, 15> cov_map{Eigen::Matrix<Scalar, 15, 15>::Zero()};
+  // rows/columns for unknowns held at the prior; 15×15 column-major (a plain array:
+  // copying fits around instantiates nothing).
+  std::array<Scalar, 15 * 15> cov_map{};
 };
 
 template <class Scalar> bool finite_cal(const Calibration<Scalar>& c) {
