@@ -139,32 +139,6 @@ template <class Scalar> class CalibrationAccumulator {
   /// Solves with options `opt` (opt.robust is ignored here; see fit_calibration).
   FitResult<Scalar> solve(const FitOptions<Scalar>& opt = FitOptions<Scalar>()) const;
 
-  /// FitResult::predicted_deviation_sigma_uT of a MAP fit `f` in the local field
-  /// `field_ned_uT` (model + δF): the deviation d = M·(raw − bias) − B·(F + δF) at
-  /// each evaluation attitude (B = body←NED) moves by J·δ(A, b̃, g) with
-  /// ∂d/∂A_ij = −M_{:,i}·(B·F)_j, ∂d/∂b̃ = −s0·M, ∂d/∂g = −s0·B; RMS of tr(J Σ Jᵀ).
-  Scalar map_deviation_sigma_uT(const detail::ModelFit<Scalar>& f, const Vector3<Scalar>& field_ned_uT,
-                                const EvaluationAttitudes<Scalar>& ev) const {
-    const Matrix3<Scalar>& M = f.cal.soft_iron;
-    Scalar sum = 0;
-    const int n = ev.count();
-    for (int j = 0; j < n; ++j) {
-      const Matrix3<Scalar> B = ev.attitude(j).normalized().toRotationMatrix().transpose();
-      const Vector3<Scalar> w = B * field_ned_uT;
-      Scalar J[3 * 15];  // 3×15 column-major
-      for (int r = 0; r < 3; ++r) {
-        for (int i = 0; i < 3; ++i) {
-          for (int c = 0; c < 3; ++c) J[r + 3 * (3 * i + c)] = -M(r, i) * w(c);
-          J[r + 3 * (9 + i)] = -s0_ * M(r, i);
-          J[r + 3 * (12 + i)] = -s0_ * B(r, i);
-        }
-      }
-      Scalar JCJ[9];
-      detail::sandwich(J, 3, 15, f.cov_map.data(), JCJ);
-      sum += std::max(Scalar(0), JCJ[0] + JCJ[4] + JCJ[8]);
-    }
-    return n ? std::sqrt(sum / Scalar(n)) : Scalar(0);
-  }
 
   /// Solves one model (no choice, no coverage decision). eiv_noise_uT > 0 applies
   /// the errors-in-variables correction with that raw-noise σ (affine, diagonal).
@@ -204,6 +178,33 @@ template <class Scalar> class CalibrationAccumulator {
   void set_normalization(const Vector3<Scalar>& o, Scalar s0) { o_ = o; s0_ = s0; fixed_norm_ = true; }
 
  private:
+  /// FitResult::predicted_deviation_sigma_uT of a MAP fit `f` in the local field
+  /// `field_ned_uT` (model + δF): the deviation d = M·(raw − bias) − B·(F + δF) at
+  /// each evaluation attitude (B = body←NED) moves by J·δ(A, b̃, g) with
+  /// ∂d/∂A_ij = −M_{:,i}·(B·F)_j, ∂d/∂b̃ = −s0·M, ∂d/∂g = −s0·B; RMS of tr(J Σ Jᵀ).
+  Scalar map_deviation_sigma_uT(const detail::ModelFit<Scalar>& f, const Vector3<Scalar>& field_ned_uT,
+                                const EvaluationAttitudes<Scalar>& ev) const {
+    const Matrix3<Scalar>& M = f.cal.soft_iron;
+    Scalar sum = 0;
+    const int n = ev.count();
+    for (int j = 0; j < n; ++j) {
+      const Matrix3<Scalar> B = ev.attitude(j).normalized().toRotationMatrix().transpose();
+      const Vector3<Scalar> w = B * field_ned_uT;
+      Scalar J[3 * 15];  // 3×15 column-major
+      for (int r = 0; r < 3; ++r) {
+        for (int i = 0; i < 3; ++i) {
+          for (int c = 0; c < 3; ++c) J[r + 3 * (3 * i + c)] = -M(r, i) * w(c);
+          J[r + 3 * (9 + i)] = -s0_ * M(r, i);
+          J[r + 3 * (12 + i)] = -s0_ * B(r, i);
+        }
+      }
+      Scalar JCJ[9];
+      detail::sandwich(J, 3, 15, f.cov_map.data(), JCJ);
+      sum += std::max(Scalar(0), JCJ[0] + JCJ[4] + JCJ[8]);
+    }
+    return n ? std::sqrt(sum / Scalar(n)) : Scalar(0);
+  }
+
   detail::ModelFit<Scalar> from_affine_form(FitKind k, const Matrix3<Scalar>& M, const Vector3<Scalar>& c,
                                             const Eigen::Matrix<Scalar, 12, 12>& cov_phi) const;
 

@@ -130,7 +130,7 @@ struct EnvelopeDoc {
   double expected_heading_accuracy_deg{0};
   /// RMS deviation (µT, 1σ) of the calibrated field from its local field that the
   /// calibration's own uncertainty predicts in use (FitResult::predicted_deviation_sigma_uT);
-  /// absent in files written before 0.1 (read as 0).
+  /// optional in the file (0 when absent: files written before it existed).
   double predicted_deviation_uT{0};
 };
 
