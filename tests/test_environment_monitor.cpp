@@ -290,7 +290,12 @@ TEMPLATE_TEST_CASE("monitor: a calibration's own noise widens the limits", "[env
   CHECK(deviation_scale(nominal) == Approx(1.0));
   CHECK(run_exact<S>(15.0, along, true, nominal).first(MonitorState::disturbed));
   MonitorConfig<S> noisy;
-  noisy.field_noise_uT = S(3);
+  // 3 µT: data deviating by (1.08, 1.44) µT, 1.8 µT RMS, with 2.4 µT predicted by the
+  // calibration's own uncertainty (a prediction that is not finite or negative counts as none).
+  noisy.field_noise_uT = calibration_field_noise_uT(S(1.08), S(1.44), S(2.4));
+  CHECK(noisy.field_noise_uT == Approx(3.0));
+  CHECK(calibration_field_noise_uT(S(1.08), S(1.44), S(NAN)) == Approx(1.8));
+  CHECK(calibration_field_noise_uT(S(1.08), S(1.44), S(-1)) == Approx(1.8));
   CHECK(deviation_scale(noisy) == Approx(8.5 / 4.0));
   CHECK(run_exact<S>(15.0, along, true, noisy).events.empty());
   // The same through the setter, as the online calibrator does on acceptance.

@@ -68,11 +68,8 @@ MonitorConfig<double> with_calibration_noise(MonitorConfig<double> m, const Para
     if (c.name == "horizontal_diff_rms") h = c.value;
     if (c.name == "vertical_diff_rms") v = c.value;
   }
-  const double own = doc.envelope && std::isfinite(doc.envelope->predicted_deviation_uT) &&
-                             doc.envelope->predicted_deviation_uT > 0
-                         ? doc.envelope->predicted_deviation_uT
-                         : 0.0;
-  if (h >= 0 && v >= 0 && std::isfinite(h) && std::isfinite(v)) m.field_noise_uT = std::hypot(std::hypot(h, v), own);
+  if (h >= 0 && v >= 0 && std::isfinite(h) && std::isfinite(v))
+    m.field_noise_uT = calibration_field_noise_uT(h, v, doc.envelope ? doc.envelope->predicted_deviation_uT : 0.0);
   return m;
 }
 

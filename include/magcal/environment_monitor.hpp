@@ -138,9 +138,9 @@ template <class Scalar> struct MonitorConfig {
   /// The per-sample heading error the heading limits are meant for (°, 1σ): a 1°
   /// reference, 0.5° of tilt noise and 0.3 µT of sensor noise at Calgary (ANCHORS.md).
   static constexpr double nominal_heading_noise_sigma_deg = 1.55;
-  /// RMS deviation (µT) of the calibrated field from the local field over the
-  /// calibration data (hypot of quality.hpp's horizontal_diff_rms_uT and
-  /// vertical_diff_rms_uT; 0: not known). The deviation limits leave room for the
+  /// RMS deviation (µT) a correct calibration shows from the local field
+  /// (calibration_field_noise_uT(): its data's, with what its own uncertainty
+  /// predicts in use; 0: not known). The deviation limits leave room for the
   /// simulator's sensor and calibration errors; a calibration whose own data deviate
   /// more (an indoor site whose field varies along the path, a reading that lags a
   /// fast-turning attitude) multiplies enter_uT, exit_uT and steady_tol_uT by
@@ -151,6 +151,18 @@ template <class Scalar> struct MonitorConfig {
   /// Gaussian deviation in 3-D exceeds 2.5× its RMS with probability 3·10⁻⁴.
   static constexpr double field_noise_multiple = 2.5;
 };
+
+/// MonitorConfig::field_noise_uT of a calibration: the RMS deviation of its data
+/// from the local field (quality.hpp's horizontal_diff_rms_uT, vertical_diff_rms_uT)
+/// in quadrature with the deviation its own uncertainty predicts at the attitudes
+/// of use (FitResult::predicted_deviation_sigma_uT; 0 if unknown), all µT. A
+/// non-finite or negative prediction counts as 0.
+template <class Scalar>
+Scalar calibration_field_noise_uT(Scalar horizontal_rms_uT, Scalar vertical_rms_uT, Scalar predicted_deviation_uT) {
+  const Scalar own = std::isfinite(predicted_deviation_uT) && predicted_deviation_uT > Scalar(0) ? predicted_deviation_uT
+                                                                                                 : Scalar(0);
+  return std::hypot(std::hypot(horizontal_rms_uT, vertical_rms_uT), own);
+}
 
 /// Factor (≥ 1) by which MonitorConfig::field_noise_uT widens the deviation limits
 /// (enter_uT, exit_uT, steady_tol_uT): hypot(1, 2.5 · field_noise_uT / enter_uT).

@@ -408,8 +408,9 @@ template <class Scalar> class OnlineCalibrator {
     // at the attitudes of use (a weak first calibration is not a new environment).
     monitor_.set_calibration_noise(
         static_cast<Scalar>(verdict.expected_heading_accuracy_deg()),
-        static_cast<Scalar>(std::hypot(std::hypot(verdict.stats.horizontal_diff_rms_uT, verdict.stats.vertical_diff_rms_uT),
-                                       double(fit.predicted_deviation_sigma_uT))));
+        static_cast<Scalar>(calibration_field_noise_uT(verdict.stats.horizontal_diff_rms_uT,
+                                                       verdict.stats.vertical_diff_rms_uT,
+                                                       double(fit.predicted_deviation_sigma_uT))));
     set_reason(ev,
                "%s calibration accepted (%s): %ld samples, predicted heading sigma %.2f deg, residual RMS %.2f uT, "
                "mean heading error %.2f deg, p95 %.2f deg; all %zu quality checks passed",
@@ -449,7 +450,7 @@ template <class Scalar> class OnlineCalibrator {
     toff_.add(s);
     if (toff_reported_ || (toff_have_last_ && s.time_s - toff_last_t_ < cfg_.time_offset.block_s)) return;
     const Scalar info = toff_.information();
-    if (toff_.samples() < 13 || !(info > Scalar(1.25) * toff_last_info_)) return;
+    if (toff_.samples() < TimeOffsetAccumulator<Scalar>::unknowns || !(info > Scalar(1.25) * toff_last_info_)) return;
     toff_last_t_ = s.time_s;
     toff_have_last_ = true;
     toff_last_info_ = info;

@@ -125,11 +125,13 @@ template <class Scalar> class TimeOffsetAccumulator {
   }
 
   /// The estimate from the samples so far (see TimeOffsetEstimate). Status:
-  /// too_few_samples (< 13 differences), rank_deficient (the field did not turn
+  /// too_few_samples (fewer differences than unknowns), rank_deficient (the field did not turn
   /// in the body frame, or M and δ cannot be separated), invalid_input.
   TimeOffsetEstimate<Scalar> solve() const;
 
   long samples() const { return n_; }  ///< samples with a central difference so far
+  /// Unknowns of the joint fit (M, c, δ): solve() needs at least this many samples.
+  static constexpr long unknowns = 13;
   /// Σ |ḣ|² / |F|² over the samples so far (1/s²): what they tell about δ. It grows
   /// only while the field turns in the body frame, and the variance of δ scales
   /// with its inverse, so a new solve() is worth it only once it has grown.
@@ -238,10 +240,10 @@ template <class Scalar> TimeOffsetEstimate<Scalar> TimeOffsetAccumulator<Scalar>
   TimeOffsetEstimate<Scalar> e;
   e.samples = n_;
   e.skipped = added_ - n_;
-  constexpr int P = 13;
+  constexpr int P = static_cast<int>(unknowns);
   if (n_ < P) {
     e.status = Status::too_few_samples;
-    e.reason = std::to_string(n_) + " samples with a central difference < 13 unknowns";
+    e.reason = std::to_string(n_) + " samples with a central difference < " + std::to_string(unknowns) + " unknowns";
     return e;
   }
   // Normal equations of v_k = M_k·u − c_k − δ w_k over k = 0..2 and all samples;
