@@ -303,11 +303,18 @@ void run_monitor(const MonitorOptions& o) {
     s.q_nb = rec.q_nb;
     s.field_ned_uT = fv.ned_uT();
     s.has_reference_heading = rec.has_heading;
+    // The unit is decided mid-stream only on the field-change evidence (pairs of
+    // well-separated attitudes): a sphere fitted to the first few hundred samples of
+    // a slow turn about one axis can pass its own gates with a wrong radius (BROAD
+    // trial 02: 0.18× the model field). The sphere still decides at the end of a log.
     if (!units_done) {
       units.add(s);
-      if (units.samples() % 256 == 0 && units.evaluate().verdict != UnitVerdict::undetermined) {
-        apply_unit_check(reader.file(), units, o.log_options);  // refuses before more events on a wrong unit
-        units_done = true;
+      if (units.samples() % 256 == 0) {
+        const UnitCheckResult<double> u = units.evaluate();
+        if (u.verdict != UnitVerdict::undetermined && u.evidence == UnitEvidence::field_change) {
+          apply_unit_check(reader.file(), units, o.log_options);  // refuses before more events on a wrong unit
+          units_done = true;
+        }
       }
     }
     // Each event leaves at once, one write per line: a live stream never ends.

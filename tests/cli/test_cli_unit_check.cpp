@@ -97,4 +97,23 @@ TEST_CASE("magcal calibrate: simulated walks at weak, mid and strong field sites
   }
 }
 
+TEST_CASE("magcal monitor: the real BROAD trials give no unit message (a slow first turn is no unit evidence)",
+          "[cli][real]") {
+  MAGCAL_REQUIRE_SHARED();
+  const fs::path data = magcal::test::shared_dir() / "data/real/broad";
+  const fs::path d = fresh_dir("cli-unit-broad");
+  int checked = 0;
+  for (const char* trial : {"broad_02_undisturbed_slow_rotation_B.csv", "broad_05_undisturbed_slow_rotation_with_breaks_B.csv",
+                            "broad_07_undisturbed_fast_rotation_B.csv"}) {
+    const fs::path log = data / trial, err = d / "err.txt";
+    if (!fs::exists(log)) continue;
+    REQUIRE(run_cli("monitor \"" + log.string() + "\" -q -o \"" + (d / "events.jsonl").string() + "\"", err) == 0);
+    const std::string said = slurp(err);
+    INFO(trial << ": " << said);
+    CHECK(said.find("unit") == std::string::npos);
+    ++checked;
+  }
+  if (checked == 0) WARN("SKIPPED: " << data.string() << " lacks the BROAD trials");
+}
+
 #endif  // MAGCAL_CLI
