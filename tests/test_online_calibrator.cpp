@@ -98,6 +98,32 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: clean log calibrates once coverage allows,
   CHECK(oc.stored_samples() <= oc.config().store_capacity);
 }
 
+TEMPLATE_TEST_CASE("OnlineCalibrator: a first calibration needs confirm_solves passing solves in a row", "[online]",
+                   float, double) {
+  const SimLog log = tumble_log(60, {});
+  OnlineConfig<TestType> one;
+  one.confirm_solves = 1;
+  OnlineCalibrator<TestType> first_pass(one);
+  const Seen a = run(first_pass, log);
+  REQUIRE(a.count(OnlineEventKind::calibrated) == 1);
+  const double t1 = a.first(OnlineEventKind::calibrated);
+  OnlineCalibrator<TestType> confirmed;  // default: 2
+  REQUIRE(confirmed.config().confirm_solves == 2);
+  const Seen b = run(confirmed, log);
+  REQUIRE(b.count(OnlineEventKind::calibrated) == 1);
+  const double t2 = b.first(OnlineEventKind::calibrated);
+  // The next solve (solve_interval_s later, with more samples) confirms it; the
+  // passing solve before it emits nothing (it was not rejected).
+  CHECK(t2 >= t1 + double(confirmed.config().solve_interval_s) - 1e-3);
+  for (std::size_t i = 0; i < b.times.size(); ++i) CHECK(std::abs(b.times[i] - t1) > 1e-6);
+  CHECK(b.count(OnlineEventKind::rejected) == a.count(OnlineEventKind::rejected));
+  // 0 is sanitised to 1.
+  OnlineConfig<TestType> zero;
+  zero.confirm_solves = 0;
+  OnlineCalibrator<TestType> z(zero);
+  CHECK(z.config().confirm_solves == 1);
+}
+
 TEMPLATE_TEST_CASE("OnlineCalibrator: a persistent device-fixed change is flagged, then recalibrated", "[online]",
                    float, double) {
   Disturbance d;

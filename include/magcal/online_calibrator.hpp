@@ -135,6 +135,13 @@ template <class Scalar> struct OnlineConfig {
   /// Accepted samples needed before the first solve of a collection (a fit from a
   /// few seconds passes its own checks but misses orientations not yet seen).
   long min_accepted_samples{200};
+  /// Solves in a row that must pass before a first calibration (or a recalibration)
+  /// is accepted, each with min_new_samples more samples than the one before; the
+  /// last one is accepted. A candidate that passes by a hair on a few seconds of
+  /// data and fails once the next seconds arrive was luck, not a calibration (the
+  /// short window underestimates the noise a walk through a hall shows). 1: the
+  /// first candidate that passes.
+  int confirm_solves{2};
   Scalar improvement_ratio{Scalar(0.9)};  ///< σ_new ≤ ratio·σ_cur counts as better
   bool refine{true};                     ///< keep refining while monitoring
   /// Estimate the time offset of the input while the heading is trusted, and emit
@@ -251,6 +258,7 @@ template <class Scalar> class OnlineCalibrator {
     if (c.store_capacity < 16) c.store_capacity = 16;
     if (!std::isfinite(c.solve_interval_s) || c.solve_interval_s < 0) c.solve_interval_s = d.solve_interval_s;
     if (c.min_new_samples < 1) c.min_new_samples = 1;
+    if (c.confirm_solves < 1) c.confirm_solves = 1;
     if (!std::isfinite(c.improvement_ratio) || !(c.improvement_ratio > 0)) c.improvement_ratio = d.improvement_ratio;
     if (!c.field_ned_uT.allFinite()) c.field_ned_uT.setZero();
     if (!std::isfinite(c.time_offset.block_s) || !(c.time_offset.block_s > 0)) c.time_offset.block_s = d.time_offset.block_s;
@@ -302,6 +310,7 @@ template <class Scalar> class OnlineCalibrator {
     accepted_ = 0;
     new_since_solve_ = 0;
     have_last_solve_ = false;
+    passed_in_row_ = 0;
   }
 
   // ---- solving ---------------------------------------------------------------
@@ -348,6 +357,7 @@ template <class Scalar> class OnlineCalibrator {
     ev.residual_rms_uT = rms_of(fit.residual_rms_uT);
     ev.samples = fit.n_samples;
     if (!usable) {
+      passed_in_row_ = 0;
       set_reason(ev, "candidate not usable (%s): %s", to_string(fit.status), fit.reason.c_str());
       drop_if_refining();
       return;
@@ -357,6 +367,7 @@ template <class Scalar> class OnlineCalibrator {
       std::string why;
       for (const QualityCheck& c : verdict.checks().checks)
         if (!c.passed) why += (why.empty() ? "" : "; ") + c.message;
+      passed_in_row_ = 0;
       set_reason(ev, "%s candidate failed %zu quality check(s): %s", to_string(fit.kind), verdict.failed_count(),
                  why.c_str());
       drop_if_refining();
@@ -365,6 +376,14 @@ template <class Scalar> class OnlineCalibrator {
     const QualityStats& cand = verdict.stats;
     const char* why_better = nullptr;
     char buf[160];
+    const bool fresh = !has_cal_ || state_ == OnlineState::recalibrating;
+    if (fresh && ++passed_in_row_ < cfg_.confirm_solves) {
+      // Passed once: the next solve, on more samples, must pass too (confirm_solves).
+      // Passed, not rejected: no event until the run of passing solves is complete.
+      --events_.count;
+      return;
+    }
+    passed_in_row_ = 0;
     if (!has_cal_) {
       why_better = "first calibration";
     } else {
@@ -578,6 +597,7 @@ template <class Scalar> class OnlineCalibrator {
   bool toff_on_{false}, toff_reported_{false}, toff_have_last_{false};
   Scalar toff_last_t_{0}, toff_last_info_{0};
   long toff_attempts_{0};
+  int passed_in_row_{0};  // solves in a row that passed while collecting or recalibrating (confirm_solves)
 };
 
 template <class Scalar> const OnlineEvents<Scalar>& OnlineCalibrator<Scalar>::update(const Sample<Scalar>& s) {

@@ -13,6 +13,7 @@
 
 #include <chrono>
 #include <csignal>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -110,14 +111,23 @@ struct LiveMonitor {
   }
 };
 
-/// The sample walk's header and data rows [first, last) (0-based data rows), as text.
-std::string walk_rows(std::size_t first, std::size_t last) {
+/// The sample walk's header and data rows [first, last) (0-based data rows), as
+/// text; mag_x_offset_uT is added to their mag_x (a magnet near the sensor).
+std::string walk_rows(std::size_t first, std::size_t last, double mag_x_offset_uT = 0) {
   std::ifstream in(magcal::test::source_dir() / "data/samples/dangling_walk.csv");
   std::string line, text;
   std::getline(in, line);
   if (first == 0) text = line + "\n";
-  for (std::size_t i = 0; i < last && std::getline(in, line); ++i)
-    if (i >= first) text += line + "\n";
+  for (std::size_t i = 0; i < last && std::getline(in, line); ++i) {
+    if (i < first) continue;
+    if (mag_x_offset_uT != 0) {
+      const std::size_t a = line.find(',') + 1, b = line.find(',', a);
+      char x[32];
+      std::snprintf(x, sizeof x, "%.6f", std::stod(line.substr(a, b - a)) + mag_x_offset_uT);
+      line = line.substr(0, a) + x + line.substr(b);
+    }
+    text += line + "\n";
+  }
   return text;
 }
 
@@ -125,10 +135,11 @@ std::string walk_rows(std::size_t first, std::size_t last) {
 
 TEST_CASE("magcal monitor - : events leave as they happen, before the input ends (file and stdout)",
           "[cli][monitor]") {
-  // The sample walk's first event ("calibrated") is at 31.48 s, data row 1575; its
+  // The sample walk's first event ("calibrated") is at 33.5 s, data row 1675; its
   // last row is 3000. 1700 rows go in, the input stays open: the event must be out.
+  // From row 2000 (40 s) on a magnet adds 40 µT to x: the monitor's events follow.
   std::signal(SIGPIPE, SIG_IGN);  // a failed child must fail the checks, not kill the test
-  const std::string head = walk_rows(0, 1700), tail = walk_rows(1700, 3000);
+  const std::string head = walk_rows(0, 1700), tail = walk_rows(1700, 2000) + walk_rows(2000, 3000, 40.0);
   // The child needs milliseconds; 60 s is for a loaded machine.
   const auto deadline = [] { return std::chrono::steady_clock::now() + std::chrono::seconds(60); };
   SECTION("to a file: appended as JSON Lines") {
