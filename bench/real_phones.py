@@ -467,7 +467,7 @@ def main():
             events = [json.loads(l) for l in open(evp) if l.strip()]
             for e in events:
                 out["events"][e["event"]] = out["events"].get(e["event"], 0) + 1
-                if e["event"] == "time_offset" and "toff" not in out:  # the first: after the first calibration
+                if e["event"] == "time_offset" and "toff" not in out:  # the first (before a calibration, or after the first)
                     out["toff"] = (1000 * e["time_offset"]["estimated_s"], 1000 * e["time_offset"]["stddev_s"],
                                    float(e["time_s"]) - r.t[0])
             # The pairing per sample: the logged one until a re-pairing (auto), then its offset.

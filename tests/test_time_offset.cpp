@@ -117,6 +117,38 @@ TEMPLATE_TEST_CASE("time offset: the online calibrator reports the lag of the wa
   CHECK(oc.time_offset_attempts() == 0);
 }
 
+TEMPLATE_TEST_CASE("time offset: the online calibrator reports a lag before its first calibration",
+                   "[time_offset][online]", float, double) {
+  const double truth = -0.030;
+  const std::vector<Sample<TestType>> v = shifted_walk<TestType>(truth, 6);
+  OnlineConfig<TestType> cfg;
+  cfg.min_accepted_samples = 1000000;  // never solves a candidate: it stays collecting
+  OnlineCalibrator<TestType> oc(cfg);
+  int events = 0;
+  TestType reported = 0, sigma = 0;
+  for (const Sample<TestType>& s : v)
+    for (const OnlineEvent<TestType>& e : oc.update(s)) {
+      if (e.kind != OnlineEventKind::time_offset) continue;
+      INFO(e.reason());
+      CHECK(std::string(e.reason()).find("before a calibration") != std::string::npos);
+      ++events;
+      reported = e.time_offset_s;
+      sigma = e.time_offset_stddev_s;
+    }
+  INFO("event " << reported << " ± " << sigma << " s");
+  REQUIRE(oc.state() == OnlineState::collecting);
+  CHECK(events == 1);
+  // The joint fit's calibration from its first block, the rest as for the
+  // estimate while monitoring: 3σ plus the first-order loss.
+  CHECK(sigma > 0);
+  CHECK(std::abs(double(reported) - truth) <= 3 * double(sigma) + 0.01 * std::abs(truth));
+  // The caller re-pairs: the samples collected the old way go, the estimate starts over.
+  REQUIRE(oc.accepted_samples() > 0);
+  oc.restart_time_offset();
+  CHECK(oc.accepted_samples() == 0);
+  CHECK_FALSE(oc.time_offset().ok());  // nothing fed since
+}
+
 TEST_CASE("time offset: the joint fit returns the affine calibration and the residual drop", "[time_offset]") {
   const std::vector<Sample<double>> v = shifted_walk<double>(-0.03, 7);
   const TimeOffsetEstimate<double> e = estimate(v);

@@ -267,6 +267,7 @@ void run_monitor(const MonitorOptions& o) {
 
   long n = 0, n_events = 0, trusted = 0, calibrated_samples = 0;
   std::optional<double> pending_offset;  // --time-offset auto: the offset to pair the next rows with
+  std::optional<double> unapplied_offset_s;  // the last time_offset event's offset, if not negligible and not applied
   int auto_switches = 0;
   bool have_place = false, warned_validity = false;
   double last_year = 0, last_alt = 0;
@@ -324,6 +325,11 @@ void run_monitor(const MonitorOptions& o) {
           !negligible_time_offset(e.time_offset_s, e.time_offset_stddev_s) &&
           std::fabs(time_offset_s + e.time_offset_s) <= max_time_offset_s)
         from_now = pending_offset = time_offset_s + e.time_offset_s;
+      if (e.kind == OnlineEventKind::time_offset && !negligible_time_offset(e.time_offset_s, e.time_offset_stddev_s))
+        unapplied_offset_s = time_offset_s + e.time_offset_s;
+      else if (e.kind == OnlineEventKind::time_offset)
+        unapplied_offset_s.reset();
+      if (from_now) unapplied_offset_s.reset();
       events.write_line(event_json_line(e, time_offset_s, from_now));
       if (plot) plot->add_event(e.time_s, to_string(e.kind));
       ++n_events;
@@ -413,12 +419,18 @@ void run_monitor(const MonitorOptions& o) {
   TimeOffsetEstimate<double> toff = oc->time_offset();
   if (toff.ok()) {
     toff.offset_s += time_offset_s;
-    std::fprintf(stderr, "magcal monitor: time offset: %s (estimated while the heading was trusted%s%s)\n",
-                 describe_time_offset(toff).c_str(), toff.determined ? "" : ", not determined: ",
+    std::fprintf(stderr, "magcal monitor: time offset: %s (estimated %s%s%s)\n", describe_time_offset(toff).c_str(),
+                 oc->has_calibration() ? "while the heading was trusted" : "before a calibration",
+                 toff.determined ? "" : ", not determined: ",
                  toff.determined ? "" : toff.reason.c_str());
   } else {
     std::fprintf(stderr, "magcal monitor: time offset: not estimated (%s)\n", toff.reason.c_str());
   }
+  if (unapplied_offset_s && !oc->has_calibration())
+    std::fprintf(stderr,
+                 "magcal monitor: no calibration was accepted, and the readings are paired with attitudes %.1f ms "
+                 "off (the time_offset event): try --time-offset auto\n",
+                 1000 * std::fabs(*unapplied_offset_s));
   if (!o.plot.empty()) std::fprintf(stderr, "wrote plot: %s\n", o.plot.c_str());
 }
 

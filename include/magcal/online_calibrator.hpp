@@ -4,8 +4,9 @@
 /// as the attitude coverage allows, checks every candidate (quality.hpp), keeps the
 /// last good calibration until a better one passes, and watches the environment
 /// (environment_monitor.hpp) on every sample, recalibrating when it changed.
-/// While the heading is trusted it also estimates the magnetometer-to-reference
-/// time offset of its input (time_offset.hpp) and reports it once determined.
+/// While the heading is trusted, and before its first calibration, it also
+/// estimates the magnetometer-to-reference time offset of its input
+/// (time_offset.hpp) and reports it once determined.
 ///
 /// Frames and units: frames.hpp (NED; body x fwd, y right, z down); µT; seconds.
 /// O(1) memory in the number of samples; never throws (no exceptions in the core).
@@ -65,7 +66,7 @@ enum class OnlineEventKind {
   environment_changed,  ///< the monitor reports a steady change
   recalibrating,        ///< the change persisted: a new calibration is being collected
   cleared,              ///< the field agrees with the model again
-  time_offset,          ///< the time offset of the input was determined (once per calibration)
+  time_offset,          ///< the time offset of the input was determined (once per calibration, once before the first)
 };
 
 /// Stable lower-case name of an event kind (the `event` field of `magcal monitor`).
@@ -144,8 +145,9 @@ template <class Scalar> struct OnlineConfig {
   int confirm_solves{2};
   Scalar improvement_ratio{Scalar(0.9)};  ///< σ_new ≤ ratio·σ_cur counts as better
   bool refine{true};                     ///< keep refining while monitoring
-  /// Estimate the time offset of the input while the heading is trusted, and emit
-  /// a time_offset event when it is determined (TimeOffsetOptions::max_stddev_s).
+  /// Estimate the time offset of the input while the heading is trusted (and on
+  /// every sample before the first calibration), and emit a time_offset event when
+  /// it is determined (TimeOffsetOptions::max_stddev_s).
   bool estimate_time_offset{true};
   TimeOffsetOptions<Scalar> time_offset{};  ///< its options (time_offset.hpp)
   /// Fixed reference field [N, E, D] (µT) used by update(time, raw, q, heading_valid).
@@ -229,21 +231,30 @@ template <class Scalar> class OnlineCalibrator {
   /// The time offset of the input, estimated (first order, without re-pairing)
   /// from the samples fed while the heading was trusted since the current
   /// calibration was accepted (calibrated, recalibrated or given; a refinement
-  /// keeps the samples). Relative to the pairing of the samples fed: add any
-  /// offset the caller applied. Status invalid_input before a calibration or
-  /// with estimate_time_offset off. Solves now (allocates).
+  /// keeps the samples), or, before the first calibration, from every sample
+  /// with the calibration of the joint fit itself (docs/design/time_offset.md,
+  /// "Online estimate"). Relative to the pairing of the samples fed: add any
+  /// offset the caller applied. Status invalid_input with estimate_time_offset
+  /// off. Solves now (allocates).
   TimeOffsetEstimate<Scalar> time_offset() const {
     if (toff_on_) return toff_.solve();
     TimeOffsetEstimate<Scalar> e;
-    e.reason = cfg_.estimate_time_offset ? "no calibration yet" : "not estimated (estimate_time_offset is off)";
+    e.reason = cfg_.estimate_time_offset ? "not estimated in this state" : "not estimated (estimate_time_offset is off)";
     return e;
   }
   long time_offset_attempts() const { return toff_attempts_; }  ///< time-offset solves by update() so far
   /// The caller changed the pairing of its input (e.g. applied the reported
   /// offset): the estimate starts over, relative to the new pairing, and is
-  /// reported again once determined. No effect without a calibration.
+  /// reported again once determined. Before the first calibration the samples
+  /// collected so far, paired the old way, are dropped too: the next candidate
+  /// sees only the new pairing.
   void restart_time_offset() {
-    if (has_cal_) start_time_offset();
+    if (has_cal_) {
+      start_time_offset();
+    } else {
+      restart_collection();
+      start_precalibration_time_offset();
+    }
   }
 
  private:
@@ -460,6 +471,19 @@ template <class Scalar> class OnlineCalibrator {
     toff_reported_ = false;
     toff_last_info_ = 0;
     toff_have_last_ = false;
+    toff_precal_ = toff_joint_ = false;
+  }
+  /// Before any calibration: a first pass (the joint fit of calibration and
+  /// offset) on every sample until it solves, then a pass with its calibration
+  /// for the block standard error (docs/design/time_offset.md, "Online estimate").
+  void start_precalibration_time_offset() {
+    toff_on_ = cfg_.estimate_time_offset;
+    if (!toff_on_) return;
+    toff_ = TimeOffsetAccumulator<Scalar>(cfg_.time_offset);
+    toff_reported_ = false;
+    toff_last_info_ = 0;
+    toff_have_last_ = false;
+    toff_precal_ = toff_joint_ = true;
   }
 
   /// Feeds a trusted sample; solves at most once per block_s and only once the
@@ -475,6 +499,14 @@ template <class Scalar> class OnlineCalibrator {
     toff_last_info_ = info;
     ++toff_attempts_;
     const TimeOffsetEstimate<Scalar> e = toff_.solve();
+    if (toff_joint_) {  // the first pass solved: its calibration for the second
+      if (e.ok() && e.calibration.fit == FitKind::affine) {
+        toff_ = TimeOffsetAccumulator<Scalar>(e.calibration, cfg_.time_offset);
+        toff_joint_ = false;
+        toff_last_info_ = 0;
+      }
+      return;
+    }
     if (!e.determined) return;
     toff_reported_ = true;
     OnlineEvent<Scalar>& ev = next_event(OnlineEventKind::time_offset, s.time_s);
@@ -486,9 +518,11 @@ template <class Scalar> class OnlineCalibrator {
     describe_time_offset(e, what, sizeof what);
     const bool negligible = negligible_time_offset(e.offset_s, e.stddev_s);
     set_reason(ev,
-               "%s, relative to the attitude paired with each reading (first-order estimate from %ld samples while "
-               "the heading was trusted, the field turning at %.0f uT/s RMS in the body frame): %s%+.1f ms%s",
-               what, e.samples, double(e.field_rate_rms_uT_s),
+               "%s, relative to the attitude paired with each reading (first-order estimate from %ld samples %s, "
+               "the field turning at %.0f uT/s RMS in the body frame): %s%+.1f ms%s",
+               what, e.samples,
+               toff_precal_ ? "before a calibration, with the joint fit's own" : "while the heading was trusted",
+               double(e.field_rate_rms_uT_s),
                negligible ? "negligible, " : "pair each reading at t with the attitude at t ",
                double(e.offset_s) * 1000.0, negligible ? " is within 3 sigma or 2 ms" : " to remove it");
   }
@@ -595,6 +629,8 @@ template <class Scalar> class OnlineCalibrator {
   bool have_last_solve_{false};
   TimeOffsetAccumulator<Scalar> toff_{};
   bool toff_on_{false}, toff_reported_{false}, toff_have_last_{false};
+  bool toff_precal_{false};  // the estimate runs before any calibration (collecting)
+  bool toff_joint_{false};   // ... and is still in its first pass (no calibration of its own yet)
   Scalar toff_last_t_{0}, toff_last_info_{0};
   long toff_attempts_{0};
   int passed_in_row_{0};  // solves in a row that passed while collecting or recalibrating (confirm_solves)
@@ -619,7 +655,8 @@ template <class Scalar> const OnlineEvents<Scalar>& OnlineCalibrator<Scalar>::up
     store(s);
   }
   if (collect && due(s.time_s)) attempt(s.time_s);
-  if (toff_on_ && state_ == OnlineState::monitoring) feed_time_offset(s);
+  if (toff_on_ && (state_ == OnlineState::monitoring || (toff_precal_ && state_ == OnlineState::collecting)))
+    feed_time_offset(s);
   return events_;
 }
 
@@ -629,6 +666,7 @@ OnlineCalibrator<Scalar>::OnlineCalibrator(const OnlineConfig<Scalar>& config) :
   np_ = static_cast<int>(std::lround(Scalar(180) / cfg_.bin_deg));
   bins_.assign(static_cast<std::size_t>(nh_) * static_cast<std::size_t>(np_) * static_cast<std::size_t>(nh_), 0);
   store_.reserve(cfg_.store_capacity);
+  start_precalibration_time_offset();
 }
 
 /// This header's explicit instances for the scalar S (EXTERN: extern or empty; precompiled.hpp).

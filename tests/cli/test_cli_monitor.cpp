@@ -376,6 +376,40 @@ TEST_CASE("magcal monitor --time-offset auto: the reported lag re-pairs the rows
   CHECK(e1.mean_deg < 0.8 * e0.mean_deg);
 }
 
+TEST_CASE("magcal monitor: BROAD trial 07's lag is reported before a calibration; --time-offset auto calibrates it",
+          "[cli][monitor][real]") {
+  MAGCAL_REQUIRE_SHARED();
+  const fs::path log = magcal::test::shared_dir() / "data/real/broad/broad_07_undisturbed_fast_rotation_B.csv";
+  if (!fs::exists(log)) {
+    WARN("SKIPPED: " << log.string() << " is absent");
+    return;
+  }
+  // Fast rotation with a 15 ms lag (calibrate's estimate): every candidate fails its
+  // residual and horizontal-field checks as logged.
+  const fs::path d = fresh_dir("cli_monitor_broad07");
+  const fs::path ev0 = d / "plain.jsonl", ev1 = d / "auto.jsonl", err = d / "err.txt";
+  REQUIRE(run_cli("monitor \"" + log.string() + "\" -o \"" + ev0.string() + "\"", err) == 0);
+  const std::string said = slurp(err);
+  INFO(said);
+  CHECK(said.find("try --time-offset auto") != std::string::npos);
+  const auto plain = read_events(ev0);
+  CHECK(count(plain, "calibrated") == 0);
+  REQUIRE(count(plain, "time_offset") == 1);
+  for (const auto& e : plain)
+    if (e.at("event") == "time_offset") {
+      const double est = e.at("time_offset").at("estimated_s").get<double>();
+      CHECK(est < -0.010);  // first order, with the joint fit's own calibration: 15–20 ms
+      CHECK(est > -0.025);
+      CHECK(e.at("time_s").get<double>() < 60.0);
+    }
+  REQUIRE(run_cli("monitor \"" + log.string() + "\" --time-offset auto -o \"" + ev1.string() + "\"", err) == 0);
+  const auto fixed = read_events(ev1);
+  REQUIRE(count(fixed, "calibrated") == 1);
+  CHECK(first_time(fixed, "calibrated") > first_time(fixed, "time_offset"));
+  CHECK(first_time(fixed, "calibrated") < 90.0);
+  CHECK(count(fixed, "environment_changed") == 0);
+}
+
 TEST_CASE("magcal monitor --time-offset: a lagging magnetometer is paired with its own attitude", "[cli][monitor]") {
   // (and a --params calibration fitted with an offset brings it along)
   // The bundled sample log with every attitude column moved 5 rows (0.1 s at 50 Hz)
