@@ -37,7 +37,6 @@
 #include "magcal/small_dense.hpp"
 #include "magcal/status.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
 #include <cstdio>
@@ -72,8 +71,9 @@ bool eiv_corrected(const Scalar* R, const Scalar* z, int n, int K, const Scalar*
     if (!std::isfinite(xc[i])) return false;
   for (int i = 0; i < n * n; ++i)
     if (!std::isfinite(cc[i])) return false;
-  std::copy(xc, xc + n * K, x);
-  std::copy(cc, cc + n * n, cu);
+  // Element loops: GCC 12's -Wstringop-overflow misreads std::copy's bound here.
+  for (int i = 0; i < n * K; ++i) x[i] = xc[i];
+  for (int i = 0; i < n * n; ++i) cu[i] = cc[i];
   return true;
 }
 }  // namespace detail
@@ -384,13 +384,12 @@ template <class Scalar>
 detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::from_affine_form(
     FitKind k, const Matrix3<Scalar>& M, const Vector3<Scalar>& c, const Eigen::Matrix<Scalar, 12, 12>& cov_phi) const {
   detail::ModelFit<Scalar> f;
-  Eigen::FullPivLU<Matrix3<Scalar>> lu(M);
-  if (!lu.isInvertible() || !detail::all_finite(M) || !detail::all_finite(c)) {
+  Matrix3<Scalar> Mi;
+  if (!detail::full_pivot_inverse(M.data(), 3, Mi.data()) || !detail::all_finite(c)) {
     f.status = Status::rank_deficient;
     f.reason = std::string(to_string(k)) + ": fitted soft-iron matrix is singular";
     return f;
   }
-  const Matrix3<Scalar> Mi = lu.inverse();
   const Vector3<Scalar> d = s0_ * (Mi * c);
   f.cal.fit = k;
   f.cal.soft_iron = M;
@@ -537,13 +536,15 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_model(FitKind k, 
       Matrix3<Scalar> Q;
       Q << x(0, 0), x(3, 0), x(4, 0), x(3, 0), x(1, 0), x(5, 0), x(4, 0), x(5, 0), x(2, 0);
       const Vector3<Scalar> g(x(6, 0), x(7, 0), x(8, 0));
-      Eigen::FullPivLU<Matrix3<Scalar>> lu(Q);
-      if (!lu.isInvertible()) return fail(Status::rank_deficient, "quadric matrix is singular", s.rank, 9, s.condition);
-      const Vector3<Scalar> ctr = -lu.solve(g);
+      Matrix3<Scalar> Qi, E;
+      if (!detail::full_pivot_inverse(Q.data(), 3, Qi.data()))
+        return fail(Status::rank_deficient, "quadric matrix is singular", s.rank, 9, s.condition);
+      const Vector3<Scalar> ctr = -(Qi * g);
       const Scalar sc = Scalar(1) + ctr.dot(Q * ctr);
       const Matrix3<Scalar> Qn = Q / sc;
-      Eigen::SelfAdjointEigenSolver<Matrix3<Scalar>> es(Qn);
-      const Vector3<Scalar> ev = es.eigenvalues();
+      Vector3<Scalar> ev;  // ascending
+      if (!detail::symmetric_eigen(Qn.data(), 3, ev.data(), E.data()))
+        return fail(Status::rank_deficient, "quadric matrix is not finite", s.rank, 9, s.condition);
       if (!(sc > 0) || !(ev.minCoeff() > 0))
         return fail(Status::check_failed,
                     "fitted quadric is not an ellipsoid (Q/s eigenvalues " + detail::fmt(double(ev(0))) + ", " +
@@ -551,7 +552,7 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_model(FitKind k, 
                     s.rank, 9, s.condition);
       const Scalar F = mean_field_norm();
       if (!(F > 0)) return fail(Status::invalid_input, "model field is zero", s.rank, 9, s.condition);
-      const Matrix3<Scalar> W = es.eigenvectors() * ev.cwiseSqrt().asDiagonal() * es.eigenvectors().transpose();
+      const Matrix3<Scalar> W = E * ev.cwiseSqrt().asDiagonal() * E.transpose();
       f.cal.fit = k;
       f.cal.bias_uT = o_ + s0_ * ctr;
       f.cal.soft_iron = W * (F / s0_);
@@ -794,9 +795,8 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
   Matrix3<Scalar> A;
   for (int i = 0; i < 3; ++i)
     for (int c = 0; c < 3; ++c) A(i, c) = theta(3 * i + c);
-  Eigen::FullPivLU<Matrix3<Scalar>> lu(A);
-  if (!lu.isInvertible()) return fail(Status::rank_deficient, "fitted distortion is singular");
-  const Matrix3<Scalar> M = lu.inverse();
+  Matrix3<Scalar> M;
+  if (!detail::full_pivot_inverse(A.data(), 3, M.data())) return fail(Status::rank_deficient, "fitted distortion is singular");
   const Vector3<Scalar> c = M * theta.template segment<3>(9);
   Eigen::Matrix<Scalar, 12, 12> G = Eigen::Matrix<Scalar, 12, 12>::Zero();
   for (int i = 0; i < 3; ++i)

@@ -10,7 +10,8 @@
 /// Both solvers reduce the (weighted) problem to an upper-triangular R (P×P)
 /// and z = Qᵀy (P×K) plus the residual sum of squares that QR rotates out, and
 /// then finish identically (detail::finish_least_squares): the columns of R are
-/// equilibrated to unit norm, R·D⁻¹ is decomposed by a P×P JacobiSVD, and
+/// equilibrated to unit norm, R·D⁻¹ is decomposed by a P×P Jacobi SVD
+/// (detail::svd_jacobi), and
 ///   - rank      = \#singular values > rank_tolerance · largest,
 ///   - condition = σ_max / σ_min of the equilibrated R (∞ if σ_min = 0),
 ///   - X         = D⁻¹ V Σ⁺ Uᵀ z (minimum-norm if rank deficient),
@@ -28,10 +29,10 @@
 
 #include "magcal/precompiled.hpp"
 #include "magcal/robust_statistics.hpp"
+#include "magcal/small_dense.hpp"
 #include "magcal/status.hpp"
 
 #include <Eigen/Core>
-#include <Eigen/SVD>
 
 #include <algorithm>
 #include <cmath>
@@ -77,12 +78,6 @@ template <class Scalar, int P, int K> struct LsqSolution {
 };
 
 namespace detail {
-
-// GCC's -Wmaybe-uninitialized misfires inside Eigen's JacobiSVD at -O2.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#endif
 
 template <class Derived> bool all_finite(const Eigen::MatrixBase<Derived>& m) {
   return ((m.array() - m.array()).array() == (m.array() - m.array()).array()).all();
@@ -143,10 +138,20 @@ LsqCore<Scalar> finish_core(const DynRef<Scalar>& R, const DynRef<Scalar>& z, co
                d(j) > dmax * std::numeric_limits<Scalar>::epsilon())
                   ? Scalar(1) / d(j)
                   : Scalar(0);  // an all-zero column: that unknown is undetermined
-  const MatX Rs = R * dinv.asDiagonal();
-  // Rs is square: no QR preconditioner (what the fixed-size square case does anyway).
-  const Eigen::JacobiSVD<MatX, Eigen::NoQRPreconditioner> svd(Rs, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  const VecX& sv = svd.singularValues();  // descending
+  MatX Rs(P, P);
+  for (Eigen::Index j = 0; j < P; ++j)
+    for (Eigen::Index i = 0; i < P; ++i) Rs(i, j) = R(i, j) * dinv(j);
+  // The SVD and the products in plain loops (small_dense.hpp): Eigen's JacobiSVD
+  // and its dynamic-size products instantiate their blocked kernels in every
+  // translation unit that includes the fit (docs/performance.md, compile time).
+  MatX U(P, P), V(P, P);
+  VecX sv(P);  // descending
+  const int n = static_cast<int>(P);
+  if (!svd_jacobi(Rs.data(), n, U.data(), sv.data(), V.data())) {
+    s.status = Status::invalid_input;
+    s.reason = "non-finite value in the least-squares input";
+    return s;
+  }
   const Scalar smax = sv(0);
   VecX sinv = VecX::Zero(P);
   for (Eigen::Index j = 0; j < P; ++j)
@@ -155,10 +160,28 @@ LsqCore<Scalar> finish_core(const DynRef<Scalar>& R, const DynRef<Scalar>& z, co
       ++s.rank;
     }
   s.condition = sv(P - 1) > 0 ? smax / sv(P - 1) : std::numeric_limits<Scalar>::infinity();
-  const MatX uz = svd.matrixU().transpose() * z;
-  s.x = dinv.asDiagonal() * (svd.matrixV() * (sinv.asDiagonal() * uz));
-  const MatX VS = dinv.asDiagonal() * (svd.matrixV() * sinv.asDiagonal());
-  s.cov_unit = VS * VS.transpose();
+  MatX uz(P, K);  // Uᵀz
+  for (Eigen::Index k = 0; k < K; ++k)
+    for (Eigen::Index j = 0; j < P; ++j) {
+      Scalar a = 0;
+      for (Eigen::Index i = 0; i < P; ++i) a += U(i, j) * z(i, k);
+      uz(j, k) = a;
+    }
+  MatX VS(P, P);  // D⁻¹ V Σ⁺
+  for (Eigen::Index j = 0; j < P; ++j)
+    for (Eigen::Index i = 0; i < P; ++i) VS(i, j) = dinv(i) * V(i, j) * sinv(j);
+  for (Eigen::Index k = 0; k < K; ++k)
+    for (Eigen::Index i = 0; i < P; ++i) {
+      Scalar a = 0;
+      for (Eigen::Index j = 0; j < P; ++j) a += VS(i, j) * uz(j, k);
+      s.x(i, k) = a;
+    }
+  for (Eigen::Index j = 0; j < P; ++j)
+    for (Eigen::Index i = 0; i < P; ++i) {
+      Scalar a = 0;
+      for (Eigen::Index l = 0; l < P; ++l) a += VS(i, l) * VS(j, l);
+      s.cov_unit(i, j) = a;
+    }
   // Components of z in the dropped directions are residual too.
   s.rss = rss_out;
   for (Eigen::Index j = s.rank; j < P; ++j) s.rss += uz.row(j).transpose().cwiseAbs2();
@@ -292,9 +315,6 @@ LsqSolution<Scalar, P, K> finish_least_squares(const Eigen::Matrix<Scalar, P, P>
   return from_core<Scalar, P, K>(finish_core<Scalar>(R, z, rss_out, n_rows, weight_sum, rank_tolerance));
 }
 
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
 
 }  // namespace detail
 

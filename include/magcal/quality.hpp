@@ -16,8 +16,8 @@
 #include "magcal/heading.hpp"
 #include "magcal/precompiled.hpp"
 #include "magcal/sample.hpp"
+#include "magcal/small_dense.hpp"
 
-#include <Eigen/SVD>
 #include <array>
 #include <cmath>
 #include <cstddef>
@@ -764,7 +764,9 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
     r.checks.push_back(missing_check("scale_max", L(limits.max_scale), "", QualityReason::invalid_input, msg));
     r.checks.push_back(missing_check("soft_iron_handedness", 0.0, "", QualityReason::invalid_input, msg));
   } else {
-    const Vector3<double> sv = Eigen::JacobiSVD<Matrix3<double>>(W).singularValues();  // descending
+    Matrix3<double> U, V;
+    Vector3<double> sv;  // descending
+    detail::svd_jacobi(W.data(), 3, U.data(), sv.data(), V.data());  // W is finite
     const double det = W.determinant();
     if (!(sv(2) > 0.0) || det == 0.0) {
       r.checks.push_back(missing_check("scale_min", L(limits.min_scale), "", QualityReason::scale_too_small,

@@ -3,7 +3,8 @@
 /// @brief Plain-loop kernels for the fit's small dense algebra that runs once per
 /// solve, not per sample: covariance propagation J·C·Jᵀ, quadratic forms gᵀ·C·g,
 /// the Cholesky factor and inverse of a symmetric positive definite matrix, a
-/// triangular solve and a factor of a semi-definite one. Fixed-size Eigen products and decompositions instantiate
+/// triangular solve, a factor of a semi-definite one, a full-pivot inverse, a
+/// Jacobi SVD and a symmetric eigen-decomposition. Fixed-size Eigen products and decompositions instantiate
 /// a family of expression templates per size and scalar; these loops compile once
 /// per scalar (docs/performance.md, compile time).
 ///
@@ -145,6 +146,200 @@ template <class Scalar> bool psd_factor(const Scalar* G, int n, Scalar* R, Scala
     for (int i = k + 1; i < n; ++i)
       for (int j = k + 1; j < n; ++j) work[i * n + j] -= work[i * n + k] * work[j * n + k] / (d * d);
   }
+  return true;
+}
+
+/// Singular value decomposition A = U·diag(s)·Vᵀ of a square A (n×n) by one-sided
+/// (Hestenes) Jacobi rotations: s descending and ≥ 0, U and V orthogonal (n×n;
+/// the columns of U for zero singular values completed to an orthonormal basis).
+/// Relative accuracy like Eigen's JacobiSVD. Returns false (outputs partly
+/// written) for a non-finite A. U, s, V are caller-owned and must not alias A.
+template <class Scalar> bool svd_jacobi(const Scalar* A, int n, Scalar* U, Scalar* s, Scalar* V) {
+  for (int i = 0; i < n * n; ++i) {
+    if (!std::isfinite(A[i])) return false;
+    U[i] = A[i];
+    V[i] = Scalar(0);
+  }
+  for (int i = 0; i < n; ++i) V[i + i * n] = Scalar(1);
+  const Scalar eps = std::numeric_limits<Scalar>::epsilon();
+  for (int sweep = 0; sweep < 60; ++sweep) {
+    bool rotated = false;
+    for (int p = 0; p < n - 1; ++p)
+      for (int q = p + 1; q < n; ++q) {
+        Scalar a = 0, b = 0, g = 0;  // |u_p|², |u_q|², u_p·u_q
+        for (int i = 0; i < n; ++i) {
+          a += U[i + p * n] * U[i + p * n];
+          b += U[i + q * n] * U[i + q * n];
+          g += U[i + p * n] * U[i + q * n];
+        }
+        if (!(std::abs(g) > eps * std::sqrt(a * b)) || g == Scalar(0)) continue;
+        rotated = true;
+        const Scalar zeta = (b - a) / (2 * g);
+        const Scalar t = (zeta >= 0 ? Scalar(1) : Scalar(-1)) / (std::abs(zeta) + std::sqrt(Scalar(1) + zeta * zeta));
+        const Scalar c = Scalar(1) / std::sqrt(Scalar(1) + t * t), sn = c * t;
+        for (int i = 0; i < n; ++i) {
+          const Scalar up = U[i + p * n], uq = U[i + q * n];
+          U[i + p * n] = c * up - sn * uq;
+          U[i + q * n] = sn * up + c * uq;
+          const Scalar vp = V[i + p * n], vq = V[i + q * n];
+          V[i + p * n] = c * vp - sn * vq;
+          V[i + q * n] = sn * vp + c * vq;
+        }
+      }
+    if (!rotated) break;
+  }
+  for (int j = 0; j < n; ++j) {
+    Scalar a = 0;
+    for (int i = 0; i < n; ++i) a += U[i + j * n] * U[i + j * n];
+    s[j] = std::sqrt(a);
+  }
+  // Descending order (selection sort of the columns of U and V with s).
+  for (int j = 0; j < n; ++j) {
+    int m = j;
+    for (int k = j + 1; k < n; ++k)
+      if (s[k] > s[m]) m = k;
+    if (m == j) continue;
+    std::swap(s[j], s[m]);
+    for (int i = 0; i < n; ++i) {
+      std::swap(U[i + j * n], U[i + m * n]);
+      std::swap(V[i + j * n], V[i + m * n]);
+    }
+  }
+  // Normalise U's columns (u_j = A·v_j / s_j) and keep them orthonormal:
+  // each is orthogonalised against the ones before it (modified Gram-Schmidt,
+  // twice), which changes nothing where s_j is well above rounding. A column of a
+  // (near) zero singular value has no direction of its own: it becomes the unit
+  // vector with the largest part orthogonal to the columns before it.
+  const Scalar tiny = s[0] > 0 ? Scalar(n) * eps * s[0] : std::numeric_limits<Scalar>::min();
+  const auto orthogonalise = [&](Scalar* u, int j) {
+    for (int pass = 0; pass < 2; ++pass)
+      for (int k = 0; k < j; ++k) {
+        Scalar d = 0;
+        for (int i = 0; i < n; ++i) d += U[i + k * n] * u[i];
+        for (int i = 0; i < n; ++i) u[i] -= d * U[i + k * n];
+      }
+    Scalar norm = 0;
+    for (int i = 0; i < n; ++i) norm += u[i] * u[i];
+    return std::sqrt(norm);
+  };
+  for (int j = 0; j < n; ++j) {
+    Scalar* u = U + j * n;
+    Scalar norm = s[j] > tiny ? orthogonalise(u, j) : Scalar(0);
+    if (!(norm > tiny)) {
+      int best = 0;
+      Scalar best_norm = -1;
+      for (int k = 0; k < n; ++k) {
+        for (int i = 0; i < n; ++i) u[i] = i == k ? Scalar(1) : Scalar(0);
+        const Scalar r = orthogonalise(u, j);
+        if (r > best_norm) { best_norm = r; best = k; }
+      }
+      for (int i = 0; i < n; ++i) u[i] = i == best ? Scalar(1) : Scalar(0);
+      norm = orthogonalise(u, j);
+    }
+    for (int i = 0; i < n; ++i) u[i] /= norm;
+  }
+  return true;
+}
+
+/// Eigen-decomposition A = E·diag(w)·Eᵀ of a symmetric A (n×n, both triangles
+/// read, n ≤ 16) by cyclic Jacobi rotations: w ascending (as Eigen's
+/// SelfAdjointEigenSolver), E orthogonal. Returns false for a non-finite A.
+template <class Scalar> bool symmetric_eigen(const Scalar* A, int n, Scalar* w, Scalar* E) {
+  Scalar a[16 * 16];
+  for (int i = 0; i < n * n; ++i) {
+    if (!std::isfinite(A[i])) return false;
+    a[i] = Scalar(0.5) * (A[i] + A[(i % n) * n + i / n]);  // symmetrise (a = (A + Aᵀ)/2)
+    E[i] = Scalar(0);
+  }
+  for (int i = 0; i < n; ++i) E[i + i * n] = Scalar(1);
+  const Scalar eps = std::numeric_limits<Scalar>::epsilon();
+  for (int sweep = 0; sweep < 60; ++sweep) {
+    Scalar off = 0, diag = 0;
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) (i == j ? diag : off) += a[i + j * n] * a[i + j * n];
+    if (!(off > eps * eps * diag)) break;
+    for (int p = 0; p < n - 1; ++p)
+      for (int q = p + 1; q < n; ++q) {
+        const Scalar apq = a[p + q * n];
+        if (apq == Scalar(0)) continue;
+        const Scalar theta = (a[q + q * n] - a[p + p * n]) / (2 * apq);
+        const Scalar t = (theta >= 0 ? Scalar(1) : Scalar(-1)) / (std::abs(theta) + std::sqrt(Scalar(1) + theta * theta));
+        const Scalar c = Scalar(1) / std::sqrt(Scalar(1) + t * t), sn = c * t;
+        for (int k = 0; k < n; ++k) {  // columns p, q: a ← a·J
+          const Scalar akp = a[k + p * n], akq = a[k + q * n];
+          a[k + p * n] = c * akp - sn * akq;
+          a[k + q * n] = sn * akp + c * akq;
+        }
+        for (int k = 0; k < n; ++k) {  // rows p, q: a ← Jᵀ·a
+          const Scalar apk = a[p + k * n], aqk = a[q + k * n];
+          a[p + k * n] = c * apk - sn * aqk;
+          a[q + k * n] = sn * apk + c * aqk;
+        }
+        for (int k = 0; k < n; ++k) {
+          const Scalar ekp = E[k + p * n], ekq = E[k + q * n];
+          E[k + p * n] = c * ekp - sn * ekq;
+          E[k + q * n] = sn * ekp + c * ekq;
+        }
+      }
+  }
+  for (int i = 0; i < n; ++i) w[i] = a[i + i * n];
+  for (int j = 0; j < n; ++j) {  // ascending
+    int m = j;
+    for (int k = j + 1; k < n; ++k)
+      if (w[k] < w[m]) m = k;
+    if (m == j) continue;
+    std::swap(w[j], w[m]);
+    for (int i = 0; i < n; ++i) std::swap(E[i + j * n], E[i + m * n]);
+  }
+  return true;
+}
+
+/// The inverse of a square A (n×n, n ≤ 16) by Gaussian elimination with full
+/// pivoting, written to inv. Returns false (inv untouched) when A is not finite
+/// or singular by Eigen's FullPivLU::isInvertible() rule: a pivot at or below
+/// n·ε times the largest one.
+template <class Scalar> bool full_pivot_inverse(const Scalar* A, int n, Scalar* inv) {
+  Scalar a[16 * 16], b[16 * 16];
+  int col[16];
+  for (int i = 0; i < n * n; ++i) {
+    if (!std::isfinite(A[i])) return false;
+    a[i] = A[i];
+    b[i] = Scalar(0);
+  }
+  for (int i = 0; i < n; ++i) {
+    b[i + i * n] = Scalar(1);
+    col[i] = i;
+  }
+  Scalar maxpivot = 0;
+  for (int k = 0; k < n; ++k) {
+    int pr = k, pc = k;
+    Scalar big = -1;
+    for (int j = k; j < n; ++j)
+      for (int i = k; i < n; ++i)
+        if (std::abs(a[i + j * n]) > big) { big = std::abs(a[i + j * n]); pr = i; pc = j; }
+    if (k == 0) maxpivot = big;
+    if (!(big > Scalar(n) * std::numeric_limits<Scalar>::epsilon() * maxpivot) || !(big > 0)) return false;
+    if (pr != k)  // swap rows of a and b
+      for (int j = 0; j < n; ++j) {
+        std::swap(a[k + j * n], a[pr + j * n]);
+        std::swap(b[k + j * n], b[pr + j * n]);
+      }
+    if (pc != k) {  // swap columns of a (the unknowns' order)
+      for (int i = 0; i < n; ++i) std::swap(a[i + k * n], a[i + pc * n]);
+      std::swap(col[k], col[pc]);
+    }
+    const Scalar d = a[k + k * n];
+    for (int i = 0; i < n; ++i) {
+      if (i == k) continue;
+      const Scalar f = a[i + k * n] / d;
+      if (f == Scalar(0)) continue;
+      for (int j = k; j < n; ++j) a[i + j * n] -= f * a[k + j * n];
+      for (int j = 0; j < n; ++j) b[i + j * n] -= f * b[k + j * n];
+    }
+  }
+  // Now diag(a)·y = b with y the rows of the inverse in column order `col`.
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j) inv[col[k] + j * n] = b[k + j * n] / a[k + k * n];
   return true;
 }
 

@@ -15,8 +15,6 @@
 #include "magcal/small_dense.hpp"
 #include "magcal/status.hpp"
 
-#include <Eigen/LU>
-
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -306,12 +304,12 @@ template <class Scalar> TimeOffsetEstimate<Scalar> TimeOffsetAccumulator<Scalar>
       s0_ * std::sqrt(std::max(Scalar(0), svv_ - z.template head<12>().squaredNorm()) / (Scalar(3) * n));
   Matrix3<Scalar> M;
   for (int k = 0; k < 3; ++k) M.row(k) = x.template segment<3>(3 * k).transpose();
-  Eigen::FullPivLU<Matrix3<Scalar>> lu(M);
-  if (lu.isInvertible()) {
+  Matrix3<Scalar> Mi;
+  if (detail::full_pivot_inverse(M.data(), 3, Mi.data())) {
     // v = M u − c  ⇔  h = M (raw − o) − s0 c = M (raw − bias), bias = o + s0 M⁻¹ c.
     e.calibration.fit = FitKind::affine;
     e.calibration.soft_iron = M;
-    e.calibration.bias_uT = o_ + s0_ * (lu.inverse() * x.template segment<3>(9));
+    e.calibration.bias_uT = o_ + s0_ * (Mi * x.template segment<3>(9));
   }
   e.status = Status::ok;
   if (!has_cal_) {
