@@ -544,8 +544,8 @@ template <class Scalar> class EnvironmentMonitor {
 
 template <class Scalar> MonitorEvents<Scalar> EnvironmentMonitor<Scalar>::update(const MonitorSample<Scalar>& s) {
   MonitorEvents<Scalar> out;
-  if (!std::isfinite(s.time_s) || !s.field_body_uT.allFinite() || !s.field_ned_uT.allFinite() ||
-      !s.q_nb.coeffs().allFinite() || s.q_nb.coeffs().squaredNorm() == Scalar(0) ||
+  if (!std::isfinite(s.time_s) || !detail::all_finite(s.field_body_uT) || !detail::all_finite(s.field_ned_uT) ||
+      !detail::all_finite(s.q_nb.coeffs()) || s.q_nb.coeffs().squaredNorm() == Scalar(0) ||
       s.field_ned_uT.squaredNorm() == Scalar(0) || (started_ && s.time_s < last_time_)) {
     ++rejected_;
     return out;

@@ -40,6 +40,18 @@ template <class Scalar> using Matrix3 = Eigen::Matrix<Scalar, 3, 3>;
 /// A Hamilton quaternion (w, x, y, z); attitudes are body → NED (`q_nb`), see the file comment.
 template <class Scalar> using Quaternion = Eigen::Quaternion<Scalar>;
 
+namespace detail {
+/// Every coefficient of m is finite. A coefficient loop: Eigen's allFinite()
+/// builds an expression chain per matrix type, which every header instantiating
+/// it for its own types paid (docs/performance.md, compile time).
+template <class Derived> bool all_finite(const Eigen::MatrixBase<Derived>& m) {
+  for (Eigen::Index j = 0; j < m.cols(); ++j)
+    for (Eigen::Index i = 0; i < m.rows(); ++i)
+      if (!std::isfinite(m.coeff(i, j))) return false;
+  return true;
+}
+}  // namespace detail
+
 /// π in the requested scalar type.
 template <class Scalar> constexpr Scalar pi() { return Scalar(3.14159265358979323846264338327950288L); }
 

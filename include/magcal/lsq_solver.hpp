@@ -27,6 +27,7 @@
 ///
 /// No exceptions; no heap allocation in IncrementalQR::add_row (fixed-size Eigen).
 
+#include "magcal/frames.hpp"
 #include "magcal/precompiled.hpp"
 #include "magcal/robust_statistics.hpp"
 #include "magcal/small_dense.hpp"
@@ -78,10 +79,6 @@ template <class Scalar, int P, int K> struct LsqSolution {
 };
 
 namespace detail {
-
-template <class Derived> bool all_finite(const Eigen::MatrixBase<Derived>& m) {
-  return ((m.array() - m.array()).array() == (m.array() - m.array()).array()).all();
-}
 
 /// A solve on dynamic sizes: what LsqSolution holds, for P unknowns and K
 /// right-hand sides known at run time. The finish and the batch QR below work on

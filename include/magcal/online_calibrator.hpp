@@ -176,7 +176,7 @@ template <class Scalar> class OnlineCalibrator {
                    const Vector3<Scalar>& local_field_offset_ned_uT = Vector3<Scalar>::Zero())
       : OnlineCalibrator(config) {
     cal_ = initial;
-    if (local_field_offset_ned_uT.allFinite()) offset_ = local_field_offset_ned_uT;
+    if (detail::all_finite(local_field_offset_ned_uT)) offset_ = local_field_offset_ned_uT;
     has_cal_ = true;
     cal_sigma_deg_ = initial_heading_sigma_deg > 0 ? initial_heading_sigma_deg : Scalar(0);
     state_ = OnlineState::monitoring;
@@ -271,7 +271,7 @@ template <class Scalar> class OnlineCalibrator {
     if (c.min_new_samples < 1) c.min_new_samples = 1;
     if (c.confirm_solves < 1) c.confirm_solves = 1;
     if (!std::isfinite(c.improvement_ratio) || !(c.improvement_ratio > 0)) c.improvement_ratio = d.improvement_ratio;
-    if (!c.field_ned_uT.allFinite()) c.field_ned_uT.setZero();
+    if (!detail::all_finite(c.field_ned_uT)) c.field_ned_uT.setZero();
     if (!std::isfinite(c.time_offset.block_s) || !(c.time_offset.block_s > 0)) c.time_offset.block_s = d.time_offset.block_s;
     if (!std::isfinite(c.time_offset.half_span_s) || !(c.time_offset.half_span_s >= 0))
       c.time_offset.half_span_s = d.time_offset.half_span_s;
@@ -638,8 +638,8 @@ template <class Scalar> class OnlineCalibrator {
 
 template <class Scalar> const OnlineEvents<Scalar>& OnlineCalibrator<Scalar>::update(const Sample<Scalar>& s) {
   events_.count = 0;
-  if (!std::isfinite(s.time_s) || !s.mag_raw_uT.allFinite() || !s.field_ned_uT.allFinite() ||
-      !s.q_nb.coeffs().allFinite() || !(s.q_nb.coeffs().squaredNorm() > Scalar(1e-12)) ||
+  if (!std::isfinite(s.time_s) || !detail::all_finite(s.mag_raw_uT) || !detail::all_finite(s.field_ned_uT) ||
+      !detail::all_finite(s.q_nb.coeffs()) || !(s.q_nb.coeffs().squaredNorm() > Scalar(1e-12)) ||
       !(s.field_ned_uT.squaredNorm() > Scalar(0))) {
     ++rejected_;
     return events_;

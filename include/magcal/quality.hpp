@@ -424,7 +424,7 @@ template <class Scalar> class QualityAccumulator {
   explicit QualityAccumulator(const Calibration<Scalar>& calibration,
                               const Vector3<Scalar>& local_field_offset_ned_uT = Vector3<Scalar>::Zero())
       : cal_(calibration), offset_(local_field_offset_ned_uT.template cast<double>()) {
-    if (!offset_.allFinite()) offset_.setZero();
+    if (!detail::all_finite(offset_)) offset_.setZero();
   }
 
   /// Adds one calibration sample: applies the calibration to mag_raw_uT (µT, body),
@@ -518,13 +518,13 @@ template <class Scalar> class QualityAccumulator {
 };
 
 template <class Scalar> void QualityAccumulator<Scalar>::add(const Sample<Scalar>& s) {
-  if (!s.mag_raw_uT.allFinite() || !s.field_ned_uT.allFinite() || !s.q_nb.coeffs().allFinite() ||
+  if (!detail::all_finite(s.mag_raw_uT) || !detail::all_finite(s.field_ned_uT) || !detail::all_finite(s.q_nb.coeffs()) ||
       s.q_nb.coeffs().squaredNorm() == Scalar(0) || s.field_ned_uT.squaredNorm() == Scalar(0)) {
     ++rejected_;
     return;
   }
   const Vector3<Scalar> h_body = cal_.apply(s.mag_raw_uT);
-  if (!h_body.allFinite()) {
+  if (!detail::all_finite(h_body)) {
     ++rejected_;
     return;
   }
@@ -758,7 +758,7 @@ QualityReport evaluate_quality(const QualityAccumulator<Scalar>& acc, const FitS
   const char* singular_msg =
       "the soft-iron matrix is singular (an axis has zero gain): the fit is degenerate; record more attitude "
       "variation and check the magnetometer columns";
-  if (!W.allFinite()) {
+  if (!detail::all_finite(W)) {
     const char* msg = "the soft-iron matrix has NaN/Inf entries; the fit failed";
     r.checks.push_back(missing_check("scale_min", L(limits.min_scale), "", QualityReason::invalid_input, msg));
     r.checks.push_back(missing_check("scale_max", L(limits.max_scale), "", QualityReason::invalid_input, msg));
