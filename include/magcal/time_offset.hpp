@@ -245,46 +245,51 @@ template <class Scalar> TimeOffsetEstimate<Scalar> TimeOffsetAccumulator<Scalar>
     return e;
   }
   // Normal equations of v_k = M_k·u − c_k − δ w_k over k = 0..2 and all samples;
-  // x = (M row-major, c, δ).
-  using MatP = Eigen::Matrix<Scalar, P, P>;
-  using VecP = Eigen::Matrix<Scalar, P, 1>;
-  MatP N = MatP::Zero();
-  VecP b = VecP::Zero();
+  // x = (M row-major, c, δ). Plain arrays (column-major, small_dense.hpp): a
+  // fixed 13×13 Eigen matrix with its blocks instantiates a family of templates.
+  Scalar N[P * P] = {}, b[P] = {};
+  const auto at = [&N](int i, int j) -> Scalar& { return N[i + P * j]; };
   const Scalar n = Scalar(n_);
   for (int k = 0; k < 3; ++k) {
-    N.template block<3, 3>(3 * k, 3 * k) = suu_;
-    N.template block<3, 1>(3 * k, 9 + k) = -su_;
-    N(9 + k, 9 + k) = n;
-    N.template block<3, 1>(3 * k, 12) = -suw_.col(k);
-    N(9 + k, 12) = sw_(k);
-    b.template segment<3>(3 * k) = suv_.col(k);
-    b(9 + k) = -sv_(k);
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) at(3 * k + i, 3 * k + j) = suu_(i, j);
+      at(3 * k + i, 9 + k) = -su_(i);
+      at(3 * k + i, 12) = -suw_(i, k);
+      b[3 * k + i] = suv_(i, k);
+    }
+    at(9 + k, 9 + k) = n;
+    at(9 + k, 12) = sw_(k);
+    b[9 + k] = -sv_(k);
   }
-  N(12, 12) = sww_;
-  b(12) = -swv_;
+  at(12, 12) = sww_;
+  b[12] = -swv_;
   for (int j = 0; j < P; ++j)  // the lower triangle from the upper one
-    for (int i = j + 1; i < P; ++i) N(i, j) = N(j, i);
+    for (int i = j + 1; i < P; ++i) at(i, j) = at(j, i);
   e.field_rate_rms_uT_s = s0_ * std::sqrt(sww_ / n);
   // R = Lᵀ with RᵀR = N (Cholesky), z = R⁻ᵀ b = L⁻¹ b, RSS = yᵀy − |z|²: the
   // project's common least-squares finish gives rank, condition and (RᵀR)⁻¹.
-  // Plain loops (small_dense.hpp): a fixed 13×13 LLT would instantiate its own templates.
-  MatP L;
-  if (!(sww_ > 0) || !detail::cholesky_lower(N.data(), P, L.data())) {
+  Scalar L[P * P];
+  if (!(sww_ > 0) || !detail::cholesky_lower(N, P, L)) {
     e.status = Status::rank_deficient;
     e.reason = !(sww_ > 0) ? "the field did not turn in the body frame (no rotation): the offset is not observable"
                            : "the affine parameters and the offset cannot be separated (too little rotation)";
     return e;
   }
-  VecP z;
-  detail::forward_substitute(L.data(), P, b.data(), z.data());
+  Scalar z[P];
+  detail::forward_substitute(L, P, b, z);
+  Scalar z2 = 0, z2_12 = 0;  // |z|², |z_1..12|²
+  for (int i = 0; i < P; ++i) {
+    z2 += z[i] * z[i];
+    if (i < 12) z2_12 += z[i] * z[i];
+  }
   // The dynamic-size core (shared with the fit's solvers) rather than a 13×13 instance.
   detail::DynMatrix<Scalar> R(P, P), zd(P, 1);
   for (int j = 0; j < P; ++j) {
-    zd(j, 0) = z(j);
-    for (int i = 0; i < P; ++i) R(i, j) = L(j, i);
+    zd(j, 0) = z[j];
+    for (int i = 0; i < P; ++i) R(i, j) = L[j + P * i];
   }
   detail::DynVector<Scalar> rss(1);
-  rss(0) = std::max(Scalar(0), svv_ - z.squaredNorm());
+  rss(0) = std::max(Scalar(0), svv_ - z2);
   const detail::LsqCore<Scalar> sol =
       detail::finish_core<Scalar>(R, zd, rss, 3 * n_, Scalar(3) * n, default_rank_tolerance<Scalar>());
   if (sol.status != Status::ok) {
@@ -292,24 +297,24 @@ template <class Scalar> TimeOffsetEstimate<Scalar> TimeOffsetAccumulator<Scalar>
     e.reason = "offset and affine parameters: " + sol.reason + " (too little rotation)";
     return e;
   }
-  VecP x;
-  for (int i = 0; i < P; ++i) x(i) = sol.x(i, 0);
-  e.offset_s = x(12);
+  e.offset_s = sol.x(12, 0);
   e.white_stddev_s = std::sqrt(std::max(Scalar(0), sol.sigma2(0) * sol.cov_unit(12, 12)));
   e.residual_rms_uT = s0_ * sol.residual_rms(0);
   // The affine fit without δ: the leading 12×12 block of the same factor.
   // (the leading 12×12 block of an upper Cholesky factor is the factor of the
   // leading block of N, so its RSS is yᵀy − |z_1..12|²).
-  e.residual_rms_no_offset_uT =
-      s0_ * std::sqrt(std::max(Scalar(0), svv_ - z.template head<12>().squaredNorm()) / (Scalar(3) * n));
-  Matrix3<Scalar> M;
-  for (int k = 0; k < 3; ++k) M.row(k) = x.template segment<3>(3 * k).transpose();
-  Matrix3<Scalar> Mi;
+  e.residual_rms_no_offset_uT = s0_ * std::sqrt(std::max(Scalar(0), svv_ - z2_12) / (Scalar(3) * n));
+  Matrix3<Scalar> M, Mi;
+  Vector3<Scalar> c;
+  for (int k = 0; k < 3; ++k) {
+    for (int j = 0; j < 3; ++j) M(k, j) = sol.x(3 * k + j, 0);
+    c(k) = sol.x(9 + k, 0);
+  }
   if (detail::full_pivot_inverse(M.data(), 3, Mi.data())) {
     // v = M u − c  ⇔  h = M (raw − o) − s0 c = M (raw − bias), bias = o + s0 M⁻¹ c.
     e.calibration.fit = FitKind::affine;
     e.calibration.soft_iron = M;
-    e.calibration.bias_uT = o_ + s0_ * (Mi * x.template segment<3>(9));
+    e.calibration.bias_uT = o_ + s0_ * (Mi * c);
   }
   e.status = Status::ok;
   if (!has_cal_) {
