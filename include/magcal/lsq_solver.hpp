@@ -104,20 +104,28 @@ template <class Scalar> using DynRef = Eigen::Ref<const DynMatrix<Scalar>>;
 template <class Scalar> using DynVectorRef = Eigen::Ref<const DynVector<Scalar>>;
 
 /// Common finish of both solvers from R (P×P, any square factor with RᵀR = AᵀWA),
-/// z (P×K) with R x ≈ z, and the RSS already rotated out of R (K).
+/// z (P×K) with R x ≈ z, and the RSS already rotated out of R (K); R and z are
+/// column-major arrays (`.data()` of an Eigen matrix). Plain loops: Eigen's
+/// JacobiSVD, its dynamic-size products and the Ref conversions of every caller's
+/// matrix type would be instantiated in every translation unit that includes the
+/// fit (docs/performance.md, compile time).
 template <class Scalar>
-LsqCore<Scalar> finish_core(const DynRef<Scalar>& R, const DynRef<Scalar>& z, const DynVectorRef<Scalar>& rss_out,
-                            long n_rows, Scalar weight_sum, Scalar rank_tolerance) {
-  using MatX = DynMatrix<Scalar>;
-  using VecX = DynVector<Scalar>;
-  const Eigen::Index P = R.cols(), K = z.cols();
+LsqCore<Scalar> finish_core(const Scalar* R, int P, const Scalar* z, int K, const Scalar* rss_out, long n_rows,
+                            Scalar weight_sum, Scalar rank_tolerance) {
   LsqCore<Scalar> s;
   s.n_rows = n_rows;
   s.weight_sum = weight_sum;
-  s.x = MatX::Zero(P, K);
-  s.cov_unit = MatX::Zero(P, P);
-  s.residual_rms = s.rss = s.sigma2 = VecX::Zero(K);
-  if (!all_finite(R) || !all_finite(z) || !all_finite(rss_out)) {
+  s.x.setZero(P, K);
+  s.cov_unit.setZero(P, P);
+  s.residual_rms.setZero(K);
+  s.rss.setZero(K);
+  s.sigma2.setZero(K);
+  const auto finite = [](const Scalar* v, long n) {
+    for (long i = 0; i < n; ++i)
+      if (!std::isfinite(v[i])) return false;
+    return true;
+  };
+  if (!finite(R, long(P) * P) || !finite(z, long(P) * K) || !finite(rss_out, K)) {
     s.status = Status::invalid_input;
     s.reason = "non-finite value in the least-squares input";
     return s;
@@ -126,67 +134,68 @@ LsqCore<Scalar> finish_core(const DynRef<Scalar>& R, const DynRef<Scalar>& z, co
     s.status = Status::too_few_samples;
     s.reason = std::to_string(n_rows) + " samples < " + std::to_string(P) + " unknowns";
   }
-  // Equilibrate: D = column norms of R (= sqrt(diag(AᵀWA))).
-  const VecX d = R.colwise().norm().transpose();
-  const Scalar dmax = d.maxCoeff();
-  VecX dinv(P);
-  for (Eigen::Index j = 0; j < P; ++j)
-    dinv(j) = (d(j) > std::numeric_limits<Scalar>::min() * Scalar(1e3) && dmax > 0 &&
-               d(j) > dmax * std::numeric_limits<Scalar>::epsilon())
-                  ? Scalar(1) / d(j)
-                  : Scalar(0);  // an all-zero column: that unknown is undetermined
-  MatX Rs(P, P);
-  for (Eigen::Index j = 0; j < P; ++j)
-    for (Eigen::Index i = 0; i < P; ++i) Rs(i, j) = R(i, j) * dinv(j);
-  // The SVD and the products in plain loops (small_dense.hpp): Eigen's JacobiSVD
-  // and its dynamic-size products instantiate their blocked kernels in every
-  // translation unit that includes the fit (docs/performance.md, compile time).
-  MatX U(P, P), V(P, P);
-  VecX sv(P);  // descending
-  const int n = static_cast<int>(P);
-  if (!svd_jacobi(Rs.data(), n, U.data(), sv.data(), V.data())) {
-    s.status = Status::invalid_input;
-    s.reason = "non-finite value in the least-squares input";
-    return s;
+  // Equilibrate: D = column norms of R (= sqrt(diag(AᵀWA))); work holds
+  // Rs = R·D⁻¹, U, V (P×P each), then Uᵀz (P×K) and D⁻¹VΣ⁺ (P×P).
+  std::vector<Scalar> work(std::size_t(P) * (5 * P + K) + 3 * std::size_t(P));
+  Scalar* Rs = work.data();
+  Scalar* U = Rs + P * P;
+  Scalar* V = U + P * P;
+  Scalar* uz = V + P * P;
+  Scalar* VS = uz + P * K;
+  Scalar* d = VS + P * P;
+  Scalar* dinv = d + P;
+  Scalar* sv = dinv + P;  // singular values, descending
+  Scalar dmax = 0;
+  for (int j = 0; j < P; ++j) {
+    Scalar a = 0;
+    for (int i = 0; i < P; ++i) a += R[i + j * P] * R[i + j * P];
+    d[j] = std::sqrt(a);
+    dmax = std::max(dmax, d[j]);
   }
-  const Scalar smax = sv(0);
-  VecX sinv = VecX::Zero(P);
-  for (Eigen::Index j = 0; j < P; ++j)
-    if (smax > 0 && sv(j) > rank_tolerance * smax) {
-      sinv(j) = Scalar(1) / sv(j);
-      ++s.rank;
-    }
-  s.condition = sv(P - 1) > 0 ? smax / sv(P - 1) : std::numeric_limits<Scalar>::infinity();
-  MatX uz(P, K);  // Uᵀz
-  for (Eigen::Index k = 0; k < K; ++k)
-    for (Eigen::Index j = 0; j < P; ++j) {
+  for (int j = 0; j < P; ++j)
+    dinv[j] = (d[j] > std::numeric_limits<Scalar>::min() * Scalar(1e3) && dmax > 0 &&
+               d[j] > dmax * std::numeric_limits<Scalar>::epsilon())
+                  ? Scalar(1) / d[j]
+                  : Scalar(0);  // an all-zero column: that unknown is undetermined
+  for (int j = 0; j < P; ++j)
+    for (int i = 0; i < P; ++i) Rs[i + j * P] = R[i + j * P] * dinv[j];
+  svd_jacobi(Rs, P, U, sv, V);  // finite: checked above
+  const Scalar smax = sv[0];
+  for (int j = 0; j < P; ++j) {
+    const bool kept = smax > 0 && sv[j] > rank_tolerance * smax;
+    if (kept) ++s.rank;
+    for (int i = 0; i < P; ++i) VS[i + j * P] = kept ? dinv[i] * V[i + j * P] / sv[j] : Scalar(0);
+  }
+  s.condition = sv[P - 1] > 0 ? smax / sv[P - 1] : std::numeric_limits<Scalar>::infinity();
+  for (int k = 0; k < K; ++k)
+    for (int j = 0; j < P; ++j) {
       Scalar a = 0;
-      for (Eigen::Index i = 0; i < P; ++i) a += U(i, j) * z(i, k);
-      uz(j, k) = a;
+      for (int i = 0; i < P; ++i) a += U[i + j * P] * z[i + k * P];
+      uz[j + k * P] = a;
     }
-  MatX VS(P, P);  // D⁻¹ V Σ⁺
-  for (Eigen::Index j = 0; j < P; ++j)
-    for (Eigen::Index i = 0; i < P; ++i) VS(i, j) = dinv(i) * V(i, j) * sinv(j);
-  for (Eigen::Index k = 0; k < K; ++k)
-    for (Eigen::Index i = 0; i < P; ++i) {
+  for (int k = 0; k < K; ++k)  // X = D⁻¹ V Σ⁺ Uᵀz
+    for (int i = 0; i < P; ++i) {
       Scalar a = 0;
-      for (Eigen::Index j = 0; j < P; ++j) a += VS(i, j) * uz(j, k);
+      for (int j = 0; j < P; ++j) a += VS[i + j * P] * uz[j + k * P];
       s.x(i, k) = a;
     }
-  for (Eigen::Index j = 0; j < P; ++j)
-    for (Eigen::Index i = 0; i < P; ++i) {
+  for (int j = 0; j < P; ++j)  // (RᵀR)⁻¹ = (D⁻¹VΣ⁺)(D⁻¹VΣ⁺)ᵀ
+    for (int i = 0; i < P; ++i) {
       Scalar a = 0;
-      for (Eigen::Index l = 0; l < P; ++l) a += VS(i, l) * VS(j, l);
+      for (int l = 0; l < P; ++l) a += VS[i + l * P] * VS[j + l * P];
       s.cov_unit(i, j) = a;
     }
   // Components of z in the dropped directions are residual too.
-  s.rss = rss_out;
-  for (Eigen::Index j = s.rank; j < P; ++j) s.rss += uz.row(j).transpose().cwiseAbs2();
-  if (weight_sum > 0) s.residual_rms = (s.rss / weight_sum).cwiseSqrt();
+  for (int k = 0; k < K; ++k) {
+    Scalar r = rss_out[k];
+    for (int j = s.rank; j < P; ++j) r += uz[j + k * P] * uz[j + k * P];
+    s.rss(k) = r;
+    if (weight_sum > 0) s.residual_rms(k) = std::sqrt(r / weight_sum);
+  }
   const long dof = n_rows - s.rank;
   if (dof > 0 && weight_sum > 0) {
     const Scalar w_per_row = weight_sum / Scalar(n_rows);
-    s.sigma2 = s.rss / (w_per_row * Scalar(dof));
+    for (int k = 0; k < K; ++k) s.sigma2(k) = s.rss(k) / (w_per_row * Scalar(dof));
   }
   if (s.status == Status::too_few_samples) return s;
   if (s.rank < P) {
@@ -195,7 +204,7 @@ LsqCore<Scalar> finish_core(const DynRef<Scalar>& R, const DynRef<Scalar>& z, co
                " unknowns (relative singular-value tolerance " + std::to_string(rank_tolerance) + ")";
     return s;
   }
-  if (!all_finite(s.x) || !all_finite(s.cov_unit) || !all_finite(s.sigma2)) {
+  if (!finite(s.x.data(), long(P) * K) || !finite(s.cov_unit.data(), long(P) * P) || !finite(s.sigma2.data(), K)) {
     s.x.setZero();
     s.cov_unit.setZero();
     s.status = Status::rank_deficient;
@@ -243,7 +252,7 @@ LsqCore<Scalar> batch_core(const DynRef<Scalar>& A, const DynRef<Scalar>& Y, con
   Yw.conservativeResize(rows, K);
   MatX R = MatX::Zero(P, P), z = MatX::Zero(P, K);
   VecX rss = VecX::Zero(K);
-  if (rows == 0) return finish_core<Scalar>(R, z, rss, 0, 0, rank_tolerance);
+  if (rows == 0) return finish_core<Scalar>(R.data(), int(P), z.data(), int(K), rss.data(), 0, 0, rank_tolerance);
   // Householder QR of the column-equilibrated [A | Y] in plain loops (cheap to
   // compile: Eigen's blocked QR instantiates its matrix-product kernels). No
   // pivoting: the rank is the finish's, from the SVD of R, which has the
@@ -281,7 +290,7 @@ LsqCore<Scalar> batch_core(const DynRef<Scalar>& A, const DynRef<Scalar>& Y, con
     for (Eigen::Index i = 0; i < top; ++i) z(i, k) = W(i, P + k);
     for (Eigen::Index i = P; i < rows; ++i) rss(k) += W(i, P + k) * W(i, P + k);
   }
-  return finish_core<Scalar>(R, z, rss, rows, wsum, rank_tolerance);
+  return finish_core<Scalar>(R.data(), int(P), z.data(), int(K), rss.data(), rows, wsum, rank_tolerance);
 }
 
 /// The fixed-size solution of a core result.
@@ -289,11 +298,15 @@ template <class Scalar, int P, int K> LsqSolution<Scalar, P, K> from_core(LsqCor
   LsqSolution<Scalar, P, K> s;
   s.status = c.status;
   s.reason = std::move(c.reason);
-  s.x = c.x;
-  s.cov_unit = c.cov_unit;
-  s.residual_rms = c.residual_rms;
-  s.rss = c.rss;
-  s.sigma2 = c.sigma2;
+  // Coefficient copies: a dynamic-to-fixed assignment instantiates per size.
+  for (int j = 0; j < K; ++j) {
+    for (int i = 0; i < P; ++i) s.x(i, j) = c.x(i, j);
+    s.residual_rms(j) = c.residual_rms(j);
+    s.rss(j) = c.rss(j);
+    s.sigma2(j) = c.sigma2(j);
+  }
+  for (int j = 0; j < P; ++j)
+    for (int i = 0; i < P; ++i) s.cov_unit(i, j) = c.cov_unit(i, j);
   s.rank = c.rank;
   s.condition = c.condition;
   s.n_rows = c.n_rows;
@@ -309,7 +322,8 @@ LsqSolution<Scalar, P, K> finish_least_squares(const Eigen::Matrix<Scalar, P, P>
                                                const Eigen::Matrix<Scalar, K, 1>& rss_out,
                                                long n_rows, Scalar weight_sum,
                                                Scalar rank_tolerance) {
-  return from_core<Scalar, P, K>(finish_core<Scalar>(R, z, rss_out, n_rows, weight_sum, rank_tolerance));
+  return from_core<Scalar, P, K>(
+      finish_core<Scalar>(R.data(), P, z.data(), K, rss_out.data(), n_rows, weight_sum, rank_tolerance));
 }
 
 
@@ -437,8 +451,7 @@ LsqSolution<Scalar, P, K> solve_least_squares_huber(
 /// This header's explicit instances for the scalar S (EXTERN: extern or empty;
 /// precompiled.hpp): the finish and the batch QR, which every size shares.
 #define MAGCAL_LSQ_SOLVER_INSTANCES(EXTERN, S)                                                                    \
-  EXTERN template detail::LsqCore<S> detail::finish_core<S>(const detail::DynRef<S>&, const detail::DynRef<S>&,   \
-                                                            const detail::DynVectorRef<S>&, long, S, S);        \
+  EXTERN template detail::LsqCore<S> detail::finish_core<S>(const S*, int, const S*, int, const S*, long, S, S);      \
   EXTERN template detail::LsqCore<S> detail::batch_core<S>(const detail::DynRef<S>&, const detail::DynRef<S>&,    \
                                                            const detail::DynVectorRef<S>&, S);
 MAGCAL_EXTERN_INSTANCES(MAGCAL_LSQ_SOLVER_INSTANCES)

@@ -282,16 +282,13 @@ template <class Scalar> TimeOffsetEstimate<Scalar> TimeOffsetAccumulator<Scalar>
     z2 += z[i] * z[i];
     if (i < 12) z2_12 += z[i] * z[i];
   }
-  // The dynamic-size core (shared with the fit's solvers) rather than a 13×13 instance.
-  detail::DynMatrix<Scalar> R(P, P), zd(P, 1);
-  for (int j = 0; j < P; ++j) {
-    zd(j, 0) = z[j];
-    for (int i = 0; i < P; ++i) R(i, j) = L[j + P * i];
-  }
-  detail::DynVector<Scalar> rss(1);
-  rss(0) = std::max(Scalar(0), svv_ - z2);
+  // The common finish (shared with the fit's solvers): R = Lᵀ.
+  Scalar R[P * P];
+  for (int j = 0; j < P; ++j)
+    for (int i = 0; i < P; ++i) R[i + P * j] = L[j + P * i];
+  const Scalar rss = std::max(Scalar(0), svv_ - z2);
   const detail::LsqCore<Scalar> sol =
-      detail::finish_core<Scalar>(R, zd, rss, 3 * n_, Scalar(3) * n, default_rank_tolerance<Scalar>());
+      detail::finish_core<Scalar>(R, P, z, 1, &rss, 3 * n_, Scalar(3) * n, default_rank_tolerance<Scalar>());
   if (sol.status != Status::ok) {
     e.status = sol.status;
     e.reason = "offset and affine parameters: " + sol.reason + " (too little rotation)";
