@@ -4,12 +4,12 @@
 #include "test_support.hpp"
 
 #include <Eigen/Core>
-#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
-#include <Eigen/SVD>
 
+#include <cmath>
 #include <limits>
 #include <random>
+#include <vector>
 
 using namespace magcal;
 
@@ -20,6 +20,59 @@ template <int R, int C> Eigen::Matrix<double, R, C> small_dense_random(std::mt19
   for (int i = 0; i < R; ++i)
     for (int j = 0; j < C; ++j) m(i, j) = n01(rng);
   return m;
+}
+/// Plain column-major n×n matrices for the decomposition tests, multiplied with
+/// the kernels tested above (fixed-size Eigen products of new sizes would cost
+/// the test batch more to compile than the kernels under test).
+using Square = std::vector<double>;
+Square square_product(const Square& A, const Square& B, int n) {  // A·B
+  Square out(std::size_t(n * n));
+  magcal::detail::multiply(A.data(), n, n, B.data(), n, out.data());
+  return out;
+}
+Square square_transpose(const Square& A, int n) {
+  Square t(std::size_t(n * n));
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) t[std::size_t(j + i * n)] = A[std::size_t(i + j * n)];
+  return t;
+}
+Square scale_columns(Square A, const std::vector<double>& d, int n) {  // A·diag(d)
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) A[std::size_t(i + j * n)] *= d[std::size_t(j)];
+  return A;
+}
+double distance(const Square& A, const Square& B) {  // Frobenius ‖A − B‖
+  double s = 0;
+  for (std::size_t i = 0; i < A.size(); ++i) s += (A[i] - B[i]) * (A[i] - B[i]);
+  return std::sqrt(s);
+}
+Square identity(int n) {
+  Square I(std::size_t(n * n), 0.0);
+  for (int i = 0; i < n; ++i) I[std::size_t(i + i * n)] = 1.0;
+  return I;
+}
+/// ‖QᵀQ − I‖ (Frobenius).
+double orthogonality_error(const Square& Q, int n) {
+  Square G(std::size_t(n * n));
+  magcal::detail::gram(Q.data(), n, n, G.data());
+  return distance(G, identity(n));
+}
+/// A random orthogonal n×n matrix as a product of Givens rotations: known
+/// singular vectors without a decomposition to compare with.
+Square random_orthogonal(int n, std::mt19937& rng) {
+  std::uniform_real_distribution<double> angle(-3.14159, 3.14159);
+  Square Q = identity(n);
+  for (int sweep = 0; sweep < 3; ++sweep)
+    for (int p = 0; p < n - 1; ++p)
+      for (int q = p + 1; q < n; ++q) {
+        const double a = angle(rng), c = std::cos(a), s = std::sin(a);
+        for (int i = 0; i < n; ++i) {
+          const double qp = Q[std::size_t(i + p * n)], qq = Q[std::size_t(i + q * n)];
+          Q[std::size_t(i + p * n)] = c * qp - s * qq;
+          Q[std::size_t(i + q * n)] = s * qp + c * qq;
+        }
+      }
+  return Q;
 }
 }  // namespace
 
@@ -99,62 +152,74 @@ TEST_CASE("psd_factor: RᵀR reproduces a semi-definite matrix, drops a negative
   CHECK_FALSE(magcal::detail::psd_factor(bad.data(), 16, R.data(), work.data(), perm));
 }
 
-TEST_CASE("svd_jacobi: A = U·diag(s)·Vᵀ with orthogonal U, V and Eigen's singular values", "[small_dense]") {
+TEST_CASE("svd_jacobi: A = U·diag(s)·Vᵀ with orthogonal U, V and the singular values A was made of", "[small_dense]") {
   std::mt19937 rng(11);
-  Eigen::Matrix<double, 7, 7> A = small_dense_random<7, 7>(rng);
-  for (int rank_loss = 0; rank_loss <= 2; ++rank_loss) {
-    if (rank_loss > 0) A.col(rank_loss) = 2.0 * A.col(0) - A.col(6);  // dependent columns
-    if (rank_loss == 2) A.col(3).setZero();                          // and a zero one
-    Eigen::Matrix<double, 7, 7> U, V;
-    Eigen::Matrix<double, 7, 1> s;
-    REQUIRE(magcal::detail::svd_jacobi(A.data(), 7, U.data(), s.data(), V.data()));
-    const Eigen::JacobiSVD<Eigen::Matrix<double, 7, 7>> ref(A);
-    INFO("rank loss " << rank_loss << ": s " << s.transpose() << " / Eigen " << ref.singularValues().transpose());
-    CHECK((s - ref.singularValues()).norm() < 1e-12 * s(0));
-    for (int j = 0; j + 1 < 7; ++j) CHECK(s(j) >= s(j + 1));
-    CHECK((U.transpose() * U - Eigen::Matrix<double, 7, 7>::Identity()).norm() < 1e-12);
-    CHECK((V.transpose() * V - Eigen::Matrix<double, 7, 7>::Identity()).norm() < 1e-12);
-    CHECK((U * s.asDiagonal() * V.transpose() - A).norm() < 1e-12 * A.norm());
+  const int n = 7;
+  const Square Q1 = random_orthogonal(n, rng), Q2 = random_orthogonal(n, rng);
+  const std::vector<double> truth = {9.0, 4.0, 2.5, 1.0, 0.3, 1e-3, 1e-6};
+  for (int zeros = 0; zeros <= 2; ++zeros) {
+    std::vector<double> t = truth;
+    for (int j = 0; j < zeros; ++j) t[std::size_t(6 - j)] = 0.0;  // rank 7, 6, 5
+    const Square A = square_product(scale_columns(Q1, t, n), square_transpose(Q2, n), n);
+    Square U(std::size_t(n * n)), V(std::size_t(n * n));
+    std::vector<double> s(static_cast<std::size_t>(n));
+    REQUIRE(magcal::detail::svd_jacobi(A.data(), n, U.data(), s.data(), V.data()));
+    for (int j = 0; j < n; ++j) {
+      INFO(zeros << " zero singular values; s[" << j << "] = " << s[std::size_t(j)]);
+      CHECK(std::abs(s[std::size_t(j)] - t[std::size_t(j)]) < 1e-13 * t[0]);
+    }
+    CHECK(orthogonality_error(U, n) < 1e-12);
+    CHECK(orthogonality_error(V, n) < 1e-12);
+    CHECK(distance(square_product(scale_columns(U, s, n), square_transpose(V, n), n), A) < 1e-13 * t[0]);
   }
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  Eigen::Matrix3d B = Eigen::Matrix3d::Identity(), U3, V3;
-  Eigen::Vector3d s3;
-  B(1, 2) = nan;
+  const Square Z(std::size_t(n * n), 0.0);  // all zero: U and V still orthogonal
+  Square U(std::size_t(n * n)), V(std::size_t(n * n));
+  std::vector<double> s(static_cast<std::size_t>(n));
+  REQUIRE(magcal::detail::svd_jacobi(Z.data(), n, U.data(), s.data(), V.data()));
+  CHECK(s[0] == 0.0);
+  CHECK(orthogonality_error(U, n) < 1e-12);
+  Square B = identity(3), U3(9), V3(9);
+  std::vector<double> s3(3);
+  B[7] = std::numeric_limits<double>::quiet_NaN();
   CHECK_FALSE(magcal::detail::svd_jacobi(B.data(), 3, U3.data(), s3.data(), V3.data()));
 }
 
-TEST_CASE("symmetric_eigen: eigenvalues ascending and orthogonal eigenvectors, as Eigen's solver", "[small_dense]") {
+TEST_CASE("symmetric_eigen: the eigenvalues A was made of, ascending, with orthogonal eigenvectors", "[small_dense]") {
   std::mt19937 rng(12);
-  const Eigen::Matrix<double, 5, 5> X = small_dense_random<5, 5>(rng);
-  const Eigen::Matrix<double, 5, 5> A = X + X.transpose();  // indefinite
-  Eigen::Matrix<double, 5, 1> w;
-  Eigen::Matrix<double, 5, 5> E;
-  REQUIRE(magcal::detail::symmetric_eigen(A.data(), 5, w.data(), E.data()));
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 5, 5>> ref(A);
-  CHECK((w - ref.eigenvalues()).norm() < 1e-12 * A.norm());
-  CHECK((E.transpose() * E - Eigen::Matrix<double, 5, 5>::Identity()).norm() < 1e-12);
-  CHECK((E * w.asDiagonal() * E.transpose() - A).norm() < 1e-12 * A.norm());
-  Eigen::Matrix3d I = Eigen::Matrix3d::Identity() * 2.0, E3;  // repeated eigenvalue
-  Eigen::Vector3d w3;
-  REQUIRE(magcal::detail::symmetric_eigen(I.data(), 3, w3.data(), E3.data()));
-  CHECK((w3 - Eigen::Vector3d::Constant(2.0)).norm() == 0.0);
+  const int n = 5;
+  const Square Q = random_orthogonal(n, rng);
+  const std::vector<double> truth = {-3.0, -0.5, 0.0, 2.0, 7.0};  // indefinite, ascending
+  const Square A = square_product(scale_columns(Q, truth, n), square_transpose(Q, n), n);
+  Square E(std::size_t(n * n));
+  std::vector<double> w(static_cast<std::size_t>(n));
+  REQUIRE(magcal::detail::symmetric_eigen(A.data(), n, w.data(), E.data()));
+  for (int j = 0; j < n; ++j) CHECK(std::abs(w[std::size_t(j)] - truth[std::size_t(j)]) < 1e-13 * 7.0);
+  CHECK(orthogonality_error(E, n) < 1e-12);
+  CHECK(distance(square_product(scale_columns(E, w, n), square_transpose(E, n), n), A) < 1e-12 * 7.0);
+  const Square I2 = scale_columns(identity(3), {2.0, 2.0, 2.0}, 3);  // a repeated eigenvalue
+  Square E3(9);
+  std::vector<double> w3(3);
+  REQUIRE(magcal::detail::symmetric_eigen(I2.data(), 3, w3.data(), E3.data()));
+  CHECK((w3 == std::vector<double>{2.0, 2.0, 2.0}));
 }
 
-TEST_CASE("full_pivot_inverse: inverts as FullPivLU does and refuses what it calls singular", "[small_dense]") {
+TEST_CASE("full_pivot_inverse: inverts, and refuses a singular matrix by FullPivLU's rule", "[small_dense]") {
   std::mt19937 rng(13);
-  const Eigen::Matrix<double, 4, 4> A = small_dense_random<4, 4>(rng);
-  Eigen::Matrix<double, 4, 4> inv;
+  std::normal_distribution<double> n01(0, 1);
+  Square A(16), inv(16);
+  for (double& a : A) a = n01(rng);
   REQUIRE(magcal::detail::full_pivot_inverse(A.data(), 4, inv.data()));
-  CHECK((inv * A - Eigen::Matrix<double, 4, 4>::Identity()).norm() < 1e-12);
-  Eigen::Matrix3d S;
-  S << 1, 2, 3, 2, 4, 6, 0, 1, 1;  // rank 2
-  Eigen::Matrix3d Si = Eigen::Matrix3d::Constant(7.0);
-  CHECK_FALSE(Eigen::FullPivLU<Eigen::Matrix3d>(S).isInvertible());
+  CHECK(distance(square_product(inv, A, 4), identity(4)) < 1e-12);
+  const Square S = {1, 2, 0, 2, 4, 1, 3, 6, 1};  // rank 2 (column-major: rows 1 2 3, 2 4 6, 0 1 1)
+  Square Si(9, 7.0);
   CHECK_FALSE(magcal::detail::full_pivot_inverse(S.data(), 3, Si.data()));
-  CHECK(Si(0, 0) == 7.0);  // untouched
-  const Eigen::Matrix3d Z = Eigen::Matrix3d::Zero();
+  CHECK(Si[0] == 7.0);  // untouched
+  const Square Z(9, 0.0);
   CHECK_FALSE(magcal::detail::full_pivot_inverse(Z.data(), 3, Si.data()));
-  const Eigen::Matrix3d D = Eigen::Vector3d(1e-3, 1.0, 1e3).asDiagonal();  // well within the rule
+  Square T = identity(3);
+  T[8] = 1e-17;  // below 3·ε of the largest pivot: singular for FullPivLU too
+  CHECK_FALSE(magcal::detail::full_pivot_inverse(T.data(), 3, Si.data()));
+  const Square D = scale_columns(identity(3), {1e-3, 1.0, 1e3}, 3);  // well within the rule
   REQUIRE(magcal::detail::full_pivot_inverse(D.data(), 3, Si.data()));
-  CHECK((Si * D - Eigen::Matrix3d::Identity()).norm() < 1e-15);
+  CHECK(distance(square_product(Si, D, 3), identity(3)) < 1e-15);
 }
