@@ -591,8 +591,9 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
   // Unknowns θ = (A = soft_iron⁻¹ row-major 0–8, b̃ 9–11, g = δF/s0 12–14). Unknowns
   // not in the model are held at their prior mean (diagonal: cross terms 0; bias: A = I).
   constexpr int NP = 15;
-  using VecP = Eigen::Matrix<Scalar, NP, 1>;
-  using Vec16 = Eigen::Matrix<Scalar, 16, 1>;
+  using VecP = Eigen::Matrix<Scalar, NP, 1>;  // what IncrementalQR<NP, 1> takes; the rest in plain arrays
+  // (column-major, small_dense.hpp: fixed-size Eigen expressions of new sizes
+  // cost every file that includes the fit; docs/performance.md, compile time).
   bool free[NP];
   for (int j = 0; j < NP; ++j) {
     const bool diag = j < 9 && j % 4 == 0;
@@ -602,46 +603,43 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
   for (bool b : free) nfree += b ? 1 : 0;
   if (n_ref_ * 3 < nfree) return fail(Status::too_few_samples, std::to_string(n_ref_) + " samples with reference heading");
   if (!(mean_field_norm() > 0)) return fail(Status::invalid_input, "model field is zero");
-  VecP mu = VecP::Zero();
-  mu(0) = mu(4) = mu(8) = Scalar(1);
-  mu.template segment<3>(9) = -o_ / s0_;  // bias 0
+  VecP mu;
+  for (int j = 0; j < NP; ++j) mu(j) = j < 9 ? (j % 4 == 0 ? Scalar(1) : Scalar(0)) : j < 12 ? -o_(j - 9) / s0_ : Scalar(0);  // bias 0
   VecP sd;  // prior σ in θ's units
   for (int j = 0; j < NP; ++j)
     sd(j) = j < 9 ? (j % 4 == 0 ? p.scale_sigma : p.cross_sigma)
                   : j < 12 ? p.bias_sigma_uT / s0_
                            : (j < 14 ? p.local_horizontal_sigma_uT : p.local_vertical_sigma_uT) / s0_;
-  // c_i(θ) (e_i = c_iᵀz) and its Jacobian over θ.
-  const auto coef = [](const VecP& th, int i) {
-    Vec16 c = Vec16::Zero();
+  // c_i(θ) (e_i = c_iᵀz, 16) and its Jacobian over θ (16×NP), into c and J.
+  const auto coef = [](const VecP& th, int i, Scalar* c) {
+    for (int r = 0; r < 16; ++r) c[r] = 0;
     for (int j = 0; j < 3; ++j) {
       const Scalar a = th(3 * i + j);
-      for (int m = 0; m < 3; ++m) c(3 * j + m) = -a * th(12 + m);
-      c(9 + j) = -a;
+      for (int m = 0; m < 3; ++m) c[3 * j + m] = -a * th(12 + m);
+      c[9 + j] = -a;
     }
-    c(12) = -th(9 + i);
-    c(13 + i) = 1;
-    return c;
+    c[12] = -th(9 + i);
+    c[13 + i] = 1;
   };
-  const auto jac = [](const VecP& th, int i) {
-    Eigen::Matrix<Scalar, 16, NP> J = Eigen::Matrix<Scalar, 16, NP>::Zero();
+  const auto jac = [](const VecP& th, int i, Scalar* J) {
+    for (int r = 0; r < 16 * NP; ++r) J[r] = 0;
     for (int j = 0; j < 3; ++j) {
       for (int m = 0; m < 3; ++m) {
-        J(3 * j + m, 3 * i + j) = -th(12 + m);
-        J(3 * j + m, 12 + m) = -th(3 * i + j);
+        J[(3 * j + m) + 16 * (3 * i + j)] = -th(12 + m);
+        J[(3 * j + m) + 16 * (12 + m)] = -th(3 * i + j);
       }
-      J(9 + j, 3 * i + j) = -1;
+      J[(9 + j) + 16 * (3 * i + j)] = -1;
     }
-    J(12, 9 + i) = -1;
-    return J;
+    J[12 + 16 * (9 + i)] = -1;
   };
   // Σ_i e_i² at θ over the rows of a QR (plain or differenced).
   const auto sum_sq3 = [&](const IncrementalQR<Scalar, 16, 1>& q, const VecP& th) {
     Scalar t = 0;
     for (int i = 0; i < 3; ++i) {
-      const Vec16 c = coef(th, i);
-      Vec16 rc;
-      detail::multiply(q.r().data(), 16, 16, c.data(), 1, rc.data());
-      for (int r = 0; r < 16; ++r) t += rc(r) * rc(r);
+      Scalar c[16], rc[16];
+      coef(th, i, c);
+      detail::multiply(q.r().data(), 16, 16, c, 1, rc);
+      for (int r = 0; r < 16; ++r) t += rc[r] * rc[r];
     }
     return t;
   };
@@ -650,12 +648,12 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
   // G = RᵀR − σ²·N on the (B, v) block, refactored by detail::psd_factor (G is only
   // semi-definite, v being B·F/s0; what the correction's sampling noise makes
   // negative is dropped). The plain R without a stated σ.
-  using Mat16 = Eigen::Matrix<Scalar, 16, 16>;
-  Mat16 Rd = local_.r();
+  Scalar Rd[16 * 16];
+  for (int i = 0; i < 16 * 16; ++i) Rd[i] = local_.r().data()[i];
   if (p.reference_heading_sigma_deg > Scalar(0) || p.reference_tilt_sigma_deg > Scalar(0)) {
     const Scalar sh = deg_to_rad(p.reference_heading_sigma_deg), st = deg_to_rad(p.reference_tilt_sigma_deg);
-    Mat16 G;
-    detail::gram(Rd.data(), 16, 16, G.data());
+    Scalar G[16 * 16];
+    detail::gram(Rd, 16, 16, G);
     // A reference attitude error δ about the NED axis a makes B = R_b←NED into
     // B·(I − δ·K_a), K_a = [e_a]×, so a row z = (B row-major, v = B·F/s0, 1, u) moves
     // by −δ·n_a, n_a = (B·K_a, B·K_a·F/s0) = T_a·vec(B): linear in vec(B) for a
@@ -665,7 +663,7 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
     const Vector3<Scalar> F = mean_field_ned() / s0_;
     Scalar S[9][9];
     for (int r = 0; r < 9; ++r)
-      for (int c = 0; c < 9; ++c) S[r][c] = G(r, c);
+      for (int c = 0; c < 9; ++c) S[r][c] = G[r + 16 * c];
     const auto subtract = [&](const Scalar (&K)[3][3], Scalar var) {
       Scalar T[12][9] = {}, TS[12][9] = {};
       for (int j = 0; j < 3; ++j)
@@ -680,7 +678,7 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
         for (int b = 0; b < 12; ++b) {
           Scalar n = 0;
           for (int c = 0; c < 9; ++c) n += TS[a][c] * T[b][c];
-          G(a, b) -= var * n;
+          G[a + 16 * b] -= var * n;
         }
     };
     const Scalar down[3][3] = {{0, -1, 0}, {1, 0, 0}, {0, 0, 0}};   // [e_down]×
@@ -691,9 +689,10 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
       subtract(north, st * st);
       subtract(east, st * st);
     }
-    Mat16 U, work;
+    Scalar U[16 * 16], work[16 * 16];
     int perm[16];
-    if (detail::psd_factor(G.data(), 16, U.data(), work.data(), perm)) Rd = U;
+    if (detail::psd_factor(G, 16, U, work, perm))
+      for (int i = 0; i < 16 * 16; ++i) Rd[i] = U[i];
   }
   VecP theta = mu;
   LsqSolution<Scalar, NP, 1> sol;
@@ -703,45 +702,46 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
     LsqSolution<Scalar, NP, 1> s;
     for (int it = 0; it < 30; ++it) {
       IncrementalQR<Scalar, NP, 1> q;
+      using Obs = typename IncrementalQR<Scalar, NP, 1>::RowK;
+      VecP a;
       for (int i = 0; i < 3; ++i) {
-        const Eigen::Matrix<Scalar, 16, NP> J = jac(th, i);
-        const Vec16 c = coef(th, i);
-        Eigen::Matrix<Scalar, 16, NP> RJ;
-        Vec16 Rc;
-        detail::multiply(Rd.data(), 16, 16, J.data(), NP, RJ.data());
-        detail::multiply(Rd.data(), 16, 16, c.data(), 1, Rc.data());
+        Scalar J[16 * NP], c[16], RJ[16 * NP], Rc[16];
+        jac(th, i, J);
+        coef(th, i, c);
+        detail::multiply(Rd, 16, 16, J, NP, RJ);
+        detail::multiply(Rd, 16, 16, c, 1, Rc);
         for (int r = 0; r < 16; ++r) {
-          VecP a = RJ.row(r).transpose() / sig;
-          for (int j = 0; j < NP; ++j)
-            if (!free[j]) a(j) = 0;
-          q.add_row(a, Eigen::Matrix<Scalar, 1, 1>(-Rc(r) / sig));
+          for (int j = 0; j < NP; ++j) a(j) = free[j] ? RJ[r + 16 * j] / sig : Scalar(0);
+          q.add_row(a, Obs(-Rc[r] / sig));
         }
       }
       for (int j = 0; j < NP; ++j) {
-        VecP a = VecP::Zero();
+        for (int l = 0; l < NP; ++l) a(l) = 0;
         if (free[j]) {
           a(j) = Scalar(1) / sd(j);
-          q.add_row(a, Eigen::Matrix<Scalar, 1, 1>((mu(j) - th(j)) / sd(j)));
+          q.add_row(a, Obs((mu(j) - th(j)) / sd(j)));
         } else {
           a(j) = 1;
-          q.add_row(a, Eigen::Matrix<Scalar, 1, 1>(Scalar(0)));
+          q.add_row(a, Obs(Scalar(0)));
         }
       }
       s = q.solve(tol);
       if (!s.ok()) return s;
-      const VecP d = s.x.col(0);
-      th += d;
+      // Converged when the step is below 1e-7 (gains) / 1e-6 (bias and field, in
+      // units of s0), or at the Scalar's resolution (float: ~1e-5).
+      const Scalar floor = Scalar(100) * std::numeric_limits<Scalar>::epsilon();
+      Scalar step_gain = 0, step_rest = 0;
+      for (int j = 0; j < NP; ++j) {
+        const Scalar dj = s.x(j, 0);
+        th(j) += dj;
+        (j < 9 ? step_gain : step_rest) = std::max(j < 9 ? step_gain : step_rest, std::abs(dj));
+      }
       if (!detail::all_finite(th)) {
         s.status = Status::rank_deficient;
         s.reason = "MAP iteration diverged";
         return s;
       }
-      // Converged when the step is below 1e-7 (gains) / 1e-6 (bias and field, in
-      // units of s0), or at the Scalar's resolution (float: ~1e-5).
-      const Scalar floor = Scalar(100) * std::numeric_limits<Scalar>::epsilon();
-      if (d.template head<9>().cwiseAbs().maxCoeff() < std::max(Scalar(1e-7), floor) &&
-          d.template tail<6>().cwiseAbs().maxCoeff() < std::max(Scalar(1e-6), floor))
-        break;
+      if (step_gain < std::max(Scalar(1e-7), floor) && step_rest < std::max(Scalar(1e-6), floor)) break;
     }
     return s;
   };
@@ -797,7 +797,7 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
     for (int c = 0; c < 3; ++c) A(i, c) = theta(3 * i + c);
   Matrix3<Scalar> M;
   if (!detail::full_pivot_inverse(A.data(), 3, M.data())) return fail(Status::rank_deficient, "fitted distortion is singular");
-  const Vector3<Scalar> c = M * theta.template segment<3>(9);
+  const Vector3<Scalar> c = M * Vector3<Scalar>(theta(9), theta(10), theta(11));
   Eigen::Matrix<Scalar, 12, 12> G = Eigen::Matrix<Scalar, 12, 12>::Zero();
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j)
@@ -806,10 +806,11 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
           G(3 * i + j, 3 * a2 + b2) = -M(i, a2) * M(b2, j);  // ∂M_ij/∂A_ab
           if (j == 0) G(9 + i, 3 * a2 + b2) = -M(i, a2) * c(b2);  // ∂c̃_i/∂A_ab
         }
-  G.template bottomRightCorner<3, 3>() = M;
-  Eigen::Matrix<Scalar, 12, 12> cov_a = sol.cov_unit.template topLeftCorner<12, 12>();
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) G(9 + i, 9 + j) = M(i, j);
+  Eigen::Matrix<Scalar, 12, 12> cov_a;
   for (int j = 0; j < 12; ++j)
-    if (!free[j]) { cov_a.row(j).setZero(); cov_a.col(j).setZero(); }
+    for (int i = 0; i < 12; ++i) cov_a(i, j) = free[i] && free[j] ? sol.cov_unit(i, j) : Scalar(0);
   Eigen::Matrix<Scalar, 12, 12> cov_phi;
   detail::sandwich(G.data(), 12, 12, cov_a.data(), cov_phi.data());
   f = from_affine_form(k, M, c, cov_phi);
@@ -819,18 +820,20 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
     for (int j = 0; j < NP; ++j)
       f.cov_map[static_cast<std::size_t>(i + NP * j)] = free[i] && free[j] ? sol.cov_unit(i, j) : Scalar(0);
   // Calibrated residual RMS per axis: M·e, from the residuals' cross sums.
-  Eigen::Matrix<Scalar, 16, 3> C, RC;
-  for (int i = 0; i < 3; ++i) C.col(i) = coef(theta, i);
-  detail::multiply(local_.r().data(), 16, 16, C.data(), 3, RC.data());
+  Scalar C[16 * 3], RC[16 * 3];
+  for (int i = 0; i < 3; ++i) coef(theta, i, C + 16 * i);
+  detail::multiply(local_.r().data(), 16, 16, C, 3, RC);
   Matrix3<Scalar> E;
-  detail::gram(RC.data(), 16, 3, E.data());
+  detail::gram(RC, 16, 3, E.data());
   const Matrix3<Scalar> Ec = M * E * M.transpose();
   for (int i = 0; i < 3; ++i)
     f.rms(i) = local_.weight_sum() > 0 ? std::sqrt(std::max(Scalar(0), Ec(i, i)) / local_.weight_sum()) * s0_ : Scalar(0);
   f.prior = true;
   if (p.estimate_local_field) {
-    f.dF = theta.template tail<3>() * s0_;
-    f.dF_std = sol.cov_unit.template bottomRightCorner<3, 3>().diagonal().cwiseMax(Scalar(0)).cwiseSqrt() * s0_;
+    for (int i = 0; i < 3; ++i) {
+      f.dF(i) = theta(12 + i) * s0_;
+      f.dF_std(i) = std::sqrt(std::max(Scalar(0), sol.cov_unit(12 + i, 12 + i))) * s0_;
+    }
   }
   f.data_sigma = sig_row * s0_;
   f.neff = neff;
