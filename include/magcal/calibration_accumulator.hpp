@@ -434,31 +434,40 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_model(FitKind k, 
                 Scalar(0));
   switch (k) {
     case FitKind::affine: {
-      const auto s = affine_.solve(tol);
+      const auto s = affine_.solve_core(tol);
       if (!s.ok()) return fail(s.status, s.reason, s.rank, 12, s.condition);
-      Eigen::Matrix<Scalar, 4, 3> x = s.x;
-      Eigen::Matrix<Scalar, 4, 4> cu = s.cov_unit;
+      // Plain arrays (column-major): x 4×3, cu 4×4.
+      Scalar x[12], cu[16];
+      for (int i = 0; i < 12; ++i) x[i] = s.x.data()[i];
+      for (int i = 0; i < 16; ++i) cu[i] = s.cov_unit.data()[i];
       if (eiv > 0) {
         const Scalar su2 = (eiv / s0_) * (eiv / s0_) * affine_.weight_sum();
         const Scalar sub[4] = {su2, su2, su2, Scalar(0)};  // the constant column has no noise
-        detail::eiv_corrected(affine_.r().data(), affine_.qty().data(), 4, 3, sub, x.data(), cu.data());
+        detail::eiv_corrected(affine_.r().data(), affine_.qty().data(), 4, 3, sub, x, cu);
       }
-      Eigen::Matrix<Scalar, 3, 1> sig2 = s.sigma2;
+      Scalar sig2[3] = {s.sigma2(0), s.sigma2(1), s.sigma2(2)};
       if (eiv > 0 && s.n_rows > s.rank) {
-        const Eigen::Matrix<Scalar, 4, 3> dz = affine_.qty() - affine_.r() * x;
+        Scalar rx[12];  // R·x
+        detail::multiply(affine_.r().data(), 4, 4, x, 3, rx);
         const Scalar wdof = s.weight_sum / Scalar(s.n_rows) * Scalar(s.n_rows - s.rank);
-        sig2 = (affine_.rss() + dz.colwise().squaredNorm().transpose()) / wdof;
+        for (int i = 0; i < 3; ++i) {
+          Scalar dz2 = 0;
+          for (int r = 0; r < 4; ++r) {
+            const Scalar dz = affine_.qty()(r, i) - rx[r + 4 * i];
+            dz2 += dz * dz;
+          }
+          sig2[i] = (affine_.rss()(i) + dz2) / wdof;
+        }
       }
       for (int i = 0; i < 3; ++i) {
-        M.row(i) = x.col(i).template head<3>().transpose();
-        c(i) = x(3, i);
-        const Eigen::Matrix<Scalar, 4, 4> C = sig2(i) * cu;
+        for (int j = 0; j < 3; ++j) M(i, j) = x[j + 4 * i];
+        c(i) = x[3 + 4 * i];
         const int idx[4] = {3 * i, 3 * i + 1, 3 * i + 2, 9 + i};
         for (int a = 0; a < 4; ++a)
-          for (int b = 0; b < 4; ++b) cov_phi(idx[a], idx[b]) = C(a, b);
+          for (int b = 0; b < 4; ++b) cov_phi(idx[a], idx[b]) = sig2[i] * cu[a + 4 * b];
       }
       f = from_affine_form(k, M, c, cov_phi);
-      f.rms = s.residual_rms * s0_;
+      for (int i = 0; i < 3; ++i) f.rms(i) = s.residual_rms(i) * s0_;
       f.rank = 3 * s.rank;
       f.condition = cond_of(s.condition);
       break;
@@ -467,28 +476,31 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_model(FitKind k, 
       int rank = 0;
       Scalar cond = 0;
       for (int i = 0; i < 3; ++i) {
-        const auto s = diagonal_[i].solve(tol);
+        const auto s = diagonal_[i].solve_core(tol);
         rank += s.rank;
         cond = std::max(cond, cond_of(s.condition));
         if (!s.ok()) return fail(s.status, "axis " + std::string(1, char('x' + i)) + ": " + s.reason, rank, 6, cond);
-        Eigen::Matrix<Scalar, 2, 1> x = s.x;
-        Eigen::Matrix<Scalar, 2, 2> cu = s.cov_unit;
+        Scalar x[2] = {s.x(0, 0), s.x(1, 0)}, cu[4];
+        for (int j = 0; j < 4; ++j) cu[j] = s.cov_unit.data()[j];
         if (eiv > 0) {
           const Scalar sub[2] = {(eiv / s0_) * (eiv / s0_) * diagonal_[i].weight_sum(), Scalar(0)};
-          detail::eiv_corrected(diagonal_[i].r().data(), diagonal_[i].qty().data(), 2, 1, sub, x.data(), cu.data());
+          detail::eiv_corrected(diagonal_[i].r().data(), diagonal_[i].qty().data(), 2, 1, sub, x, cu);
         }
         Scalar sig2 = s.sigma2(0);
         if (eiv > 0 && s.n_rows > s.rank) {
-          const Eigen::Matrix<Scalar, 2, 1> dz = diagonal_[i].qty() - diagonal_[i].r() * x;
-          sig2 = (diagonal_[i].rss()(0) + dz.squaredNorm()) /
-                 (s.weight_sum / Scalar(s.n_rows) * Scalar(s.n_rows - s.rank));
+          Scalar dz2 = 0;
+          for (int r = 0; r < 2; ++r) {
+            Scalar rx = 0;
+            for (int l = 0; l < 2; ++l) rx += diagonal_[i].r()(r, l) * x[l];
+            dz2 += (diagonal_[i].qty()(r, 0) - rx) * (diagonal_[i].qty()(r, 0) - rx);
+          }
+          sig2 = (diagonal_[i].rss()(0) + dz2) / (s.weight_sum / Scalar(s.n_rows) * Scalar(s.n_rows - s.rank));
         }
-        M(i, i) = x(0, 0);
-        c(i) = x(1, 0);
-        const Eigen::Matrix<Scalar, 2, 2> C = sig2 * cu;
+        M(i, i) = x[0];
+        c(i) = x[1];
         const int idx[2] = {4 * i, 9 + i};
         for (int a = 0; a < 2; ++a)
-          for (int b = 0; b < 2; ++b) cov_phi(idx[a], idx[b]) = C(a, b);
+          for (int b = 0; b < 2; ++b) cov_phi(idx[a], idx[b]) = sig2 * cu[a + 2 * b];
         f.rms(i) = s.residual_rms(0) * s0_;
       }
       const Vector3<Scalar> rms = f.rms;
@@ -499,22 +511,22 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_model(FitKind k, 
       break;
     }
     case FitKind::bias: {
-      const auto s = bias_.solve(tol);
+      const auto s = bias_.solve_core(tol);
       if (!s.ok()) return fail(s.status, s.reason, 3 * s.rank, 3, s.condition);
       for (int i = 0; i < 3; ++i) {
         c(i) = s.x(0, i);
-        cov_phi(9 + i, 9 + i) = s.covariance(i)(0, 0);
+        cov_phi(9 + i, 9 + i) = s.sigma2(i) * s.cov_unit(0, 0);
       }
       f = from_affine_form(k, M, c, cov_phi);
-      f.rms = s.residual_rms.transpose() * s0_;
+      for (int i = 0; i < 3; ++i) f.rms(i) = s.residual_rms(i) * s0_;
       f.rank = 3 * s.rank;
       f.condition = cond_of(s.condition);
       break;
     }
     case FitKind::sphere: {
-      const auto s = sphere_.solve(tol);
+      const auto s = sphere_.solve_core(tol);
       if (!s.ok()) return fail(s.status, s.reason, s.rank, 4, s.condition);
-      const Vector3<Scalar> b = s.x.col(0).template head<3>();
+      const Vector3<Scalar> b(s.x(0, 0), s.x(1, 0), s.x(2, 0));
       const Scalar r2 = s.x(3, 0) + b.squaredNorm();
       const Scalar F = mean_field_norm();
       if (!(r2 > 0) || !(F > 0)) return fail(Status::check_failed, "non-positive fitted radius² or model field", s.rank, 4, s.condition);
@@ -530,11 +542,12 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_model(FitKind k, 
       break;
     }
     case FitKind::ellipsoid: {
-      const auto s = ellipsoid_.solve(tol);
+      const auto s = ellipsoid_.solve_core(tol);
       if (!s.ok()) return fail(s.status, s.reason, s.rank, 9, s.condition);
       const auto& x = s.x;
-      Matrix3<Scalar> Q;
-      Q << x(0, 0), x(3, 0), x(4, 0), x(3, 0), x(1, 0), x(5, 0), x(4, 0), x(5, 0), x(2, 0);
+      Matrix3<Scalar> Q;  // symmetric: (xx, yy, zz) on the diagonal, xy 3, xz 4, yz 5
+      const int qi[9] = {0, 3, 4, 3, 1, 5, 4, 5, 2};
+      for (int j = 0; j < 9; ++j) Q.data()[j] = x(qi[j], 0);
       const Vector3<Scalar> g(x(6, 0), x(7, 0), x(8, 0));
       Matrix3<Scalar> Qi, E;
       if (!detail::full_pivot_inverse(Q.data(), 3, Qi.data()))
@@ -695,11 +708,11 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
       for (int i = 0; i < 16 * 16; ++i) Rd[i] = U[i];
   }
   VecP theta = mu;
-  LsqSolution<Scalar, NP, 1> sol;
+  detail::LsqCore<Scalar> sol;
   // Gauss-Newton at data-row σ `sig` from θ: the three axes' rows R·J_i Δ = −R·c_i,
   // one prior row per free unknown, a unit row (Δ = 0) per held one.
   const auto solve_at = [&](Scalar sig, VecP& th) {
-    LsqSolution<Scalar, NP, 1> s;
+    detail::LsqCore<Scalar> s;
     for (int it = 0; it < 30; ++it) {
       IncrementalQR<Scalar, NP, 1> q;
       using Obs = typename IncrementalQR<Scalar, NP, 1>::RowK;
@@ -725,7 +738,7 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_map(FitKind k, co
           q.add_row(a, Obs(Scalar(0)));
         }
       }
-      s = q.solve(tol);
+      s = q.solve_core(tol);
       if (!s.ok()) return s;
       // Converged when the step is below 1e-7 (gains) / 1e-6 (bias and field, in
       // units of s0), or at the Scalar's resolution (float: ~1e-5).

@@ -95,6 +95,7 @@ template <class Scalar> struct LsqCore {
   Scalar condition{std::numeric_limits<Scalar>::infinity()};
   long n_rows{0};
   Scalar weight_sum{0};
+  bool ok() const { return status == Status::ok; }  ///< status is Status::ok
 };
 
 /// Dynamic matrix and vector types of a scalar (the arguments of the cores).
@@ -397,6 +398,13 @@ template <class Scalar, int P, int K> class IncrementalQR {
   /// Solves with the current rows (see the file comment for what is reported).
   LsqSolution<Scalar, P, K> solve(Scalar rank_tolerance = default_rank_tolerance<Scalar>()) const {
     return detail::finish_least_squares<Scalar, P, K>(R_, z_, rss_, n_, wsum_, rank_tolerance);
+  }
+  /// The same solve in the dynamic-size form that solve() copies out of
+  /// (detail::LsqCore: x P×K, cov_unit P×P, rss, sigma2, residual_rms K): one
+  /// result type for every size, for code that solves several (the calibration
+  /// accumulator), so that no LsqSolution is instantiated per size.
+  detail::LsqCore<Scalar> solve_core(Scalar rank_tolerance = default_rank_tolerance<Scalar>()) const {
+    return detail::finish_core<Scalar>(R_.data(), P, z_.data(), K, rss_.data(), n_, wsum_, rank_tolerance);
   }
 
   /// Forgets every row: back to the state of a new object.
