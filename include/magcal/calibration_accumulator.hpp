@@ -328,14 +328,21 @@ template <class Scalar> void CalibrationAccumulator<Scalar>::add(const Sample<Sc
   // Second differences of consecutive raw readings (noise estimate).
   const bool ref = s.has_reference_heading;
   if (n_prev_ >= 2) {
-    const Vector3<Scalar> d2 = s.mag_raw_uT - Scalar(2) * prev1_ + prev2_;
-    d2sum_ += weight * d2.cwiseAbs2();
+    // Coefficient loops: each Eigen outer product is a template family of its own.
+    Scalar d2[3], e2[3];
+    for (int i = 0; i < 3; ++i) {
+      d2[i] = s.mag_raw_uT(i) - Scalar(2) * prev1_(i) + prev2_(i);
+      d2sum_(i) += weight * d2[i] * d2[i];
+    }
     d2w_ += weight;
     if (ref && prev_ref1_ && prev_ref2_) {
-      const Vector3<Scalar> e2 = h - Scalar(2) * prevh1_ + prevh2_;
-      spp_ += weight * d2 * d2.transpose();
-      sph_ += weight * d2 * e2.transpose();
-      shh_ += weight * e2 * e2.transpose();
+      for (int i = 0; i < 3; ++i) e2[i] = h(i) - Scalar(2) * prevh1_(i) + prevh2_(i);
+      for (int j = 0; j < 3; ++j)
+        for (int i = 0; i < 3; ++i) {
+          spp_(i, j) += weight * d2[i] * d2[j];
+          sph_(i, j) += weight * d2[i] * e2[j];
+          shh_(i, j) += weight * e2[i] * e2[j];
+        }
       sw_ += weight;
     }
   }
@@ -360,9 +367,16 @@ template <class Scalar> void CalibrationAccumulator<Scalar>::add(const Sample<Sc
     sphere_.add_row(Eigen::Matrix<Scalar, 4, 1>(2 * u.x(), 2 * u.y(), 2 * u.z(), Scalar(1)),
                     Eigen::Matrix<Scalar, 1, 1>(u.squaredNorm()), weight);
   if (models_ & model_bit(FitKind::ellipsoid)) {
-    Eigen::Matrix<Scalar, 9, 1> q;
-    q << u.x() * u.x(), u.y() * u.y(), u.z() * u.z(), 2 * u.x() * u.y(), 2 * u.x() * u.z(),
-        2 * u.y() * u.z(), 2 * u.x(), 2 * u.y(), 2 * u.z();
+    Eigen::Matrix<Scalar, 9, 1> q;  // element by element: a comma initialiser is a template of its own
+    q(0) = u.x() * u.x();
+    q(1) = u.y() * u.y();
+    q(2) = u.z() * u.z();
+    q(3) = 2 * u.x() * u.y();
+    q(4) = 2 * u.x() * u.z();
+    q(5) = 2 * u.y() * u.z();
+    q(6) = 2 * u.x();
+    q(7) = 2 * u.y();
+    q(8) = 2 * u.z();
     ellipsoid_.add_row(q, Eigen::Matrix<Scalar, 1, 1>(Scalar(1)), weight);
   }
   if (!s.has_reference_heading) return;

@@ -364,8 +364,10 @@ template <class Scalar, int P, int K> class IncrementalQR {
       return;
     }
     const Scalar sw = weight == Scalar(1) ? Scalar(1) : std::sqrt(weight);  // the usual weight: no sqrt
-    RowP r = sw * a;
-    RowK t = sw * y;
+    RowP r;  // coefficient loops: cheap to compile for every size
+    RowK t;
+    for (int j = 0; j < P; ++j) r(j) = sw * a(j);
+    for (int k = 0; k < K; ++k) t(k) = sw * y(k);
     for (int j = 0; j < P; ++j) {
       const Scalar rj = r(j);
       if (rj == Scalar(0)) continue;
@@ -390,7 +392,7 @@ template <class Scalar, int P, int K> class IncrementalQR {
         t(k) = -s * u + c * v;
       }
     }
-    rss_ += t.cwiseAbs2();
+    for (int k = 0; k < K; ++k) rss_(k) += t(k) * t(k);
     ++n_;
     wsum_ += weight;
   }
