@@ -155,8 +155,15 @@ template <class Scalar> class CalibrationAccumulator {
     if (cal && sw_ > 0) {
       const Matrix3<Scalar> T = cal->soft_iron.inverse();
       if (detail::all_finite(T)) {
-        const Matrix3<Scalar> E = spp_ - T * sph_.transpose() - sph_ * T.transpose() + T * shh_ * T.transpose();
-        for (int i = 0; i < 3; ++i) v(i) = std::min(v(i), std::max(Scalar(0), E(i, i) / (Scalar(6) * sw_)));
+        // diag(E), E = spp − T·sphᵀ − sph·Tᵀ + T·shh·Tᵀ, in coefficient loops.
+        for (int i = 0; i < 3; ++i) {
+          Scalar e = spp_(i, i);
+          for (int k = 0; k < 3; ++k) {
+            e -= 2 * T(i, k) * sph_(i, k);
+            for (int l = 0; l < 3; ++l) e += T(i, k) * shh_(k, l) * T(i, l);
+          }
+          v(i) = std::min(v(i), std::max(Scalar(0), e / (Scalar(6) * sw_)));
+        }
       }
     }
     return v.cwiseSqrt();
@@ -408,12 +415,14 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::from_affine_form(
   f.cal.fit = k;
   f.cal.soft_iron = M;
   f.cal.bias_uT = o_ + d;
-  Eigen::Matrix<Scalar, 12, 12> J = Eigen::Matrix<Scalar, 12, 12>::Zero();
-  J.template topLeftCorner<9, 9>().setIdentity();
+  Scalar J[12 * 12] = {};  // column-major; ∂θ/∂ϕ
+  for (int j = 0; j < 9; ++j) J[j + 12 * j] = 1;
   for (int i = 0; i < 3; ++i)
-    for (int kk = 0; kk < 3; ++kk) J.template block<3, 1>(9, 3 * i + kk) = -Mi.col(i) * d(kk);
-  J.template bottomRightCorner<3, 3>() = s0_ * Mi;
-  detail::sandwich(J.data(), 12, 12, cov_phi.data(), f.cov.data());
+    for (int kk = 0; kk < 3; ++kk)
+      for (int r = 0; r < 3; ++r) J[(9 + r) + 12 * (3 * i + kk)] = -Mi(r, i) * d(kk);
+  for (int j = 0; j < 3; ++j)
+    for (int r = 0; r < 3; ++r) J[(9 + r) + 12 * (9 + j)] = s0_ * Mi(r, j);
+  detail::sandwich(J, 12, 12, cov_phi.data(), f.cov.data());
   f.has_cov = true;
   if (!detail::finite_cal(f.cal) || !detail::all_finite(f.cov)) {
     f.cal = Calibration<Scalar>::identity();

@@ -205,9 +205,12 @@ void TimeOffsetAccumulator<Scalar>::accumulate(const Win& m, const Vector3<Scala
   su_ += u;
   sv_ += v;
   sw_ += w;
-  suu_ += u * u.transpose();
-  suv_ += u * v.transpose();
-  suw_ += u * w.transpose();
+  for (int j = 0; j < 3; ++j)  // coefficient loops: an Eigen outer product is a template family of its own
+    for (int i = 0; i < 3; ++i) {
+      suu_(i, j) += u(i) * u(j);
+      suv_(i, j) += u(i) * v(j);
+      suw_(i, j) += u(i) * w(j);
+    }
   svv_ += v.squaredNorm();
   swv_ += w.dot(v);
   sww_ += w.squaredNorm();
