@@ -223,3 +223,12 @@ TEST_CASE("full_pivot_inverse: inverts, and refuses a singular matrix by FullPiv
   REQUIRE(magcal::detail::full_pivot_inverse(D.data(), 3, Si.data()));
   CHECK(distance(square_product(Si, D, 3), identity(3)) < 1e-15);
 }
+
+TEST_CASE("inverse3: the cofactor inverse of a 3x3 equals Eigen's", "[small_dense]") {
+  std::mt19937 rng(14);
+  const Eigen::Matrix3d A = small_dense_random<3, 3>(rng);
+  Eigen::Matrix3d inv;
+  magcal::detail::inverse3(A.data(), inv.data());
+  CHECK((inv - A.inverse()).norm() < 1e-12 * A.inverse().norm());
+  CHECK((inv * A - Eigen::Matrix3d::Identity()).norm() < 1e-12);
+}

@@ -37,7 +37,6 @@
 #include "magcal/small_dense.hpp"
 #include "magcal/status.hpp"
 
-#include <Eigen/LU>
 
 #include <cstdio>
 #include <optional>
@@ -153,7 +152,8 @@ template <class Scalar> class CalibrationAccumulator {
     if (!(d2w_ > 0)) return Vector3<Scalar>::Zero();
     Vector3<Scalar> v = d2sum_ / (Scalar(6) * d2w_);
     if (cal && sw_ > 0) {
-      const Matrix3<Scalar> T = cal->soft_iron.inverse();
+      Matrix3<Scalar> T;
+      detail::inverse3(cal->soft_iron.data(), T.data());
       if (detail::all_finite(T)) {
         // diag(E), E = spp − T·sphᵀ − sph·Tᵀ + T·shh·Tᵀ, in coefficient loops.
         for (int i = 0; i < 3; ++i) {

@@ -302,18 +302,26 @@ template <class Scalar> using CalibrationCovariance = Eigen::Matrix<Scalar, 12, 
 template <class Scalar>
 Eigen::Matrix<Scalar, 12, 1> heading_gradient(const Calibration<Scalar>& cal, const Quaternion<Scalar>& q_nb,
                                               const Vector3<Scalar>& field_ned_uT) {
+  // Coefficient loops (cheap to compile; docs/performance.md, compile time).
   const Matrix3<Scalar> Rnb = q_nb.normalized().toRotationMatrix();
-  const Vector3<Scalar> h = Rnb.transpose() * field_ned_uT;
-  const Vector3<Scalar> u = cal.soft_iron.inverse() * h;  // raw − bias
-  const Vector3<Scalar> n = Rnb * h;
-  const Scalar H2 = n.x() * n.x() + n.y() * n.y();
-  Eigen::Matrix<Scalar, 12, 1> g = Eigen::Matrix<Scalar, 12, 1>::Zero();
+  Matrix3<Scalar> Mi;
+  detail::inverse3(cal.soft_iron.data(), Mi.data());
+  Scalar h[3], u[3], g_b[3];
+  for (int i = 0; i < 3; ++i) h[i] = Rnb(0, i) * field_ned_uT(0) + Rnb(1, i) * field_ned_uT(1) + Rnb(2, i) * field_ned_uT(2);
+  for (int i = 0; i < 3; ++i) u[i] = Mi(i, 0) * h[0] + Mi(i, 1) * h[1] + Mi(i, 2) * h[2];  // raw − bias
+  // n = Rnb·h: the field in NED.
+  const Scalar nx = Rnb(0, 0) * h[0] + Rnb(0, 1) * h[1] + Rnb(0, 2) * h[2];
+  const Scalar ny = Rnb(1, 0) * h[0] + Rnb(1, 1) * h[1] + Rnb(1, 2) * h[2];
+  const Scalar H2 = nx * nx + ny * ny;
+  Eigen::Matrix<Scalar, 12, 1> g;
+  for (int i = 0; i < 12; ++i) g(i) = Scalar(0);
   if (!(H2 > 0)) return g;
-  const Vector3<Scalar> g_ned(n.y() / H2, -n.x() / H2, Scalar(0));
-  const Vector3<Scalar> g_b = Rnb.transpose() * g_ned;  // dψ/d(calibrated field)
+  const Scalar gx = ny / H2, gy = -nx / H2;  // dψ/d(field, NED); down 0
+  for (int i = 0; i < 3; ++i) g_b[i] = Rnb(0, i) * gx + Rnb(1, i) * gy;  // dψ/d(calibrated field), body
   for (int i = 0; i < 3; ++i)
-    for (int k = 0; k < 3; ++k) g(3 * i + k) = g_b(i) * u(k);
-  g.template tail<3>() = -cal.soft_iron.transpose() * g_b;
+    for (int k = 0; k < 3; ++k) g(3 * i + k) = g_b[i] * u[k];
+  for (int k = 0; k < 3; ++k)
+    g(9 + k) = -(cal.soft_iron(0, k) * g_b[0] + cal.soft_iron(1, k) * g_b[1] + cal.soft_iron(2, k) * g_b[2]);
   return g;
 }
 
@@ -375,7 +383,8 @@ template <class Scalar>
 Scalar predicted_field_sigma_uT(const Calibration<Scalar>& cal, const CalibrationCovariance<Scalar>& cov,
                                 const Vector3<Scalar>& field_ned_uT,
                                 const EvaluationAttitudes<Scalar>& ev = EvaluationAttitudes<Scalar>()) {
-  const Matrix3<Scalar> Mi = cal.soft_iron.inverse();
+  Matrix3<Scalar> Mi;
+  detail::inverse3(cal.soft_iron.data(), Mi.data());
   Scalar sum = 0;
   const int n = ev.count();
   for (int j = 0; j < n; ++j) {
@@ -400,7 +409,9 @@ template <class Scalar>
 Scalar heading_difference(const Calibration<Scalar>& cal, const Calibration<Scalar>& truth,
                           const Quaternion<Scalar>& q_nb, const Vector3<Scalar>& field_ned_uT) {
   const Vector3<Scalar> h = q_nb.normalized().conjugate() * field_ned_uT;
-  const Vector3<Scalar> raw = truth.soft_iron.inverse() * h + truth.bias_uT;
+  Matrix3<Scalar> Ti;
+  detail::inverse3(truth.soft_iron.data(), Ti.data());
+  const Vector3<Scalar> raw = Ti * h + truth.bias_uT;
   const Scalar D = declination_of(field_ned_uT);
   return heading_error(cal.apply(raw), q_nb, D);
 }

@@ -7,6 +7,7 @@
 #include "magcal/calibration_accumulator.hpp"
 #include "magcal/precompiled.hpp"
 #include "magcal/robust_statistics.hpp"
+#include "magcal/small_dense.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -35,7 +36,8 @@ namespace detail {
 template <class Scalar>
 Scalar robust_mag_noise_uT(const std::vector<Sample<Scalar>>& samples, const Calibration<Scalar>& cal) {
   if (samples.size() < 3) return Scalar(0);
-  const Matrix3<Scalar> T = cal.soft_iron.inverse();
+  Matrix3<Scalar> T;
+  detail::inverse3(cal.soft_iron.data(), T.data());
   const bool comp = all_finite(T);
   Scalar var = 0;
   for (int ax = 0; ax < 3; ++ax) {

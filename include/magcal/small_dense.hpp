@@ -3,7 +3,7 @@
 /// @brief Plain-loop kernels for the fit's small dense algebra that runs once per
 /// solve, not per sample: covariance propagation J·C·Jᵀ, quadratic forms gᵀ·C·g,
 /// the Cholesky factor and inverse of a symmetric positive definite matrix, a
-/// triangular solve, a factor of a semi-definite one, a full-pivot inverse, a
+/// triangular solve, a factor of a semi-definite one, 3×3 and full-pivot inverses, a
 /// Jacobi SVD and a symmetric eigen-decomposition. Fixed-size Eigen products and decompositions instantiate
 /// a family of expression templates per size and scalar; these loops compile once
 /// per scalar (docs/performance.md, compile time).
@@ -292,6 +292,22 @@ template <class Scalar> bool symmetric_eigen(const Scalar* A, int n, Scalar* w, 
     for (int i = 0; i < n; ++i) std::swap(E[i + j * n], E[i + m * n]);
   }
   return true;
+}
+
+/// The inverse of a 3×3 A by cofactors over the determinant (as Eigen's fixed
+/// 3×3 inverse), written to inv; no singularity check (a singular A gives
+/// non-finite entries). inv must not alias A.
+template <class Scalar> void inverse3(const Scalar* A, Scalar* inv) {
+  const auto a = [A](int i, int j) { return A[i + 3 * j]; };
+  Scalar c[9];  // cofactor (i, j) at c[i + 3·j]
+  for (int j = 0; j < 3; ++j)
+    for (int i = 0; i < 3; ++i) {
+      const int i1 = (i + 1) % 3, i2 = (i + 2) % 3, j1 = (j + 1) % 3, j2 = (j + 2) % 3;
+      c[i + 3 * j] = a(i1, j1) * a(i2, j2) - a(i1, j2) * a(i2, j1);
+    }
+  const Scalar det = a(0, 0) * c[0] + a(1, 0) * c[1] + a(2, 0) * c[2];
+  for (int j = 0; j < 3; ++j)
+    for (int i = 0; i < 3; ++i) inv[i + 3 * j] = c[j + 3 * i] / det;  // adjugate = cofactorsᵀ
 }
 
 /// The inverse of a square A (n×n, n ≤ 16) by Gaussian elimination with full
