@@ -51,6 +51,29 @@ template <class Scalar> TimeOffsetEstimate<Scalar> estimate(const std::vector<Sa
   });
 }
 
+/// The time_offset events of feeding v to oc: how many, and the last one's
+/// offset and σ; each event's reason must contain `words`.
+template <class Scalar> struct ReportedOffset {
+  int events{0};
+  Scalar offset_s{0}, stddev_s{0};
+};
+template <class Scalar>
+ReportedOffset<Scalar> feed_and_collect(OnlineCalibrator<Scalar>& oc, const std::vector<Sample<Scalar>>& v,
+                                        const std::string& words) {
+  ReportedOffset<Scalar> r;
+  for (const Sample<Scalar>& s : v)
+    for (const OnlineEvent<Scalar>& e : oc.update(s)) {
+      if (e.kind != OnlineEventKind::time_offset) continue;
+      INFO(e.reason());
+      CHECK(e.has_time_offset);
+      CHECK(std::string(e.reason()).find(words) != std::string::npos);
+      ++r.events;
+      r.offset_s = e.time_offset_s;
+      r.stddev_s = e.time_offset_stddev_s;
+    }
+  return r;
+}
+
 }  // namespace
 
 TEMPLATE_TEST_CASE("time offset: a known shift of a simulated walk is recovered within its stated sigma",
@@ -86,18 +109,9 @@ TEMPLATE_TEST_CASE("time offset: the online calibrator reports the lag of the wa
     cfg.refine = false;
     cfg.fit.prior.reference_heading_sigma_deg = TestType(0.05);
     OnlineCalibrator<TestType> oc(cfg, batch.calibration);
-    int events = 0;
-    TestType reported = 0, sigma = 0;
-    for (const Sample<TestType>& s : v)
-      for (const OnlineEvent<TestType>& e : oc.update(s)) {
-        if (e.kind != OnlineEventKind::time_offset) continue;
-        INFO(e.reason());
-        CHECK(e.has_time_offset);
-        CHECK(std::string(e.reason()).find(truth < 0 ? "lags" : "") != std::string::npos);
-        ++events;
-        reported = e.time_offset_s;
-        sigma = e.time_offset_stddev_s;
-      }
+    const ReportedOffset<TestType> r = feed_and_collect(oc, v, truth < 0 ? "lags" : "");
+    const int events = r.events;
+    const TestType reported = r.offset_s, sigma = r.stddev_s;
     const TimeOffsetEstimate<TestType> final_estimate = oc.time_offset();
     INFO("truth " << truth << " s: event " << reported << " ± " << sigma << " s, at the end " << final_estimate.offset_s
                   << " ± " << final_estimate.stddev_s << " s");
@@ -124,20 +138,11 @@ TEMPLATE_TEST_CASE("time offset: the online calibrator reports a lag before its 
   OnlineConfig<TestType> cfg;
   cfg.min_accepted_samples = 1000000;  // never solves a candidate: it stays collecting
   OnlineCalibrator<TestType> oc(cfg);
-  int events = 0;
-  TestType reported = 0, sigma = 0;
-  for (const Sample<TestType>& s : v)
-    for (const OnlineEvent<TestType>& e : oc.update(s)) {
-      if (e.kind != OnlineEventKind::time_offset) continue;
-      INFO(e.reason());
-      CHECK(std::string(e.reason()).find("before a calibration") != std::string::npos);
-      ++events;
-      reported = e.time_offset_s;
-      sigma = e.time_offset_stddev_s;
-    }
+  const ReportedOffset<TestType> r = feed_and_collect(oc, v, "before a calibration");
+  const TestType reported = r.offset_s, sigma = r.stddev_s;
   INFO("event " << reported << " ± " << sigma << " s");
   REQUIRE(oc.state() == OnlineState::collecting);
-  CHECK(events == 1);
+  CHECK(r.events == 1);
   // The joint fit's calibration from its first block, the rest as for the
   // estimate while monitoring: 3σ plus the first-order loss.
   CHECK(sigma > 0);
