@@ -325,11 +325,11 @@ void run_monitor(const MonitorOptions& o) {
           !negligible_time_offset(e.time_offset_s, e.time_offset_stddev_s) &&
           std::fabs(time_offset_s + e.time_offset_s) <= max_time_offset_s)
         from_now = pending_offset = time_offset_s + e.time_offset_s;
-      if (e.kind == OnlineEventKind::time_offset && !negligible_time_offset(e.time_offset_s, e.time_offset_stddev_s))
-        unapplied_offset_s = time_offset_s + e.time_offset_s;
-      else if (e.kind == OnlineEventKind::time_offset)
+      if (e.kind == OnlineEventKind::time_offset) {
         unapplied_offset_s.reset();
-      if (from_now) unapplied_offset_s.reset();
+        if (!from_now && !negligible_time_offset(e.time_offset_s, e.time_offset_stddev_s))
+          unapplied_offset_s = time_offset_s + e.time_offset_s;
+      }
       events.write_line(event_json_line(e, time_offset_s, from_now));
       if (plot) plot->add_event(e.time_s, to_string(e.kind));
       ++n_events;

@@ -126,6 +126,11 @@ LsqCore<Scalar> finish_core(const Scalar* R, int P, const Scalar* z, int K, cons
       if (!std::isfinite(v[i])) return false;
     return true;
   };
+  if (P < 1 || K < 1) {
+    s.status = Status::invalid_input;
+    s.reason = "least squares without unknowns or right-hand sides";
+    return s;
+  }
   if (!finite(R, long(P) * P) || !finite(z, long(P) * K) || !finite(rss_out, K)) {
     s.status = Status::invalid_input;
     s.reason = "non-finite value in the least-squares input";

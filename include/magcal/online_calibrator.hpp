@@ -239,7 +239,7 @@ template <class Scalar> class OnlineCalibrator {
   TimeOffsetEstimate<Scalar> time_offset() const {
     if (toff_on_) return toff_.solve();
     TimeOffsetEstimate<Scalar> e;
-    e.reason = cfg_.estimate_time_offset ? "not estimated in this state" : "not estimated (estimate_time_offset is off)";
+    e.reason = "not estimated (estimate_time_offset is off)";  // on, the estimate runs from construction
     return e;
   }
   long time_offset_attempts() const { return toff_attempts_; }  ///< time-offset solves by update() so far

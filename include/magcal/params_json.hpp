@@ -525,9 +525,9 @@ inline ParamsDoc params_from_json(const std::string& text, const std::string& fi
   if (d.unit != "uT") r.fail("key 'unit' must be \"uT\", got \"" + d.unit + "\"");
   d.bias_uT = r.need_vec3(j, "bias", "");
   d.soft_iron = r.need_mat3(j, "soft_iron", "");
-  Eigen::Matrix3d su, sv_v;
+  Eigen::Matrix3d u_vectors, v_vectors;
   Eigen::Vector3d sv = Eigen::Vector3d::Zero();  // descending; zero (singular) if not finite
-  detail::svd_jacobi(d.soft_iron.data(), 3, su.data(), sv.data(), sv_v.data());
+  detail::svd_jacobi(d.soft_iron.data(), 3, u_vectors.data(), sv.data(), v_vectors.data());
   // Also singular in practice: an inverse (the scale) that is not finite, as
   // for a subnormal soft_iron like 1e-310·I (|inverse entries| ≤ 1/sv[2]).
   if (!(sv[2] > 1e-9 * sv[0]) || !(sv[0] > 0.0) || !(1.0 / sv[2] < 1e300))
