@@ -6,6 +6,23 @@ include(Catch)
 file(GLOB MAGCAL_TEST_SOURCES CONFIGURE_DEPENDS
   "${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp"
   "${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.cpp")
+# Every other file to each of the two unity batches below: in name order the CLI
+# tests (which run the binary, cheap to compile) would fill one batch and the
+# library tests the other, which then took twice as long (the wall time waits for it).
+list(SORT MAGCAL_TEST_SOURCES)
+set(MAGCAL_TEST_EVEN "")
+set(MAGCAL_TEST_ODD "")
+set(MAGCAL_TEST_INDEX 0)
+foreach(f IN LISTS MAGCAL_TEST_SOURCES)
+  math(EXPR MAGCAL_TEST_PARITY "${MAGCAL_TEST_INDEX} % 2")
+  if(MAGCAL_TEST_PARITY)
+    list(APPEND MAGCAL_TEST_ODD "${f}")
+  else()
+    list(APPEND MAGCAL_TEST_EVEN "${f}")
+  endif()
+  math(EXPR MAGCAL_TEST_INDEX "${MAGCAL_TEST_INDEX} + 1")
+endforeach()
+set(MAGCAL_TEST_SOURCES ${MAGCAL_TEST_EVEN} ${MAGCAL_TEST_ODD})
 # Catch2's own main is third-party code: build it without the project's -Werror
 # (GCC 12 warns inside <regex> under the sanitizer flags), but with the
 # sanitizers, so the whole executable is instrumented. It is the test runner,
