@@ -36,6 +36,15 @@ double level_heading_error_deg(const Calibration<double>& cal, const SensorError
   return rad_to_deg(sum / 8);
 }
 
+// The affine fit with the default prior and no coverage gate (the walks here are
+// meant to be thin).
+template <class S> FitOptions<S> affine_options() {
+  FitOptions<S> o;
+  o.enforce_coverage = false;
+  o.kind = FitKind::affine;
+  return o;
+}
+
 // Mean over `seeds` simulated walks (seeds first_seed, +1, ...) of the MAP affine
 // fit with the reference noise stated (on) and not (off): the errors-in-variables
 // correction's effect on the level heading error (°) and on the bias error (µT).
@@ -45,9 +54,7 @@ struct EivEffect {
 EivEffect eiv_effect(const SimConfig& c, const Eigen::Vector3d& ned_uT, int seeds, std::uint64_t first_seed,
                      double heading_deg, double tilt_deg) {
   const auto fit = [](const std::vector<Sample<double>>& walk, double h, double t) {
-    FitOptions<double> o;
-    o.enforce_coverage = false;
-    o.kind = FitKind::affine;
+    FitOptions<double> o = affine_options<double>();
     o.prior.reference_heading_sigma_deg = h;
     o.prior.reference_tilt_sigma_deg = t;
     return fit_calibration(walk, o);
@@ -73,10 +80,7 @@ TEMPLATE_TEST_CASE("MAP fit from little tilt keeps the z gain at its prior", "[p
   std::mt19937 rng(11);
   const SyntheticSensor sen = phone(rng);
   const auto walk = make_walk<S>(texting(), sen, rng);
-  FitOptions<S> o;
-  o.enforce_coverage = false;
-  o.kind = FitKind::affine;
-  const FitResult<S> map = fit_calibration(walk, o);
+  const FitResult<S> map = fit_calibration(walk, affine_options<S>());
   REQUIRE(map.ok());
   CHECK(map.prior_used);
   // The z gain is barely observed from ±6° of tilt: it stays near its prior, and
@@ -141,9 +145,7 @@ TEST_CASE("MAP fit: the predicted deviation from the local field covers the actu
   for (int k = 0; k < seeds; ++k) {
     const SyntheticSensor sen = phone(rng);
     const auto walk = make_walk<double>(texting(), sen, rng);
-    FitOptions<double> o;
-    o.enforce_coverage = false;
-    o.kind = FitKind::affine;
+    const FitOptions<double> o = affine_options<double>();
     const FitResult<double> f = fit_calibration(walk, o);
     REQUIRE(f.ok());
     REQUIRE(f.predicted_deviation_sigma_uT > 0);

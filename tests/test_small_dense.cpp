@@ -21,6 +21,13 @@ template <int R, int C> Eigen::Matrix<double, R, C> small_dense_random(std::mt19
     for (int j = 0; j < C; ++j) m(i, j) = n01(rng);
   return m;
 }
+/// A random symmetric positive definite N×N matrix: X·Xᵀ + 0.1·I, and X.
+template <int N> Eigen::Matrix<double, N, N> random_spd(std::mt19937& rng, Eigen::Matrix<double, N, N>* X_out = nullptr) {
+  const Eigen::Matrix<double, N, N> X = small_dense_random<N, N>(rng);
+  if (X_out) *X_out = X;
+  return X * X.transpose() + 0.1 * Eigen::Matrix<double, N, N>::Identity();
+}
+
 /// Plain column-major n×n matrices for the decomposition tests, multiplied with
 /// the kernels tested above (fixed-size Eigen products of new sizes would cost
 /// the test batch more to compile than the kernels under test).
@@ -98,8 +105,7 @@ TEST_CASE("small_dense: products, sandwich and quadratic form equal Eigen's", "[
 
 TEST_CASE("small_dense: spd_inverse inverts a positive definite matrix, refuses an indefinite one", "[small_dense]") {
   std::mt19937 rng(3);
-  const Eigen::Matrix<double, 4, 4> X = small_dense_random<4, 4>(rng);
-  const Eigen::Matrix<double, 4, 4> N = X * X.transpose() + 0.1 * Eigen::Matrix<double, 4, 4>::Identity();
+  const Eigen::Matrix<double, 4, 4> N = random_spd<4>(rng);
   Eigen::Matrix<double, 4, 4> inv;
   REQUIRE(magcal::detail::spd_inverse(N.data(), 4, inv.data()));
   CHECK((inv * N - Eigen::Matrix<double, 4, 4>::Identity()).norm() < 1e-10);
@@ -116,8 +122,8 @@ TEST_CASE("small_dense: spd_inverse inverts a positive definite matrix, refuses 
 
 TEST_CASE("small_dense: cholesky_lower and forward_substitute solve a positive definite system", "[small_dense]") {
   std::mt19937 rng(5);
-  const Eigen::Matrix<double, 13, 13> X = small_dense_random<13, 13>(rng);
-  const Eigen::Matrix<double, 13, 13> N = X * X.transpose() + 0.1 * Eigen::Matrix<double, 13, 13>::Identity();
+  Eigen::Matrix<double, 13, 13> X;
+  const Eigen::Matrix<double, 13, 13> N = random_spd<13>(rng, &X);
   Eigen::Matrix<double, 13, 13> L;
   REQUIRE(magcal::detail::cholesky_lower(N.data(), 13, L.data()));
   CHECK((L * L.transpose() - N).norm() < 1e-10 * N.norm());
