@@ -511,12 +511,9 @@ detail::ModelFit<Scalar> CalibrationAccumulator<Scalar>::solve_model(FitKind k, 
         }
         Scalar sig2 = s.sigma2(0);
         if (eiv > 0 && s.n_rows > s.rank) {
-          Scalar dz2 = 0;
-          for (int r = 0; r < 2; ++r) {
-            Scalar rx = 0;
-            for (int l = 0; l < 2; ++l) rx += diagonal_[i].r()(r, l) * x[l];
-            dz2 += (diagonal_[i].qty()(r, 0) - rx) * (diagonal_[i].qty()(r, 0) - rx);
-          }
+          Scalar rx[2], dz2 = 0;  // R·x
+          detail::multiply(diagonal_[i].r().data(), 2, 2, x, 1, rx);
+          for (int r = 0; r < 2; ++r) dz2 += (diagonal_[i].qty()(r, 0) - rx[r]) * (diagonal_[i].qty()(r, 0) - rx[r]);
           sig2 = (diagonal_[i].rss()(0) + dz2) / (s.weight_sum / Scalar(s.n_rows) * Scalar(s.n_rows - s.rank));
         }
         M(i, i) = x[0];

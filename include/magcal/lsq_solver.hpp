@@ -142,7 +142,7 @@ LsqCore<Scalar> finish_core(const Scalar* R, int P, const Scalar* z, int K, cons
   }
   // Equilibrate: D = column norms of R (= sqrt(diag(AᵀWA))); work holds
   // Rs = R·D⁻¹, U, V (P×P each), then Uᵀz (P×K) and D⁻¹VΣ⁺ (P×P).
-  std::vector<Scalar> work(std::size_t(P) * (5 * P + K) + 3 * std::size_t(P));
+  std::vector<Scalar> work(std::size_t(P) * (4 * std::size_t(P) + std::size_t(K) + 3));
   Scalar* Rs = work.data();
   Scalar* U = Rs + P * P;
   Scalar* V = U + P * P;
@@ -179,12 +179,7 @@ LsqCore<Scalar> finish_core(const Scalar* R, int P, const Scalar* z, int K, cons
       for (int i = 0; i < P; ++i) a += U[i + j * P] * z[i + k * P];
       uz[j + k * P] = a;
     }
-  for (int k = 0; k < K; ++k)  // X = D⁻¹ V Σ⁺ Uᵀz
-    for (int i = 0; i < P; ++i) {
-      Scalar a = 0;
-      for (int j = 0; j < P; ++j) a += VS[i + j * P] * uz[j + k * P];
-      s.x(i, k) = a;
-    }
+  multiply(VS, P, P, uz, K, s.x.data());  // X = D⁻¹ V Σ⁺ Uᵀz
   for (int j = 0; j < P; ++j)  // (RᵀR)⁻¹ = (D⁻¹VΣ⁺)(D⁻¹VΣ⁺)ᵀ
     for (int i = 0; i < P; ++i) {
       Scalar a = 0;

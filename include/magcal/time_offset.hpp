@@ -251,23 +251,23 @@ template <class Scalar> TimeOffsetEstimate<Scalar> TimeOffsetAccumulator<Scalar>
   // x = (M row-major, c, δ). Plain arrays (column-major, small_dense.hpp): a
   // fixed 13×13 Eigen matrix with its blocks instantiates a family of templates.
   Scalar N[P * P] = {}, b[P] = {};
-  const auto at = [&N](int i, int j) -> Scalar& { return N[i + P * j]; };
+  const auto N_at = [&N](int i, int j) -> Scalar& { return N[i + P * j]; };
   const Scalar n = Scalar(n_);
   for (int k = 0; k < 3; ++k) {
     for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) at(3 * k + i, 3 * k + j) = suu_(i, j);
-      at(3 * k + i, 9 + k) = -su_(i);
-      at(3 * k + i, 12) = -suw_(i, k);
+      for (int j = 0; j < 3; ++j) N_at(3 * k + i, 3 * k + j) = suu_(i, j);
+      N_at(3 * k + i, 9 + k) = -su_(i);
+      N_at(3 * k + i, 12) = -suw_(i, k);
       b[3 * k + i] = suv_(i, k);
     }
-    at(9 + k, 9 + k) = n;
-    at(9 + k, 12) = sw_(k);
+    N_at(9 + k, 9 + k) = n;
+    N_at(9 + k, 12) = sw_(k);
     b[9 + k] = -sv_(k);
   }
-  at(12, 12) = sww_;
+  N_at(12, 12) = sww_;
   b[12] = -swv_;
   for (int j = 0; j < P; ++j)  // the lower triangle from the upper one
-    for (int i = j + 1; i < P; ++i) at(i, j) = at(j, i);
+    for (int i = j + 1; i < P; ++i) N_at(i, j) = N_at(j, i);
   e.field_rate_rms_uT_s = s0_ * std::sqrt(sww_ / n);
   // R = Lᵀ with RᵀR = N (Cholesky), z = R⁻ᵀ b = L⁻¹ b, RSS = yᵀy − |z|²: the
   // project's common least-squares finish gives rank, condition and (RᵀR)⁻¹.
