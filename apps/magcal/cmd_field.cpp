@@ -12,7 +12,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include <charconv>
 #include <filesystem>
 #include <cmath>
 #include <cstdio>
@@ -23,14 +22,6 @@
 namespace magcal::cli {
 
 namespace {
-
-bool parse_double(const std::string& s, double& out) {
-  const char* b = s.data();
-  const char* e = b + s.size();
-  if (b != e && *b == '+') ++b;
-  const auto r = std::from_chars(b, e, out);
-  return r.ec == std::errc() && r.ptr == e && std::isfinite(out);
-}
 
 
 std::string fixed(double x, int decimals) {
@@ -165,7 +156,7 @@ bool parse_date_or_decimal_year(const std::string& text, double& decimal_year_ou
   if (parse_iso_date(text.data(), text.size(), decimal_year_out)) return true;
   // A bare 4-digit "2025" parses as a decimal year too; "2025-13-01" must not.
   if (text.find('-', 1) != std::string::npos) return false;
-  return parse_double(text, decimal_year_out);
+  return parse_finite(text, decimal_year_out);
 }
 
 FieldPointReader::FieldPointReader(const std::string& path) : path_(path), in_(path, std::ios::binary) {
@@ -202,7 +193,7 @@ bool FieldPointReader::next(FieldPoint& out) {
       while (e > b && (line[e - 1] == ' ' || line[e - 1] == '\t')) --e;
       const std::string field = line.substr(b, e - b);
       columns[k] = static_cast<long>(b + 1);
-      const bool ok = k == 0 ? parse_date_or_decimal_year(field, values[k]) : parse_double(field, values[k]);
+      const bool ok = k == 0 ? parse_date_or_decimal_year(field, values[k]) : parse_finite(field, values[k]);
       if (!ok)
         throw InputError(path_, line_no_, columns[k],
                          std::string("expected ") + names[k] +

@@ -2,6 +2,7 @@
 
 #include "atomic_output.hpp"
 #include "errors.hpp"
+#include "text.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -11,7 +12,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -43,11 +43,7 @@ std::vector<std::string> split_commas(const std::string& text) {
 /// Locale-independent finite number, or throws CliError(exit_usage) naming `what`.
 double parse_number(const std::string& text, const std::string& what) {
   double v = 0;
-  const char* first = text.data();
-  const char* last = text.data() + text.size();
-  if (first != last && *first == '+') ++first;
-  const auto r = std::from_chars(first, last, v);
-  if (text.empty() || r.ec != std::errc() || r.ptr != last || !std::isfinite(v))
+  if (!parse_finite(text, v))
     throw CliError(exit_usage, what + ": expected a finite number, got '" + text + "'");
   return v;
 }

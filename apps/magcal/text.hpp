@@ -1,8 +1,10 @@
 #pragma once
 // Small text helpers the CLI's messages, tables and files share.
 #include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <string>
+#include <system_error>
 
 namespace magcal::cli {
 
@@ -19,6 +21,17 @@ inline std::string shortest(double v) {
   char b[32];
   const auto r = std::to_chars(b, b + sizeof b, v);
   return std::string(b, r.ptr);
+}
+
+/// Parses all of `s` as a finite decimal number (std::from_chars: no locale; one
+/// leading '+' allowed). False, `out` unspecified, for anything else.
+inline bool parse_finite(const std::string& s, double& out) {
+  const char* b = s.data();
+  const char* e = b + s.size();
+  if (b != e && *b == '+') ++b;
+  if (b == e) return false;
+  const auto r = std::from_chars(b, e, out);
+  return r.ec == std::errc() && r.ptr == e && std::isfinite(out);
 }
 
 /// `s` without leading and trailing spaces and tabs.

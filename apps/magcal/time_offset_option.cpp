@@ -2,11 +2,11 @@
 
 #include "errors.hpp"
 #include "log_samples.hpp"
+#include "text.hpp"
 
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 
@@ -51,9 +51,7 @@ void add_time_offset_option(CLI::App& sub, std::string& value) {
 std::optional<double> parse_time_offset(const std::string& option) {
   if (option == "auto") return std::nullopt;
   double v = 0;
-  const char* end = option.data() + option.size();
-  const auto r = std::from_chars(option.data(), end, v);
-  if (r.ec != std::errc() || r.ptr != end || !std::isfinite(v) || std::fabs(v) > max_time_offset_s)
+  if (!parse_finite(option, v) || std::fabs(v) > max_time_offset_s)
     throw CliError(exit_usage, "--time-offset: expected auto or a number of seconds in [-" +
                                    std::to_string(int(max_time_offset_s)) + ", " + std::to_string(int(max_time_offset_s)) +
                                    "], got '" + option + "'");
