@@ -1,6 +1,7 @@
 // The MAP fit (calibration_prior.hpp, CalibrationAccumulator::solve_map): little
 // tilt does not invent the unobservable directions, the local field is estimated,
 // the uncertainty grows where the data say nothing, and real phones calibrate.
+#include "magcal/calibrate.hpp"
 #include "magcal/robust_fit.hpp"
 #include "magcal/simulate.hpp"
 #include "synthetic_walk.hpp"
@@ -236,6 +237,81 @@ TEST_CASE("MAP fit: a stated reference tilt noise is corrected the same way", "[
   INFO("tilt sigma stated: " << err_on << " deg; not stated: " << err_off << " deg");
   CHECK(err_off > 2.0);
   CHECK(err_on < 0.5 * err_off);
+}
+
+TEST_CASE("MAP fit: an unstated reference tilt noise is estimated from the residuals and corrected", "[prior]") {
+  // The same pocket walk, nothing stated: solve_and_judge (what magcal calibrate
+  // and the online calibrator use) reads the tilt noise off the first fit's
+  // residuals — across the field beyond twice the along-field variance — and fits
+  // again with it. Without tilt noise the excess stays below what the axes'
+  // unequal noise can fake (the simulated gains differ by up to ±15 %), and the
+  // first fit is kept.
+  const Eigen::Vector3d calgary(15.82, 3.77, 52.83);
+  for (const double tilt : {0.5, 0.0}) {
+    SimConfig c;
+    c.trajectory = default_trajectory(Scenario::pocket);
+    c.reference.attitude_noise_deg = tilt;  // and the default 1° of heading noise, stated (the prior's default)
+    const SimLog log = simulate(c, calgary, 2000);
+    const std::vector<Sample<double>> walk = to_samples<double>(log);
+    const FitOptions<double> o = affine_options<double>();
+    const auto fit = [&walk](const FitOptions<double>& f) { return fit_calibration(walk, f); };
+    const CalibrationVerdict<double> v = solve_and_judge(fit, o, QualityLimits<double>{}, quality_pass_over(walk));
+    FitOptions<double> plain = o;
+    plain.prior.estimate_reference_tilt = false;
+    const FitResult<double> first = fit_calibration(walk, plain);
+    REQUIRE(v.fit.ok());
+    REQUIRE(first.ok());
+    const double err = level_heading_error_deg(v.fit.calibration, log.sensor, calgary);
+    const double err_first = level_heading_error_deg(first.calibration, log.sensor, calgary);
+    INFO("simulated tilt noise " << tilt << " deg: estimated " << v.reference_tilt.sigma_deg << " deg (excess "
+                                 << v.reference_tilt.excess_uT2 << " ± " << v.reference_tilt.stderr_uT2
+                                 << " uT²); level error " << err << " deg, without the estimate " << err_first);
+    if (tilt > 0) {
+      CHECK(v.reference_tilt.significant);
+      CHECK(v.reference_tilt_estimated);
+      CHECK(v.reference_tilt.sigma_deg == Approx(tilt).epsilon(0.2));
+      CHECK(v.reference_tilt_sigma_deg == Approx(v.reference_tilt.sigma_deg));
+      CHECK(err_first > 2.0);
+      CHECK(err < 0.5 * err_first);
+    } else {
+      CHECK_FALSE(v.reference_tilt.significant);
+      CHECK_FALSE(v.reference_tilt_estimated);
+      CHECK(v.reference_tilt.sigma_deg < 0.25);  // what the axes' unequal noise fakes: below the anisotropy bound
+      CHECK(err == Approx(err_first));
+    }
+  }
+  // A stated σ (or 0 with the estimate off) is used as given: no estimate.
+  SimConfig c;
+  c.trajectory = default_trajectory(Scenario::pocket);
+  const std::vector<Sample<double>> walk = to_samples<double>(simulate(c, calgary, 2000));
+  FitOptions<double> stated = affine_options<double>();
+  stated.prior.reference_tilt_sigma_deg = 0.3;
+  const CalibrationVerdict<double> v = solve_and_judge(
+      [&walk](const FitOptions<double>& f) { return fit_calibration(walk, f); }, stated, QualityLimits<double>{},
+      quality_pass_over(walk));
+  CHECK_FALSE(v.reference_tilt_estimated);
+  CHECK(v.reference_tilt.sigma_deg == 0.0);
+  CHECK(v.reference_tilt_sigma_deg == Approx(0.3));
+}
+
+TEST_CASE("solve_and_judge keeps the first fit when the corrected refit runs off", "[prior]") {
+  // A refit whose plain residual grows beyond the noise's share is refused: here a
+  // solver that returns a fit with a large residual whenever a tilt σ is stated.
+  const Eigen::Vector3d calgary(15.82, 3.77, 52.83);
+  SimConfig c;
+  c.trajectory = default_trajectory(Scenario::pocket);
+  const std::vector<Sample<double>> walk = to_samples<double>(simulate(c, calgary, 2001));
+  const auto fit = [&walk](const FitOptions<double>& f) {
+    FitResult<double> r = fit_calibration(walk, f);
+    if (f.prior.reference_tilt_sigma_deg > 0) r.residual_rms_uT *= 5.0;
+    return r;
+  };
+  const CalibrationVerdict<double> v =
+      solve_and_judge(fit, affine_options<double>(), QualityLimits<double>{}, quality_pass_over(walk));
+  REQUIRE(v.reference_tilt.significant);
+  CHECK(v.reference_tilt_unstable);
+  CHECK_FALSE(v.reference_tilt_estimated);
+  CHECK(v.reference_tilt_sigma_deg == 0.0);
 }
 
 TEST_CASE("an invalid prior is refused, not used", "[prior]") {

@@ -121,8 +121,24 @@ const char* option_name(QualitySetting s) {
   return nullptr;
 }
 
-void print_report(std::ostream& out, const CalibrateOptions& o, const ParamsDoc& doc, const FitResult<double>& r,
+/// The reference tilt noise the fit corrected for, or what the residuals showed (empty: nothing to say).
+std::string reference_tilt_line(const CalibrationVerdict<double>& v) {
+  if (v.reference_tilt_estimated)
+    return "  reference tilt noise: " + fmt("%.2f", v.reference_tilt.sigma_deg) +
+           "° (1σ, pitch/roll) estimated from the residuals (the field moves across itself beyond the sensor noise), "
+           "corrected for (errors in variables; --reference-tilt-sigma DEG states it, 0 turns it off)";
+  if (v.reference_tilt_unstable)
+    return "  reference tilt noise: " + fmt("%.2f", v.reference_tilt.sigma_deg) +
+           "° (1σ) estimated from the residuals, not corrected for: the corrected fit did not settle (its residual "
+           "grew beyond the noise's share); --reference-tilt-sigma DEG states one";
+  if (v.reference_tilt_sigma_deg > 0)
+    return "  reference tilt noise: " + fmt("%.2f", v.reference_tilt_sigma_deg) + "° (1σ, stated), corrected for";
+  return std::string();
+}
+
+void print_report(std::ostream& out, const CalibrateOptions& o, const ParamsDoc& doc, const CalibrationVerdict<double>& v,
                   const LogSummary& summary, const QualityReport& checks, bool written) {
+  const FitResult<double>& r = v.fit;
   out << "magcal calibrate: " << o.input << ": " << summary.records << " records ("
       << (summary.records - summary.rows_without_heading) << " with reference heading)\n";
   if (doc.reference_field) {
@@ -168,6 +184,7 @@ void print_report(std::ostream& out, const CalibrateOptions& o, const ParamsDoc&
         << ", " << fmt("%.2f", r.local_field_stddev_uT.z())
         << "), estimated with the model as prior (an indoor/vehicle allowance; --no-local-field outdoors)\n";
   }
+  if (const std::string t = reference_tilt_line(v); !t.empty()) out << t << "\n";
   out << "checks:\n";
   for (const QualityCheck& c : checks.checks) {
     char line[160];
@@ -268,10 +285,16 @@ void setup_calibrate(CLI::App& app) {
                   "count at most one independent sample per this many seconds (0: as measured from the residuals' "
                   "correlation); 1-2 s weighs the prior more when the reference's errors follow the motion")
       ->check(CLI::Range(0.0, 3600.0))->capture_default_str();
-  sub->add_option("--reference-tilt-sigma", pr.reference_tilt_sigma_deg,
-                  "stated white-noise sigma of the reference pitch/roll (deg): the noise the fit corrects for "
-                  "(errors in variables; 0: none)")
-      ->check(CLI::Range(0.0, 90.0))->capture_default_str();
+  sub->add_option("--reference-tilt-sigma", opt->reference_tilt_sigma,
+                  "white-noise sigma of the reference pitch/roll (deg) the fit corrects for (errors in variables): "
+                  "auto = estimated from a first fit's residuals (the field moved across itself beyond the sensor "
+                  "noise) and corrected when significant; DEG = stated; 0 = no correction")
+      ->check([](const std::string& v) -> std::string {
+        double d = 0;
+        return v == "auto" || (parse_finite(v, d) && d >= 0 && d <= 90) ? std::string()
+                                                                       : "expected auto or degrees in [0, 90], got '" + v + "'";
+      })
+      ->capture_default_str();
   QualityLimits<double>& l = opt->limits;
   sub->add_option("--max-heading-sigma", l.max_heading_sigma_deg,
                   "largest predicted heading uncertainty of the calibration (deg, 1 sigma) at tilts up to 20 deg; "
@@ -367,6 +390,12 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   fc.robust = o.robust;
   fc.prior = o.prior;
   fc.prior.reference_heading_sigma_deg = o.limits.reference_heading_sigma_deg;  // the same stated σ
+  if (o.reference_tilt_sigma != "auto") {  // stated (validated by the option's check)
+    double d = 0;
+    parse_finite(o.reference_tilt_sigma, d);
+    fc.prior.reference_tilt_sigma_deg = d;
+    fc.prior.estimate_reference_tilt = false;
+  }
   if (o.local_field_sigma_uT.size() == 2) {
     fc.prior.local_horizontal_sigma_uT = o.local_field_sigma_uT[0];
     fc.prior.local_vertical_sigma_uT = o.local_field_sigma_uT[1];
@@ -417,8 +446,10 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   const auto quality = [&](const Calibration<double>& c, const Eigen::Vector3d& offset_ned_uT) {
     return quality_pass(spool, c, offset_ned_uT, o.reader_thread);
   };
+  const auto robust_samples = o.robust ? robust_set(spool, summary.records) : std::vector<Sample<double>>{};
   const CalibrationVerdict<double> verdict =
-      o.robust ? judge_fit(fit_calibration(robust_set(spool, summary.records), fo), fo, config.quality_limits(), quality)
+      o.robust ? solve_and_judge([&](const FitOptions<double>& f) { return fit_calibration(robust_samples, f); }, fo,
+                                 config.quality_limits(), quality)
                : calibrate(acc, config, quality);
   const FitResult<double>& r = verdict.fit;
   const Calibration<double>& cal = r.calibration;
@@ -490,7 +521,7 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   if (plot_file) plot_file->commit();
   progress.bar().finish();
 
-  if (!o.quiet) print_report(report, o, doc, r, summary, checks, write);
+  if (!o.quiet) print_report(report, o, doc, verdict, summary, checks, write);
   if (!o.quiet && plot_file) report << "wrote plot: " << o.plot << "\n";
   report.flush();
   if (!passed) {

@@ -56,6 +56,7 @@ struct CalibrateOptions {
   bool robust{false};
   CalibrationPrior<double> prior{};   ///< MAP priors and the local field (--no-prior, --local-field-sigma, ...)
   std::vector<double> local_field_sigma_uT;  ///< --local-field-sigma H,V as given (empty: the prior's)
+  std::string reference_tilt_sigma{"auto"};  ///< --reference-tilt-sigma: "auto" or degrees (0: no correction)
   QualityLimits<double> limits{};
   bool force{false};                  ///< write params even when rejected (passed: false)
   std::string report;                 ///< optional JSON report (written even when rejected)

@@ -8,7 +8,8 @@
 /// Flow (what `magcal calibrate` does between reading the log and writing the
 /// params file):
 ///   1. feed every sample to a CalibrationAccumulator (models_needed(config.fit_options()));
-///   2. calibrate(accumulator, config, quality_pass): solve, then judge_fit();
+///   2. calibrate(accumulator, config, quality_pass): solve, then judge_fit()
+///      (solve_and_judge(): again with the reference tilt noise the residuals show);
 ///   3. write CalibrationVerdict::fit.calibration when CalibrationVerdict::passed().
 /// The quality checks need a second pass over the samples with the fitted
 /// calibration; the caller runs it, since only it knows where the samples are
@@ -201,6 +202,16 @@ template <class Scalar> struct CalibrationVerdict {
   QualityReport quality;  ///< evaluate_quality() over the quality pass
   QualityStats stats;     ///< the quality pass's statistics
   HeadingBudget budget;   ///< the heading budget of those statistics (quality.hpp)
+  /// The reference tilt noise the first fit's residuals showed (solve_and_judge();
+  /// all zero when it was stated or not estimated).
+  ReferenceTiltEstimate reference_tilt;
+  /// The reference tilt σ (°) the fit corrected for: the stated one, or the
+  /// estimate when it was significant (then reference_tilt_estimated).
+  double reference_tilt_sigma_deg{0};
+  bool reference_tilt_estimated{false};  ///< the fit was refitted with reference_tilt.sigma_deg
+  /// The refit with the estimate was refused (its plain residual grew beyond the
+  /// noise's share): the first fit is kept.
+  bool reference_tilt_unstable{false};
 
   /// Every check passed: the calibration may be used.
   bool passed() const { return coverage.passed() && quality.passed(); }
@@ -265,7 +276,45 @@ CalibrationVerdict<Scalar> judge_fit(FitResult<Scalar> fit, const FitOptions<Sca
   }
   v.quality = evaluate_quality(qacc, fs, limits);
   v.budget = heading_budget(v.stats, limits);
+  v.reference_tilt_sigma_deg = options.prior.enabled ? static_cast<double>(options.prior.reference_tilt_sigma_deg) : 0.0;
   return v;
+}
+
+/// Solves and judges (judge_fit()); then, when the prior is on, the reference
+/// tilt σ is not stated (0) and CalibrationPrior::estimate_reference_tilt,
+/// estimates it from the fit's residuals (quality.hpp estimate_reference_tilt())
+/// and, when significant, solves and judges again with it: a noisy reference
+/// attitude biases the fit (errors in variables; docs/design/priors.md).
+/// @param solve callable `FitResult<Scalar>(const FitOptions<Scalar>&)`: the fit
+///        of the calibration samples with those options (called once or twice)
+/// @param options the fit options (their prior states or asks for the reference tilt σ)
+/// @param limits the quality limits, as for judge_fit()
+/// @param quality_pass as for judge_fit() (called once or twice)
+template <class Scalar, class Solve, class QualityPass>
+CalibrationVerdict<Scalar> solve_and_judge(Solve&& solve, const FitOptions<Scalar>& options,
+                                           const QualityLimits<Scalar>& limits, QualityPass&& quality_pass) {
+  CalibrationVerdict<Scalar> v = judge_fit(solve(options), options, limits, quality_pass);
+  const CalibrationPrior<Scalar>& p = options.prior;
+  if (!p.enabled || !p.estimate_reference_tilt || p.reference_tilt_sigma_deg > Scalar(0) || !v.fit_usable()) return v;
+  const ReferenceTiltEstimate e = estimate_reference_tilt(v.stats, static_cast<double>(p.reference_heading_sigma_deg));
+  v.reference_tilt = e;
+  if (!e.significant) return v;
+  FitOptions<Scalar> refit = options;
+  refit.prior.reference_tilt_sigma_deg = static_cast<Scalar>(e.sigma_deg);
+  CalibrationVerdict<Scalar> w = judge_fit(solve(refit), refit, limits, quality_pass);
+  // The corrected fit leaves the plain least-squares optimum by removing the noise's
+  // bias, so its plain residual (per axis) may grow by at most the noise's share
+  // (excess / 3). More means it ran off along a direction the corrected normal
+  // equations no longer constrain (the noise claimed all of the data's variation
+  // there): keep the first fit.
+  const auto ms = [](const FitResult<Scalar>& f) { return static_cast<double>(f.residual_rms_uT.squaredNorm()) / 3.0; };
+  if (!w.fit_usable() || !(ms(w.fit) <= ms(v.fit) + e.excess_uT2 / 3.0)) {
+    v.reference_tilt_unstable = true;
+    return v;
+  }
+  w.reference_tilt = e;
+  w.reference_tilt_estimated = true;
+  return w;
 }
 
 /// A quality pass over samples in memory, for judge_fit() / calibrate().
@@ -285,8 +334,8 @@ template <class Scalar> auto quality_pass_over(const std::vector<Sample<Scalar>>
 template <class Scalar, class QualityPass>
 CalibrationVerdict<Scalar> calibrate(const CalibrationAccumulator<Scalar>& acc, const CalibrateConfig<Scalar>& config,
                                      QualityPass&& quality_pass) {
-  const FitOptions<Scalar> fo = config.fit_options();
-  return judge_fit(acc.solve(fo), fo, config.quality_limits(), quality_pass);
+  return solve_and_judge([&acc](const FitOptions<Scalar>& fo) { return acc.solve(fo); }, config.fit_options(),
+                         config.quality_limits(), quality_pass);
 }
 
 /// Fits samples in memory (fit_calibration(): config.fit.robust applies) and
@@ -295,8 +344,8 @@ CalibrationVerdict<Scalar> calibrate(const CalibrationAccumulator<Scalar>& acc, 
 /// @param config fit options and limits
 template <class Scalar>
 CalibrationVerdict<Scalar> calibrate(const std::vector<Sample<Scalar>>& samples, const CalibrateConfig<Scalar>& config) {
-  const FitOptions<Scalar> fo = config.fit_options();
-  return judge_fit(fit_calibration(samples, fo), fo, config.quality_limits(), quality_pass_over(samples));
+  return solve_and_judge([&samples](const FitOptions<Scalar>& fo) { return fit_calibration(samples, fo); },
+                         config.fit_options(), config.quality_limits(), quality_pass_over(samples));
 }
 
 /// This header's explicit instances for the scalar S (EXTERN: extern or empty; precompiled.hpp).

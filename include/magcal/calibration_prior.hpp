@@ -65,12 +65,17 @@ template <class Scalar> struct CalibrationPrior {
   /// normal equations (calibration_accumulator.hpp). The magcal CLI passes its
   /// --reference-heading-sigma, the σ the quality checks budget for.
   Scalar reference_heading_sigma_deg{Scalar(1)};
-  /// White-noise σ of the reference tilt about north and about east (°; 0: no
-  /// correction), corrected like the heading noise. Its effect grows with the
+  /// White-noise σ of the reference tilt about north and about east (°; 0: not
+  /// stated), corrected like the heading noise. Its effect grows with the
   /// vertical field; tilt from a phone's or a consumer AHRS's fusion is good to
-  /// 0.5–1°, motion capture and navigation-grade INS to better than 0.1°. 0 by
-  /// default: overstating a σ over-corrects as much as ignoring it under-corrects.
+  /// 0.5–1°, motion capture and navigation-grade INS to better than 0.1°.
   Scalar reference_tilt_sigma_deg{Scalar(0)};
+  /// When reference_tilt_sigma_deg is not stated (0): estimate it from a first
+  /// fit's residuals — attitude noise moves the field across itself, sensor noise
+  /// in every direction (quality.hpp estimate_reference_tilt) — and fit again with
+  /// it when it is significant (calibrate.hpp solve_and_judge). Guessing a σ
+  /// over-corrects as much as ignoring it under-corrects; the data say which.
+  bool estimate_reference_tilt{true};
 
   /// True when every σ is finite and positive (an invalid prior is refused by the
   /// fit); the reference σ finite and ≥ 0.

@@ -349,13 +349,13 @@ template <class Scalar> class OnlineCalibrator {
     new_since_solve_ = 0;
     // The batch verdict (calibrate.hpp) on the stored samples: coverage, the fit's
     // cause, the quality checks.
-    const CalibrationVerdict<Scalar> verdict =
-        judge_fit(acc_.solve(cfg_.fit), cfg_.fit, cfg_.limits,
-                  [this](const Calibration<Scalar>& cal, const Vector3<Scalar>& offset_ned_uT) {
-                    QualityAccumulator<Scalar> q(cal, offset_ned_uT);
-                    for (const Sample<Scalar>& s : store_) q.add(s);
-                    return q;
-                  });
+    const CalibrationVerdict<Scalar> verdict = solve_and_judge(
+        [this](const FitOptions<Scalar>& fo) { return acc_.solve(fo); }, cfg_.fit, cfg_.limits,
+        [this](const Calibration<Scalar>& cal, const Vector3<Scalar>& offset_ned_uT) {
+          QualityAccumulator<Scalar> q(cal, offset_ned_uT);
+          for (const Sample<Scalar>& s : store_) q.add(s);
+          return q;
+        });
     const FitResult<Scalar>& fit = verdict.fit;
     OnlineEvent<Scalar>& ev = next_event(OnlineEventKind::rejected, t);
     // The calibration's own σ where it is used hand-held (quality.hpp heading_sigma).

@@ -395,6 +395,17 @@ struct QualityStats {
   /// cause (heading_budget(); docs/design/quality.md). Field *intensity*
   /// variations, which do not turn the heading, stay out of it.
   double dip_residual_sigma_uT{0};
+  /// Variance (µT²) of the calibrated field's difference from the local field
+  /// along the local field, about its mean (heading samples): sensor noise and
+  /// intensity variations, no attitude error (a rotation moves the field across
+  /// itself). estimate_reference_tilt() compares it with the across variance.
+  double along_residual_var_uT2{0};
+  /// Variance (µT²) of that difference across the local field (its two
+  /// perpendicular components, summed), about its mean (heading samples).
+  double across_residual_var_uT2{0};
+  /// Standard error (µT²) of across − 2 × along from its per-sample spread, the
+  /// samples taken as independent (a lower bound for correlated residuals).
+  double across_excess_stderr_uT2{0};
   /// RMS rotation rate of the reference attitude about the down axis (°/s), over
   /// baselines of QualityAccumulator::rate_baseline_s: what a time error turns into
   /// heading error.
@@ -455,6 +466,12 @@ template <class Scalar> class QualityAccumulator {
     sum_horizontal_sq_ += later.sum_horizontal_sq_;
     sum_dip_ += later.sum_dip_;
     sum_dip_sq_ += later.sum_dip_sq_;
+    sum_diff_ += later.sum_diff_;
+    sum_diff_sq_ += later.sum_diff_sq_;
+    sum_along_ += later.sum_along_;
+    sum_along_sq_ += later.sum_along_sq_;
+    sum_excess_ += later.sum_excess_;
+    sum_excess_sq_ += later.sum_excess_sq_;
     sum_model_ += later.sum_model_;
     sum_yaw_rate_sq_ += later.sum_yaw_rate_sq_;
     n_yaw_rate_ += later.n_yaw_rate_;
@@ -492,6 +509,11 @@ template <class Scalar> class QualityAccumulator {
       st.horizontal_diff_rms_uT = std::sqrt(sum_horizontal_sq_ / n);
       const double md = sum_dip_ / n;
       st.dip_residual_sigma_uT = std::sqrt(std::max(0.0, sum_dip_sq_ / n - md * md));
+      const double ma = sum_along_ / n, mx = sum_excess_ / n;
+      st.along_residual_var_uT2 = std::max(0.0, sum_along_sq_ / n - ma * ma);
+      st.across_residual_var_uT2 =
+          std::max(0.0, sum_diff_sq_ / n - (sum_diff_ / n).squaredNorm() - st.along_residual_var_uT2);
+      st.across_excess_stderr_uT2 = std::sqrt(std::max(0.0, sum_excess_sq_ / n - mx * mx) / n);
     }
     return st;
   }
@@ -507,6 +529,10 @@ template <class Scalar> class QualityAccumulator {
   double sum_intensity_{0}, sum_inclination_deg_{0}, sum_vertical_sq_{0};
   double sum_heading_{0}, sum_abs_heading_{0}, sum_horizontal_sq_{0};
   double sum_dip_{0}, sum_dip_sq_{0};
+  // The difference from the local field: its sum and squared norm, its component
+  // along the local field, and across² − 2·along² (estimate_reference_tilt()).
+  Vector3<double> sum_diff_{Vector3<double>::Zero()};
+  double sum_diff_sq_{0}, sum_along_{0}, sum_along_sq_{0}, sum_excess_{0}, sum_excess_sq_{0};
   // The start of the current yaw-rate baseline and the sum of squared yaw rates.
   bool have_prev_{false};
   double prev_t_{0};
@@ -551,6 +577,16 @@ template <class Scalar> void QualityAccumulator<Scalar>::add(const Sample<Scalar
       const double dip = (l.z() * (d.x() * l.x() + d.y() * l.y()) / hl - hl * d.z()) / fl;
       sum_dip_ += dip;
       sum_dip_sq_ += dip * dip;
+    }
+    if (fl > 0) {
+      const double along = d.dot(l) / fl, d2 = d.squaredNorm();
+      const double excess = (d2 - along * along) - 2 * along * along;
+      sum_diff_ += d;
+      sum_diff_sq_ += d2;
+      sum_along_ += along;
+      sum_along_sq_ += along * along;
+      sum_excess_ += excess;
+      sum_excess_sq_ += excess * excess;
     }
     const double err_deg =
         rad_to_deg(static_cast<double>(heading_error_of_ned(h_ned_s, model_declination_rad_)));
@@ -639,6 +675,50 @@ template <class Scalar> HeadingBudget heading_budget(const QualityStats& st, con
   b.mean_limit_deg = std::hypot(fm, b.calibration_allowance_deg);
   b.p95_limit_deg = std::abs(b.site_bias_deg) + 1.96 * s + b.calibration_allowance_deg;
   return b;
+}
+
+/// The reference tilt noise that a fit's residuals show (estimate_reference_tilt()).
+struct ReferenceTiltEstimate {
+  double sigma_deg{0};  ///< white-noise σ of the reference pitch/roll (°); 0 when none shows
+  /// across − 2 × along − (σ_ψ·H)² (µT²): the across-field variance left to the tilt
+  double excess_uT2{0};
+  double stderr_uT2{0};     ///< its standard error (µT², samples taken as independent)
+  bool significant{false};  ///< excess above 2 standard errors and the noise anisotropy bound, σ ≤ the largest allowed
+};
+
+/// Estimates the reference tilt noise from the residual statistics of a fit.
+/// An attitude error rotates the field: about north or east by σ each, it moves
+/// the field across itself with variance σ²·(F² + Z²) (|e_N × F|² + |e_E × F|²);
+/// about down by σ_ψ (the stated reference heading σ), σ_ψ²·H². Sensor noise is
+/// alike in every direction, so the two across components get twice the along
+/// variance. Hence σ² = (across − 2·along − σ_ψ²·H²)/(F² + Z²) (F the mean model
+/// field). Whatever else turns the field across itself (a time lag during rotation,
+/// direction variations of the local field) counts too: it is noise in the
+/// regressor as well. Intensity variations enter only the along part and make the
+/// estimate smaller.
+///
+/// Significant when the excess is above both 2 standard errors and what unequal
+/// sensor noise on the three axes can fake: with per-axis noise variances within
+/// a factor noise_variance_ratio (default 2: σ within √2, as the gains and noise
+/// floors of one chip's axes differ), across − 2 × along reaches
+/// 2·(ratio − 1) × the along variance for the worst alignment of the field with
+/// the axes. And up to max_sigma_deg (5°: the correction is first order in the
+/// angle; a larger excess is a disturbance or a lag, which the checks and the
+/// time-offset estimate judge instead).
+inline ReferenceTiltEstimate estimate_reference_tilt(const QualityStats& st, double reference_heading_sigma_deg,
+                                                     double noise_variance_ratio = 2.0, double max_sigma_deg = 5.0) {
+  ReferenceTiltEstimate e;
+  const Vector3<double>& m = st.model_field_ned_uT;
+  const double F2 = m.squaredNorm(), Z2 = m.z() * m.z(), H2 = F2 - Z2;
+  const double sh = std::isfinite(reference_heading_sigma_deg) ? deg_to_rad(std::max(0.0, reference_heading_sigma_deg)) : 0.0;
+  if (st.heading_samples < 2 || !(F2 > 0)) return e;
+  e.excess_uT2 = st.across_residual_var_uT2 - 2 * st.along_residual_var_uT2 - sh * sh * H2;
+  e.stderr_uT2 = st.across_excess_stderr_uT2;
+  if (!(e.excess_uT2 > 0) || !std::isfinite(e.excess_uT2)) return e;
+  e.sigma_deg = rad_to_deg(std::sqrt(e.excess_uT2 / (F2 + Z2)));
+  const double anisotropy_uT2 = 2 * std::max(0.0, noise_variance_ratio - 1) * st.along_residual_var_uT2;
+  e.significant = e.excess_uT2 > std::max(2 * e.stderr_uT2, anisotropy_uT2) && e.sigma_deg <= max_sigma_deg;
+  return e;
 }
 
 /// The local-field allowance's 1σ in intensity (µT) and inclination (°) for the
