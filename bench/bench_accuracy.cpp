@@ -44,9 +44,9 @@
 // 70°/40°, tumble) and method (auto, affine, diagonal): calibration-only and
 // per-sample errors as in the first table, the per-sample floor (the TRUE
 // calibration applied to the noisy validation readings with the reference
-// attitude), and how many seeds pass quality.hpp's checks (check_quality with
-// the default QualityLimits on the calibration walk, with the fit's residual RMS
-// and predicted heading σ) with the check that failed most often.
+// attitude), and how many seeds get magcal calibrate's verdict "passed"
+// (calibrate.hpp judge_fit with the default FitOptions coverage rule and
+// QualityLimits, on the calibration walk) with the check that failed most often.
 //
 // Usage: bench_accuracy [--seeds N] [--quick] [--markdown] [--threads N] [--auto-gate G]
 //   --quick: 3 seeds, 4 rows and 1 disturbance row (a smoke run); results do not
@@ -59,6 +59,7 @@
 //   disturbed slots, fits with the kind fixed to the clean choice, noise σ, IRLS
 //   iterations, down-weighted and missed disturbed samples).
 //   --sites-only: only the third table (--quick: the dangling walk only).
+#include "magcal/calibrate.hpp"
 #include "magcal/robust_fit.hpp"
 #include "magcal/heading.hpp"
 #include "magcal/quality.hpp"
@@ -152,6 +153,15 @@ FitKind prototype_choice(const CalibrationAccumulator<double>& acc, const FitRes
   return best < 0 ? auto_fit.kind : order[best];
 }
 
+/// The fit magcal calibrate makes (calibrate.hpp solve_and_judge: refitted with the reference tilt noise
+/// the first fit's residuals show), with `o` (coverage not enforced: every method at every coverage).
+FitResult<double> product_fit(const CalibrationAccumulator<double>& acc, const std::vector<Sample<double>>& samples,
+                              const FitOptions<double>& o) {
+  return solve_and_judge([&acc](const FitOptions<double>& f) { return acc.solve(f); }, o, QualityLimits<double>{},
+                         quality_pass_over(samples))
+      .fit;
+}
+
 SeedResult run_one(const Row& row, std::uint64_t seed, const Eigen::Vector3d& field_ned_uT, double gate) {
   SimRng hrng = SimRng::stream(seed, 100);
   SimConfig cal;
@@ -169,15 +179,16 @@ SeedResult run_one(const Row& row, std::uint64_t seed, const Eigen::Vector3d& fi
   val.sensor = log.sensor;  // the same magnetometer, a different walk and noise
   const SimLog vlog = simulate(val, field_ned_uT, seed ^ 0x5A5A5A5A5A5A5A5AULL);
 
+  const std::vector<Sample<double>> samples = to_samples<double>(log);
   CalibrationAccumulator<double> acc;
-  for (const Sample<double>& s : to_samples<double>(log)) acc.add(s);
+  for (const Sample<double>& s : samples) acc.add(s);
   FitOptions<double> opt;
   opt.enforce_coverage = false;
 
   std::array<Calibration<double>, kMethods> cals;
   SeedResult r;
   {
-    const FitResult<double> f = acc.solve(opt);
+    const FitResult<double> f = product_fit(acc, samples, opt);
     cals[0] = f.calibration;
     r.m[0].ok = f.ok();
     r.auto_kind = f.kind;
@@ -185,7 +196,7 @@ SeedResult run_one(const Row& row, std::uint64_t seed, const Eigen::Vector3d& fi
   for (int i = 1; i < kMethods - 1; ++i) {
     FitOptions<double> o = opt;
     o.kind = kFixed[i - 1];
-    const FitResult<double> f = acc.solve(o);
+    const FitResult<double> f = product_fit(acc, samples, o);
     cals[i] = f.calibration;
     r.m[i].ok = f.ok();
   }
@@ -359,7 +370,7 @@ SiteSeedResult run_site(const Row& row, const Site& site, std::uint64_t seed, co
   for (int i = 0; i < kSiteMethods; ++i) {
     FitOptions<double> o = opt;
     if (i > 0) o.kind = i == 1 ? FitKind::affine : FitKind::diagonal;
-    const FitResult<double> f = acc.solve(o);
+    const FitResult<double> f = product_fit(acc, samples, o);
     MethodErrors& e = r.m[i];
     e.ok = f.ok();
     e.calib_only_deg.reserve(vlog.samples.size());
@@ -370,14 +381,14 @@ SiteSeedResult run_site(const Row& row, const Site& site, std::uint64_t seed, co
       const Eigen::Vector3d noisy = f.calibration.apply(s.mag_raw_uT);
       e.per_sample_deg.push_back(static_cast<float>(std::abs(rad_to_deg(heading_error(noisy, s.q_ref, D)))));
     }
-    FitSummary<double> fs;
-    fs.residual_rms_uT = std::sqrt(f.residual_rms_uT.squaredNorm() / 3.0);
-    if (f.has_covariance) fs.heading_sigma_deg = f.predicted_heading_sigma_deg;
-    const QualityReport q = check_quality(f.calibration, samples, fs);
-    r.passed[static_cast<std::size_t>(i)] = f.ok() && q.passed();
-    for (const QualityCheck& c : q.checks)
+    // The verdict magcal calibrate gives (calibrate.hpp judge_fit: the paper's coverage rule with the
+    // σ rescue, the quality checks against the fitted local field, the heading σ at tilts up to 20°).
+    FitOptions<double> judged = o;
+    judged.enforce_coverage = true;
+    const CalibrationVerdict<double> v = judge_fit(f, judged, QualityLimits<double>{}, quality_pass_over(samples));
+    r.passed[static_cast<std::size_t>(i)] = v.fit_usable() && v.passed();
+    for (const QualityCheck& c : v.checks().checks)
       if (!c.passed) r.failed[static_cast<std::size_t>(i)] += (r.failed[static_cast<std::size_t>(i)].empty() ? "" : ",") + c.name;
-    if (!f.ok()) r.failed[static_cast<std::size_t>(i)] += (r.failed[static_cast<std::size_t>(i)].empty() ? "" : ",") + std::string("fit:") + to_string(f.status);
   }
   return r;
 }
@@ -658,8 +669,8 @@ int main(int argc, char** argv) {
       srows.push_back({Scenario::tumble, 0, 0});
     }
     std::printf("\n%sother sites (IGRF-14 2025.5) and a +2 deg reference heading bias on the calibration walk; %d seeds/row; "
-                "floor = true calibration, noisy reading, reference attitude; passed = seeds whose fit passes quality.hpp's "
-                "default checks on the calibration walk\n", lead, seeds);
+                "floor = true calibration, noisy reading, reference attitude; passed = seeds whose fit magcal calibrate "
+                "accepts (judge_fit, default options and limits), with their calib mean and worst seed\n", lead, seeds);
     for (std::size_t k = 0; k < sites.size(); ++k) {
       const Eigen::Vector3d& f = site_fields[k];
       std::printf("%s%s: %.2f N %.2f E, %.0f m: N %.2f E %.2f D %.2f uT (F %.2f, H %.2f, I %.2f deg, D %.2f deg)%s\n", lead,
@@ -668,11 +679,11 @@ int main(int argc, char** argv) {
                   sites[k].reference_heading_bias_deg != 0 ? ", calibration reference heading biased" : "");
     }
     if (markdown) {
-      std::printf("\n| site | F µT | H µT | I° | scenario | turn° | swing° | method | calib mean | sample mean | sample p95 | floor mean | passed | most failed check | fail |\n");
-      std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+      std::printf("\n| site | F µT | H µT | I° | scenario | turn° | swing° | method | calib mean | sample mean | sample p95 | floor mean | passed | passed: calib mean | passed: worst seed | most failed check | fail |\n");
+      std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     } else {
-      std::printf("%-20s %5s %5s %6s %-9s %5s %5s %-8s | %7s %7s %7s %7s | %6s %-28s %4s\n", "site", "F", "H", "I",
-                  "scenario", "turn", "swing", "method", "c.mean", "s.mean", "s.p95", "floor", "passed", "most failed check",
+      std::printf("%-20s %5s %5s %6s %-9s %5s %5s %-8s | %7s %7s %7s %7s | %6s %6s %7s %-28s %4s\n", "site", "F", "H", "I",
+                  "scenario", "turn", "swing", "method", "c.mean", "s.mean", "s.p95", "floor", "passed", "p.mean", "p.worst", "most failed check",
                   "fail");
     }
     for (std::size_t k = 0; k < sites.size(); ++k) {
@@ -695,12 +706,21 @@ int main(int argc, char** argv) {
         for (int m = 0; m < kSiteMethods; ++m) {
           std::vector<const std::vector<float>*> c, sm;
           int fails = 0, passed = 0;
+          double passed_sum = 0, passed_worst = 0;  // per-seed calibration-only mean of the accepted seeds
           std::map<std::string, int> failed;
           for (const SiteSeedResult& r : res) {
             c.push_back(&r.m[static_cast<std::size_t>(m)].calib_only_deg);
             sm.push_back(&r.m[static_cast<std::size_t>(m)].per_sample_deg);
             fails += r.m[static_cast<std::size_t>(m)].ok ? 0 : 1;
-            passed += r.passed[static_cast<std::size_t>(m)] ? 1 : 0;
+            if (r.passed[static_cast<std::size_t>(m)]) {
+              const std::vector<float>& e = r.m[static_cast<std::size_t>(m)].calib_only_deg;
+              double sum = 0;
+              for (float x : e) sum += x;
+              const double seed_mean = e.empty() ? 0.0 : sum / static_cast<double>(e.size());
+              ++passed;
+              passed_sum += seed_mean;
+              passed_worst = std::max(passed_worst, seed_mean);
+            }
             const std::string& names = r.failed[static_cast<std::size_t>(m)];
             for (std::size_t a = 0; a < names.size();) {
               const std::size_t b = std::min(names.find(',', a), names.size());
@@ -716,19 +736,24 @@ int main(int argc, char** argv) {
           if (worst_n > 0) std::snprintf(wb, sizeof wb, "%s (%d)", worst.c_str(), worst_n);
           else std::snprintf(wb, sizeof wb, "-");
           const Stats sc = stats(c), ss = stats(sm);
+          char pm[16] = "-", pw[16] = "-";
+          if (passed > 0) {
+            std::snprintf(pm, sizeof pm, "%.2f", passed_sum / passed);
+            std::snprintf(pw, sizeof pw, "%.2f", passed_worst);
+          }
           char a[32] = "all", b[32] = "all";
           if (row.scenario != Scenario::tumble) {
             std::snprintf(a, sizeof a, "%.0f", row.turn_deg);
             std::snprintf(b, sizeof b, "%.0f", row.swing_deg);
           }
           if (markdown)
-            std::printf("| %s | %.1f | %.1f | %.1f | %s | %s | %s | %s | %.2f | %.2f | %.2f | %.2f | %d/%d | %s | %d |\n",
+            std::printf("| %s | %.1f | %.1f | %.1f | %s | %s | %s | %s | %.2f | %.2f | %.2f | %.2f | %d/%d | %s | %s | %s | %d |\n",
                         sites[k].name, f.norm(), f.head<2>().norm(), rad_to_deg(inclination_of(f)), to_string(row.scenario), a,
-                        b, kSiteMethodNames[m], sc.mean, ss.mean, ss.p95, sf.mean, passed, seeds, wb, fails);
+                        b, kSiteMethodNames[m], sc.mean, ss.mean, ss.p95, sf.mean, passed, seeds, pm, pw, wb, fails);
           else
-            std::printf("%-20s %5.1f %5.1f %6.1f %-9s %5s %5s %-8s | %7.2f %7.2f %7.2f %7.2f | %3d/%-2d %-28s %4d\n",
+            std::printf("%-20s %5.1f %5.1f %6.1f %-9s %5s %5s %-8s | %7.2f %7.2f %7.2f %7.2f | %3d/%-2d %6s %7s %-28s %4d\n",
                         sites[k].name, f.norm(), f.head<2>().norm(), rad_to_deg(inclination_of(f)), to_string(row.scenario), a,
-                        b, kSiteMethodNames[m], sc.mean, ss.mean, ss.p95, sf.mean, passed, seeds, wb, fails);
+                        b, kSiteMethodNames[m], sc.mean, ss.mean, ss.p95, sf.mean, passed, seeds, pm, pw, wb, fails);
         }
         std::fflush(stdout);
       }
