@@ -133,6 +133,10 @@ std::string reference_tilt_line(const CalibrationVerdict<double>& v) {
            "grew beyond the noise's share); --reference-tilt-sigma DEG states one";
   if (v.reference_tilt_sigma_deg > 0)
     return "  reference tilt noise: " + fmt("%.2f", v.reference_tilt_sigma_deg) + "° (1σ, stated), corrected for";
+  if (v.reference_tilt.sigma_deg > 0)
+    return "  reference tilt noise: " + fmt("%.2f", v.reference_tilt.sigma_deg) +
+           "° in the residuals, not significant (within what unequal noise on the axes or chance gives): "
+           "not corrected for";
   return std::string();
 }
 

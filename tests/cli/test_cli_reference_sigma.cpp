@@ -63,4 +63,40 @@ TEST_CASE("magcal monitor --reference-heading-sigma: candidates rejected at 1 de
   CHECK(r.code == 2);
 }
 
+TEST_CASE("magcal calibrate --reference-tilt-sigma: auto estimates the simulated tilt noise, a number is stated",
+          "[cli][reference_sigma]") {
+  const fs::path d = magcal::test::fresh_dir("cli_reference_tilt");
+  const fs::path log = d / "pocket.csv", params = d / "params.json";
+  // The pocket walk with the simulator's 0.5° of reference tilt noise (docs/design/priors.md).
+  REQUIRE(run_cli("simulate --scenario pocket --heading-turn-deg 70 --swing-deg 40 --seed 1 -o " + log.string()).code ==
+          0);
+  const auto tilt_line = [](const magcal::test::CliRun& r) {
+    const std::string all = r.out + r.err;
+    const std::size_t p = all.find("reference tilt noise: ");
+    return p == std::string::npos ? std::string() : all.substr(p, all.find('\n', p) - p);
+  };
+  magcal::test::CliRun r = run_cli("calibrate " + log.string() + " -o " + params.string() + " --force");
+  INFO(r.out << r.err);
+  REQUIRE(r.code == 0);
+  std::string line = tilt_line(r);
+  CHECK(line.find("estimated from the residuals") != std::string::npos);
+  CHECK(line.find("corrected for") != std::string::npos);
+  const double est = std::stod(line.substr(std::string("reference tilt noise: ").size()));
+  CHECK(est > 0.4);
+  CHECK(est < 0.6);
+
+  r = run_cli("calibrate " + log.string() + " -o " + params.string() + " --force --reference-tilt-sigma 0");
+  REQUIRE(r.code == 0);
+  CHECK(tilt_line(r).empty());  // stated 0: no correction, nothing estimated
+  r = run_cli("calibrate " + log.string() + " -o " + params.string() + " --force --reference-tilt-sigma 0.5");
+  REQUIRE(r.code == 0);
+  CHECK(tilt_line(r).find("0.50° (1σ, stated)") != std::string::npos);
+
+  const fs::path fresh = d / "never.json";
+  r = run_cli("calibrate " + log.string() + " -o " + fresh.string() + " --reference-tilt-sigma abc");
+  CHECK(r.code == 2);
+  CHECK(r.err.find("expected auto or degrees in [0, 90], got 'abc'") != std::string::npos);
+  CHECK_FALSE(fs::exists(fresh));
+}
+
 #endif  // MAGCAL_CLI
