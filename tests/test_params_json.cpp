@@ -55,6 +55,7 @@ ParamsDoc full_doc() {
   d.checks.push_back(CheckDoc{"heading_span", 350, 180, true, "ok", "heading span 350 deg"});
   d.auto_reason = "pitch and roll span too small for affine";
   d.time_offset = TimeOffsetDoc{"auto", -0.027, true, -0.0272, 0.0004, true, 2, ""};
+  d.reference_noise = ReferenceNoiseDoc{1.5, 0.49, "estimated", 0.49, true, false};
   return d;
 }
 
@@ -160,6 +161,12 @@ TEST_CASE("params: round trip", "[params]") {
   CHECK(r.checks[1].name == "heading_span");
   CHECK(r.checks[0].message == "residual 0.33 uT <= 2 uT");
   CHECK(r.auto_reason == d.auto_reason);
+  REQUIRE(r.reference_noise);
+  CHECK(r.reference_noise->heading_sigma_deg == 1.5);
+  CHECK(r.reference_noise->tilt_sigma_deg == 0.49);
+  CHECK(r.reference_noise->tilt_source == "estimated");
+  CHECK(r.reference_noise->tilt_estimate_significant);
+  CHECK_FALSE(r.reference_noise->tilt_refit_unstable);
   // Writing what was read gives the same bytes.
   CHECK(params_to_json(r) == slurp(path));
 }
@@ -242,6 +249,16 @@ TEST_CASE("params: missing and ill-typed keys name the key", "[params]") {
   j["reference_field"]["field_ned_uT"] = {1, 2};
   CHECK(params_error("params_ref.json", j.dump()) ==
         "params_ref.json: key 'reference_field.field_ned_uT' must be an array of 3 numbers");
+  j = nlohmann::json::parse(params_to_json(full_doc()));
+  j["reference_noise"]["tilt_source"] = "guessed";
+  CHECK(params_error("params_tilt_source.json", j.dump()) ==
+        "params_tilt_source.json: key 'reference_noise.tilt_source' must be \"stated\", \"estimated\" or "
+        "\"none\", got \"guessed\"");
+  j = nlohmann::json::parse(params_to_json(full_doc()));
+  j["reference_noise"]["tilt_sigma_deg"] = -0.5;
+  CHECK(params_error("params_tilt_sigma.json", j.dump()) ==
+        "params_tilt_sigma.json: keys 'reference_noise.heading_sigma_deg' and 'reference_noise.tilt_sigma_deg' "
+        "must be >= 0");
 }
 
 TEST_CASE("params: non-finite numbers, singular soft iron, inconsistent scale", "[params]") {

@@ -147,6 +147,23 @@ struct TimeOffsetDoc {
   std::string note;        ///< why not determined or not applied (empty otherwise)
 };
 
+/// The noise of the reference attitude that the fit assumed (CalibrationPrior;
+/// calibrate.hpp solve_and_judge()).
+struct ReferenceNoiseDoc {
+  double heading_sigma_deg{0};  ///< stated reference heading σ (deg, 1σ; --reference-heading-sigma)
+  double tilt_sigma_deg{0};     ///< reference pitch/roll σ the fit corrected for (deg, 1σ; 0: none)
+  /// Where tilt_sigma_deg comes from: "stated" (--reference-tilt-sigma DEG), "estimated"
+  /// (from the residuals, significant, refitted) or "none" (nothing corrected for).
+  std::string tilt_source{"none"};
+  /// The residuals' tilt-noise estimate (deg, 1σ; quality.hpp estimate_reference_tilt());
+  /// 0 when it was not computed (a stated σ, --reference-tilt-sigma 0, no prior).
+  double tilt_estimate_deg{0};
+  bool tilt_estimate_significant{false};  ///< the estimate cleared its significance gate
+  /// The refit with a significant estimate was refused (its residual grew beyond the
+  /// noise's share): the first fit was kept and tilt_source is "none".
+  bool tilt_refit_unstable{false};
+};
+
 /// One quality check's outcome.
 struct CheckDoc {
   std::string name;     ///< e.g. "residual_rms"
@@ -183,6 +200,7 @@ struct ParamsDoc {
   std::vector<CheckDoc> checks;                    ///< every quality check, in order
   std::string auto_reason;  ///< why --fit auto chose `fit` (empty otherwise)
   std::optional<TimeOffsetDoc> time_offset;  ///< the time offset (calibrate --time-offset)
+  std::optional<ReferenceNoiseDoc> reference_noise;  ///< the reference noise the fit assumed
 };
 
 /// The calibration held by a (validated) document: fit, soft_iron, bias_uT.
@@ -227,7 +245,8 @@ template <class Scalar> struct CalibrationVerdict;  // calibrate.hpp (included b
 /// writes it: the calibration, `field` (the model field of the calibration data),
 /// the coverage, residual RMS, parameter σ, heading σ and envelope (the expected
 /// accuracy from the verdict's heading budget), the local-field offset when it was
-/// estimated, the auto choice's reason, passed and every check. Left to the
+/// estimated, the reference noise the fit assumed, the auto choice's reason,
+/// passed and every check. Left to the
 /// caller: magcal_version (params_to_json fills it) and time_offset.
 /// @param v the verdict (CalibrationVerdict<double>; include magcal/calibrate.hpp)
 /// @param field the reference field section
@@ -260,6 +279,14 @@ template <class Scalar> ParamsDoc params_doc_of(const CalibrationVerdict<Scalar>
   }
   if (r.local_field_estimated)
     doc.local_field_offset_ned_uT = r.local_field_offset_ned_uT.template cast<double>();
+  ReferenceNoiseDoc n;
+  n.heading_sigma_deg = v.budget.reference_sigma_deg;
+  n.tilt_sigma_deg = v.reference_tilt_sigma_deg;
+  n.tilt_source = v.reference_tilt_estimated ? "estimated" : v.reference_tilt_sigma_deg > 0 ? "stated" : "none";
+  n.tilt_estimate_deg = v.reference_tilt.sigma_deg;
+  n.tilt_estimate_significant = v.reference_tilt.significant;
+  n.tilt_refit_unstable = v.reference_tilt_unstable;
+  doc.reference_noise = n;
   doc.auto_reason = r.auto_reason;
   doc.passed = v.passed();
   for (const QualityCheck& c : v.checks().checks) doc.checks.push_back(check_doc_of(c));
@@ -455,6 +482,17 @@ inline nlohmann::ordered_json params_to_json_object(const ParamsDoc& d) {
     o["note"] = t.note;
     j["time_offset"] = o;
   }
+  if (d.reference_noise) {
+    const ReferenceNoiseDoc& n = *d.reference_noise;
+    nlohmann::ordered_json o;
+    o["heading_sigma_deg"] = params_finite(n.heading_sigma_deg, "reference_noise.heading_sigma_deg");
+    o["tilt_sigma_deg"] = params_finite(n.tilt_sigma_deg, "reference_noise.tilt_sigma_deg");
+    o["tilt_source"] = n.tilt_source;
+    o["tilt_estimate_deg"] = params_finite(n.tilt_estimate_deg, "reference_noise.tilt_estimate_deg");
+    o["tilt_estimate_significant"] = n.tilt_estimate_significant;
+    o["tilt_refit_unstable"] = n.tilt_refit_unstable;
+    j["reference_noise"] = o;
+  }
   return j;
 }
 
@@ -629,6 +667,23 @@ inline ParamsDoc params_from_json(const std::string& text, const std::string& fi
     t.rows_dropped = r.count(r.need(o, "rows_dropped", p + "rows_dropped"), p + "rows_dropped");
     if (o.contains("note")) t.note = r.string(o["note"], p + "note");
     d.time_offset = t;
+  }
+  if (j.contains("reference_noise")) {
+    const json& o = r.object(j["reference_noise"], "reference_noise");
+    ReferenceNoiseDoc n;
+    const std::string p = "reference_noise.";
+    n.heading_sigma_deg = r.need_number(o, "heading_sigma_deg", p);
+    n.tilt_sigma_deg = r.need_number(o, "tilt_sigma_deg", p);
+    n.tilt_source = r.need_string(o, "tilt_source", p);
+    if (n.tilt_source != "stated" && n.tilt_source != "estimated" && n.tilt_source != "none")
+      r.fail("key 'reference_noise.tilt_source' must be \"stated\", \"estimated\" or \"none\", got \"" +
+             n.tilt_source + "\"");
+    if (n.heading_sigma_deg < 0 || n.tilt_sigma_deg < 0)
+      r.fail("keys 'reference_noise.heading_sigma_deg' and 'reference_noise.tilt_sigma_deg' must be >= 0");
+    n.tilt_estimate_deg = r.need_number(o, "tilt_estimate_deg", p);
+    n.tilt_estimate_significant = r.need_boolean(o, "tilt_estimate_significant", p);
+    n.tilt_refit_unstable = r.need_boolean(o, "tilt_refit_unstable", p);
+    d.reference_noise = n;
   }
   return d;
 }

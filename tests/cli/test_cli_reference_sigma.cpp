@@ -6,6 +6,7 @@
 #include "cli_support.hpp"
 
 #include <cstddef>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #ifdef MAGCAL_CLI
@@ -84,13 +85,27 @@ TEST_CASE("magcal calibrate --reference-tilt-sigma: auto estimates the simulated
   const double est = std::stod(line.substr(std::string("reference tilt noise: ").size()));
   CHECK(est > 0.4);
   CHECK(est < 0.6);
+  // The params file records the σ the fit corrected for, and where it came from.
+  const auto noise = [&params] { return nlohmann::json::parse(magcal::test::slurp(params)).at("reference_noise"); };
+  nlohmann::json n = noise();
+  CHECK(n.at("tilt_source") == "estimated");
+  CHECK(n.at("tilt_sigma_deg").get<double>() == Approx(est).margin(0.005));
+  CHECK(n.at("tilt_estimate_significant") == true);
+  CHECK(n.at("heading_sigma_deg").get<double>() > 0);
 
   r = run_cli("calibrate " + log.string() + " -o " + params.string() + " --force --reference-tilt-sigma 0");
   REQUIRE(r.code == 0);
   CHECK(tilt_line(r).empty());  // stated 0: no correction, nothing estimated
+  n = noise();
+  CHECK(n.at("tilt_source") == "none");
+  CHECK(n.at("tilt_sigma_deg").get<double>() == 0);
+  CHECK(n.at("tilt_estimate_deg").get<double>() == 0);
   r = run_cli("calibrate " + log.string() + " -o " + params.string() + " --force --reference-tilt-sigma 0.5");
   REQUIRE(r.code == 0);
   CHECK(tilt_line(r).find("0.50° (1σ, stated)") != std::string::npos);
+  n = noise();
+  CHECK(n.at("tilt_source") == "stated");
+  CHECK(n.at("tilt_sigma_deg").get<double>() == 0.5);
 
   const fs::path fresh = d / "never.json";
   r = run_cli("calibrate " + log.string() + " -o " + fresh.string() + " --reference-tilt-sigma abc");
