@@ -1,12 +1,13 @@
 // Per-sample cost of the online calibrator (Google Benchmark), with its parts for
 // comparison within one run: OnlineCalibrator::update in the monitoring state and
 // in the collecting state (fixed, cached reference field), one IncrementalQR row
-// update per model, one rotation, one CachedReferenceField hit and one uncached
+// update per model, one candidate solve (solve_and_judge()), one rotation, one CachedReferenceField hit and one uncached
 // model evaluation.
 //
 // Usage: bench_online [--benchmark_filter=REGEX] [--benchmark_min_time=0.2]
 // Samples: a simulated tumble (simulate.hpp, 25 Hz, 120 s, random sensor errors),
 // replayed in a loop; the replay time is shifted so that time never goes back.
+#include "magcal/calibrate.hpp"
 #include "magcal/field_cache.hpp"
 #include "magcal/lsq_solver.hpp"
 #include "magcal/online_calibrator.hpp"
@@ -127,6 +128,45 @@ template <class S> void BM_accumulator_add_auto(benchmark::State& state) {
   }
 }
 BENCHMARK_TEMPLATE(BM_accumulator_add_auto, double);
+
+// One candidate of the online calibrator (OnlineCalibrator::attempt(), at most one
+// per solve_interval_s): solve_and_judge() on a filled accumulator, the quality pass
+// over the stored samples (store_capacity). The samples: a 60 s pocket walk (70° turn, 40° swing)
+// with the simulator's 0.5° of reference tilt noise, where the residuals' estimate
+// fires and the candidate is solved and judged twice; with_estimate = false turns
+// the estimate off (CalibrationPrior::estimate_reference_tilt), one solve.
+template <bool with_estimate> void BM_candidate(benchmark::State& state) {
+  static const std::vector<Sample<double>> v = [] {
+    SimConfig c;
+    c.trajectory = default_trajectory(Scenario::pocket);
+    c.trajectory.heading_turn_deg = 70;
+    c.trajectory.swing_deg = 40;
+    c.trajectory.duration_s = 60;
+    c.trajectory.rate_hz = 25;
+    return to_samples<double>(simulate(c, kField, 1));
+  }();
+  OnlineConfig<double> cfg;
+  cfg.fit.prior.estimate_reference_tilt = with_estimate;
+  CalibrationAccumulator<double> acc(models_needed(cfg.fit));
+  for (const Sample<double>& s : v) acc.add(s);
+  // The calibrator checks candidates on at most store_capacity samples spread over the walk.
+  std::vector<Sample<double>> store;
+  const std::size_t stride = (v.size() + cfg.store_capacity - 1) / cfg.store_capacity;
+  for (std::size_t i = 0; i < v.size(); i += stride) store.push_back(v[i]);
+  bool estimated = false;
+  for (auto _ : state) {
+    const CalibrationVerdict<double> verdict =
+        solve_and_judge([&acc](const FitOptions<double>& fo) { return acc.solve(fo); }, cfg.fit, cfg.limits,
+                        quality_pass_over(store));
+    estimated = verdict.reference_tilt_estimated;
+    benchmark::DoNotOptimize(verdict.fit.calibration.bias_uT.data());
+  }
+  state.counters["samples"] = double(v.size());
+  state.counters["checked"] = double(store.size());
+  state.counters["tilt_estimated"] = estimated ? 1 : 0;
+}
+BENCHMARK_TEMPLATE(BM_candidate, true)->Name("BM_candidate/tilt_estimate")->Unit(benchmark::kMicrosecond);
+BENCHMARK_TEMPLATE(BM_candidate, false)->Name("BM_candidate/no_tilt_estimate")->Unit(benchmark::kMicrosecond);
 
 // One IncrementalQR row update with the model's shape (P unknowns, K right-hand sides).
 template <int P, int K> void BM_qr_row(benchmark::State& state) {
