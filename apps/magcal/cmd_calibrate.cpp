@@ -195,7 +195,10 @@ void print_report(std::ostream& out, const CalibrateOptions& o, const ParamsDoc&
     std::snprintf(line, sizeof line, "  %-4s %-22s %10.3f %-7s (%s %g)\n", c.passed ? "ok" : "FAIL", c.name.c_str(),
                   c.value, c.unit.c_str(), c.bound == CheckBound::maximum ? "max" : "min", c.limit);
     out << line;
-    if (!c.passed) out << "       " << c.message << "\n";
+    // A failed check, or one that passed beyond its bound (a span below the paper's
+    // rule accepted by the heading σ): its message says why.
+    const bool beyond = c.bound == CheckBound::maximum ? c.value > c.limit : c.value < c.limit;
+    if (!c.passed || beyond) out << "       " << c.message << "\n";
   }
   if (checks.passed())
     out << "result: passed; wrote " << o.output << "\n";

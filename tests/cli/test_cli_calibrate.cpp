@@ -54,6 +54,21 @@ TEST_CASE("magcal calibrate: recovers the simulated sensor and passes", "[cli][c
   CHECK(nlohmann::json::parse(slurp(d / "report.json"))["params_written"] == true);
 }
 
+TEST_CASE("magcal calibrate: a span below the paper's rule, accepted by the heading sigma, says so",
+          "[cli][calibrate]") {
+  const fs::path d = fresh_dir("cli_calibrate_rescued_span");
+  simulate(d, "texting", "--scenario dangling --seed 2 --swing-deg 10");  // pitch and roll spans ≈ 12°
+  REQUIRE(run_cli("calibrate " + (d / "texting.csv").string() + " -o " + (d / "p.json").string(), d / "out",
+                  d / "err") == 0);
+  const std::string out = slurp(d / "out");
+  INFO(out);
+  // The check line reads "ok" below its minimum: the next line gives the reason.
+  const std::regex ok_below(R"(ok +pitch_span +1[0-9]\.[0-9]+ deg +\(min 20\)\n +pitch span 1[0-9]° < 20° \(the paper's rule\), )"
+                            R"(accepted: the predicted heading uncertainty is [0-9.]+° ≤ [0-9.]+° at tilts up to 20°)");
+  CHECK(std::regex_search(out, ok_below));
+  CHECK(out.find("result: passed") != std::string::npos);
+}
+
 TEST_CASE("magcal calibrate: every --fit kind runs and writes finite params", "[cli][calibrate]") {
   const fs::path d = fresh_dir("cli_calibrate_kinds");
   simulate(d, "walk", "--scenario dangling --seed 4 --duration-s 40 --heading-turn-deg 120");
