@@ -482,3 +482,17 @@ TEST_CASE("OnlineCalibrator: BROAD trial 02 is accepted with the stated 3 deg re
     CHECK(std::abs(online_deg - offline_deg) <= 0.4);
   }
 }
+
+TEST_CASE("OnlineCalibrator: a reason cut at its capacity ends on a whole UTF-8 character", "[online]") {
+  const auto cut = [](std::string s) {
+    s.push_back('\0');
+    magcal::detail::drop_partial_utf8_tail(s.data());
+    return std::string(s.c_str());
+  };
+  CHECK(cut("span 5\xC2") == "span 5");            // "°" cut after its first byte
+  CHECK(cut("span 5\xC2\xB0") == "span 5\xC2\xB0");  // whole "°" kept
+  CHECK(cut("a \xE2\x89") == "a ");                 // "≤" (3 bytes) cut after two
+  CHECK(cut("a \xE2\x89\xA4") == "a \xE2\x89\xA4");
+  CHECK(cut("plain") == "plain");
+  CHECK(cut("") == "");
+}

@@ -85,9 +85,23 @@ inline const char* to_string(OnlineEventKind k) {
   return "unknown";
 }
 
+namespace detail {
+/// Ends a NUL-terminated UTF-8 string that was cut at a byte count on a whole
+/// character: drops a trailing incomplete multi-byte sequence ("°", "µ" are two bytes).
+inline void drop_partial_utf8_tail(char* s) {
+  const std::size_t len = std::strlen(s);
+  std::size_t i = len;  // i - 1: the last byte that is not a continuation byte
+  while (i > 0 && (static_cast<unsigned char>(s[i - 1]) & 0xC0u) == 0x80u) --i;
+  if (i == 0) return;
+  const unsigned char lead = static_cast<unsigned char>(s[i - 1]);
+  const std::size_t need = lead < 0x80u ? 1 : (lead & 0xE0u) == 0xC0u ? 2 : (lead & 0xF0u) == 0xE0u ? 3 : 4;
+  if (len - (i - 1) < need) s[i - 1] = '\0';
+}
+}  // namespace detail
+
 /// One event. Fixed size (no heap): the reason is a NUL-terminated buffer.
 template <class Scalar> struct OnlineEvent {
-  static constexpr std::size_t reason_capacity = 480;  ///< bytes of reason_text, NUL included
+  static constexpr std::size_t reason_capacity = 1024;  ///< bytes of reason_text, NUL included
   OnlineEventKind kind{OnlineEventKind::calibrated};  ///< what happened
   Scalar time_s{0};  ///< time of the sample that caused it (s)
   OnlineState state{OnlineState::collecting};  ///< the state after the event
@@ -367,17 +381,18 @@ template <class Scalar> class OnlineCalibrator {
     ev.heading_sigma_deg = core_sigma;
     ev.residual_rms_uT = rms_of(fit.residual_rms_uT);
     ev.samples = fit.n_samples;
+    // The failed checks' messages (with their remedies), as the batch verdict gives them.
+    std::string why;
+    for (const QualityCheck& c : verdict.checks().checks)
+      if (!c.passed) why += (why.empty() ? "" : "; ") + c.message;
     if (!usable) {
       passed_in_row_ = 0;
-      set_reason(ev, "candidate not usable (%s): %s", to_string(fit.status), fit.reason.c_str());
+      set_reason(ev, "candidate not usable (%s): %s", to_string(fit.status), why.empty() ? fit.reason.c_str() : why.c_str());
       drop_if_refining();
       return;
     }
     const QualityReport& rep = verdict.quality;
     if (!verdict.passed()) {
-      std::string why;
-      for (const QualityCheck& c : verdict.checks().checks)
-        if (!c.passed) why += (why.empty() ? "" : "; ") + c.message;
       passed_in_row_ = 0;
       set_reason(ev, "%s candidate failed %zu quality check(s): %s", to_string(fit.kind), verdict.failed_count(),
                  why.c_str());
@@ -608,7 +623,9 @@ template <class Scalar> class OnlineCalibrator {
   }
 
   template <class... Args> static void set_reason(OnlineEvent<Scalar>& ev, const char* fmt, Args... args) {
-    std::snprintf(ev.reason_text.data(), ev.reason_text.size(), fmt, args...);
+    char* buf = ev.reason_text.data();
+    const int n = std::snprintf(buf, ev.reason_text.size(), fmt, args...);
+    if (n >= 0 && static_cast<std::size_t>(n) >= ev.reason_text.size()) detail::drop_partial_utf8_tail(buf);
   }
 
   OnlineConfig<Scalar> cfg_;
