@@ -8,6 +8,7 @@
 #include "params_json.hpp"
 #include "plot_reports.hpp"
 #include "progress.hpp"
+#include "quality_options.hpp"
 #include "sample_spool.hpp"
 #include "time_offset_option.hpp"
 
@@ -94,31 +95,6 @@ QualityAccumulator<double> quality_pass(SampleSpool& spool, const Calibration<do
   }
   first.merge(second);
   return first;
-}
-
-/// The option that changes a setting named by a remedy (QualitySetting, quality.hpp).
-const char* option_name(QualitySetting s) {
-  switch (s) {
-    case QualitySetting::min_samples: return "--min-samples";
-    case QualitySetting::min_heading_span: return "--min-heading-span";
-    case QualitySetting::min_pitch_span: return "--min-pitch-span";
-    case QualitySetting::min_roll_span: return "--min-roll-span";
-    case QualitySetting::fit_kind: return "--fit";
-    case QualitySetting::max_heading_sigma: return "--max-heading-sigma";
-    case QualitySetting::min_scale: return "--min-scale";
-    case QualitySetting::max_scale: return "--max-scale";
-    case QualitySetting::max_bias: return "--max-bias";
-    case QualitySetting::reference_heading_sigma: return "--reference-heading-sigma";
-    case QualitySetting::max_heading_mean: return "--max-heading-mean";
-    case QualitySetting::max_heading_p95: return "--max-heading-p95";
-    case QualitySetting::max_intensity_diff: return "--max-intensity-diff";
-    case QualitySetting::max_inclination_diff: return "--max-inclination-diff";
-    case QualitySetting::local_field_sigma: return "--local-field-sigma";
-    case QualitySetting::max_horizontal_diff: return "--max-horizontal-diff";
-    case QualitySetting::max_vertical_diff: return "--max-vertical-diff";
-    case QualitySetting::max_residual_rms: return "--max-residual-rms";
-  }
-  return nullptr;
 }
 
 /// The reference tilt noise the fit corrected for, or what the residuals showed (empty: nothing to say).
@@ -256,15 +232,7 @@ void setup_calibrate(CLI::App& app) {
       ->capture_default_str();
   add_model_options(*sub, opt->model);
   add_log_options(*sub, opt->log);
-  CoverageThresholds<double>& t = opt->coverage;
-  sub->add_option("--min-heading-span", t.min_heading_span_deg, "coverage: smallest heading span (deg)")
-      ->check(CLI::Range(0.0, 360.0))->capture_default_str();
-  sub->add_option("--min-pitch-span", t.min_pitch_span_deg, "coverage: smallest pitch span (deg)")
-      ->check(CLI::Range(0.0, 180.0))->capture_default_str();
-  sub->add_option("--min-roll-span", t.min_roll_span_deg, "coverage: smallest roll span (deg)")
-      ->check(CLI::Range(0.0, 360.0))->capture_default_str();
-  sub->add_option("--min-samples", t.min_samples, "coverage: fewest samples")
-      ->check(CLI::Range(1L, 1000000000L))->capture_default_str();
+  add_coverage_options(sub, opt->coverage);
   sub->add_flag("--coverage-by-uncertainty", opt->coverage_by_uncertainty,
                 "enough data = predicted heading uncertainty <= --max-heading-sigma (instead of the spans)");
   sub->add_flag("--robust", opt->robust,
@@ -303,45 +271,11 @@ void setup_calibrate(CLI::App& app) {
       })
       ->capture_default_str();
   QualityLimits<double>& l = opt->limits;
-  sub->add_option("--max-heading-sigma", l.max_heading_sigma_deg,
-                  "largest predicted heading uncertainty of the calibration (deg, 1 sigma) at tilts up to 20 deg; "
-                  "also the coverage criterion of --coverage-by-uncertainty and when a span is short")
-      ->check(CLI::Range(0.0, 180.0))->capture_default_str();
-  sub->add_option("--calibration-heading-error", l.calibration_heading_error_deg,
-                  "heading error (deg) a calibration may add to the per-sample noise in the heading-error limits "
-                  "derived from the error budget")
-      ->check(CLI::Range(0.0, 180.0))->capture_default_str();
   sub->add_option("--reference-heading-sigma", l.reference_heading_sigma_deg,
                   "stated accuracy of the log's reference heading (deg, 1 sigma): a term of the heading-error "
                   "budget, and the noise the fit corrects for (errors in variables)")
       ->check(CLI::Range(0.0, 90.0))->capture_default_str();
-  sub->add_option("--min-scale", l.min_scale, "quality: smallest scale factor")
-      ->check(CLI::Range(0.0, 1e6))->capture_default_str();
-  sub->add_option("--max-scale", l.max_scale, "quality: largest scale factor")
-      ->check(CLI::Range(0.0, 1e6))->capture_default_str();
-  sub->add_option("--max-bias", l.max_bias_uT,
-                  "quality: largest |bias| (uT); default: half the range of the widest phone magnetometers")
-      ->check(CLI::Range(0.0, 1e9))->capture_default_str();
-  sub->add_option("--max-heading-mean", l.max_heading_mean_deg,
-                  "quality: largest mean |heading error| (deg); 0: from the error budget (reference sigma, "
-                  "field noise over H, --calibration-heading-error)")
-      ->check(CLI::Range(0.0, 180.0))->capture_default_str();
-  sub->add_option("--max-heading-p95", l.max_heading_p95_deg,
-                  "quality: largest p95 |heading error| (deg); 0: from the error budget")
-      ->check(CLI::Range(0.0, 180.0))->capture_default_str();
-  sub->add_option("--max-intensity-diff", l.max_intensity_diff_uT,
-                  "quality: largest |mean(|h| - F)| (uT)")
-      ->check(CLI::Range(0.0, 1e9))->capture_default_str();
-  sub->add_option("--max-inclination-diff", l.max_inclination_diff_deg,
-                  "quality: largest |mean inclination difference| (deg)")
-      ->check(CLI::Range(0.0, 180.0))->capture_default_str();
-  sub->add_option("--max-horizontal-diff", l.max_horizontal_diff_uT,
-                  "quality: largest RMS north/east difference (uT)")
-      ->check(CLI::Range(0.0, 1e9))->capture_default_str();
-  sub->add_option("--max-vertical-diff", l.max_vertical_diff_uT, "quality: largest RMS down difference (uT)")
-      ->check(CLI::Range(0.0, 1e9))->capture_default_str();
-  sub->add_option("--max-residual-rms", l.max_residual_rms_uT, "quality: largest fit residual RMS (uT)")
-      ->check(CLI::Range(0.0, 1e9))->capture_default_str();
+  add_quality_limit_options(sub, l);
   sub->add_flag("--force", opt->force, "write the params file even when rejected (with \"passed\": false)");
   sub->add_option("--report", opt->report,
                   "also write a JSON report (written even when rejected); batch: a directory, one "
@@ -411,7 +345,7 @@ void run_calibrate(const CalibrateOptions& o, std::ostream& report) {
   if (local_field && !(fc.prior.local_horizontal_sigma_uT > 0 && fc.prior.local_vertical_sigma_uT > 0))
     throw CliError(exit_usage, "--local-field-sigma: both sigmas must be > 0 (use --no-local-field for none)");
   config.limits = o.limits;
-  config.limits.setting_name = option_name;  // remedies name this command's options
+  config.limits.setting_name = calibrate_option_name;  // remedies name this command's options
   const FitOptions<double> fo = config.fit_options();
 
   // --time-offset (time_offset_option.hpp): the offset pass 1 applies (auto: from a pre-pass).

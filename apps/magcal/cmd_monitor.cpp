@@ -7,6 +7,7 @@
 #include "params_json.hpp"
 #include "plot_reports.hpp"
 #include "progress.hpp"
+#include "quality_options.hpp"
 #include "time_offset_option.hpp"
 
 #include <CLI/CLI.hpp>
@@ -158,6 +159,8 @@ void setup_monitor(CLI::App& app) {
                   "outside the log or in a gap of the reference are dropped; auto: from each time_offset event on "
                   "(the offset the monitor estimates while the heading is trusted), pair the rows with it; default: "
                   "the offset the --params calibration was fitted with, else 0 (the estimate is reported only)");
+  add_coverage_options(sub, opt->coverage);
+  add_quality_limit_options(sub, opt->limits);
   sub->add_flag("--no-refine", opt->no_refine, "keep the accepted calibration unless the environment changes");
   sub->add_flag("--force", opt->force,
                 "start from a --params calibration even if it failed its quality checks (\"passed\": false)");
@@ -214,12 +217,12 @@ void EventStream::finish() {
 void run_monitor(const MonitorOptions& o) {
   OnlineConfig<double> cfg;
   cfg.refine = !o.no_refine;
+  cfg.fit.coverage = o.coverage;
+  cfg.limits = o.limits;
   cfg.limits.reference_heading_sigma_deg = o.reference_heading_sigma_deg;
-  // Candidates' remedies name this command's option where it has one (quality.hpp QualitySetting);
-  // the other limits are the library's (monitor has no flag for them).
-  cfg.limits.setting_name = [](QualitySetting s) -> const char* {
-    return s == QualitySetting::reference_heading_sigma ? "--reference-heading-sigma" : nullptr;
-  };
+  // Candidates' remedies name this command's options; the settings it has none for
+  // (fit kind, local field) by the library's names.
+  cfg.limits.setting_name = monitor_option_name;
   cfg.monitor.reference_heading_sigma_deg = o.reference_heading_sigma_deg;
   cfg.fit.prior.reference_heading_sigma_deg = o.reference_heading_sigma_deg;
   std::unique_ptr<OnlineCalibrator<double>> oc;

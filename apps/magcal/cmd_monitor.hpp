@@ -29,6 +29,11 @@ struct MonitorOptions {
   ModelOptions model;
   double field_tolerance_nT{10.0};  ///< CachedReferenceField tolerance (nT)
   double reference_heading_sigma_deg{1.0};  ///< stated reference heading accuracy (deg, 1σ): quality + monitor limits
+  /// The candidates' coverage thresholds (--min-heading-span, …; quality_options.hpp).
+  CoverageThresholds<double> coverage{};
+  /// The candidates' quality limits (--max-heading-sigma, --max-bias, …; quality_options.hpp);
+  /// its reference_heading_sigma_deg is replaced by the one above.
+  QualityLimits<double> limits{};
   /// --time-offset SECONDS: each reading at t is paired with the attitude at
   /// t + SECONDS (time_offset.hpp AttitudeShifter; negative: the magnetometer lags),
   /// e.g. the lag `magcal calibrate` estimated; 0: as logged. `auto`: start as if

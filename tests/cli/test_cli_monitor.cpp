@@ -518,4 +518,31 @@ TEST_CASE("magcal monitor: event JSON line of a time offset adds the applied off
   CHECK(j.at("time_offset").at("applied_s").get<double>() == Approx(-0.025));
 }
 
+
+TEST_CASE("magcal monitor: the candidates' limits are options, and the remedies name them", "[cli][monitor]") {
+  const fs::path d = fresh_dir("cli_monitor_limits");
+  const fs::path log = d / "flat.csv", events = d / "events.jsonl";
+  // A walk with 5° of pitch and roll: the candidates' heading σ is just above its limit.
+  REQUIRE(run_cli("simulate --scenario dangling --seed 5 --swing-deg 2 --heading-turn-deg 70 -o " + log.string()).code ==
+          0);
+  const auto count = [](const std::string& text, const std::string& what) {
+    int n = 0;
+    for (std::size_t p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
+    return n;
+  };
+  magcal::test::CliRun r = run_cli("monitor " + log.string() + " -o " + events.string() + " -q");
+  REQUIRE(r.code == 0);
+  std::string text = slurp(events);
+  INFO(text);
+  CHECK(count(text, "\"event\":\"calibrated\"") == 0);
+  CHECK(text.find("or lower --min-pitch-span") != std::string::npos);
+  CHECK(text.find("or raise --max-heading-sigma") != std::string::npos);
+  CHECK(text.find("CoverageThresholds::") == std::string::npos);
+  CHECK(text.find("QualityLimits::") == std::string::npos);
+  r = run_cli("monitor " + log.string() + " -o " + events.string() + " -q --max-heading-sigma 20");
+  REQUIRE(r.code == 0);
+  CHECK(count(slurp(events), "\"event\":\"calibrated\"") == 1);
+  r = run_cli("monitor " + log.string() + " -o " + events.string() + " -q --max-heading-sigma -1");
+  CHECK(r.code == 2);
+}
 #endif  // MAGCAL_CLI
