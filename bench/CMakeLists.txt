@@ -23,6 +23,10 @@ if(MAGCAL_BUILD_TESTS)
   add_test(NAME bench_accuracy_quick COMMAND bench_accuracy --quick)
 endif()
 
+# The reference tilt-noise estimate with tilt noise and with unequal axis noise.
+add_executable(bench_tilt_estimate bench_tilt_estimate.cpp)
+target_link_libraries(bench_tilt_estimate PRIVATE magcal::precompiled magcal_warnings)
+
 # Google Benchmark targets (built only when the library is installed).
 find_package(benchmark QUIET)
 if(benchmark_FOUND)
