@@ -49,6 +49,7 @@ ParamsDoc full_doc() {
   e.trusted_tilt_deg = 40;
   e.expected_heading_accuracy_deg = 2.25;
   e.predicted_deviation_uT = 0.75;
+  e.per_sample_heading_sigma_deg = 2.0;
   d.envelope = e;
   d.passed = true;
   d.checks.push_back(CheckDoc{"residual_rms", 0.33, 2.0, true, "ok", "residual 0.33 uT <= 2 uT"});
@@ -156,6 +157,7 @@ TEST_CASE("params: round trip", "[params]") {
   CHECK(r.envelope->heading_std_deg == d.envelope->heading_std_deg);
   CHECK(r.envelope->trusted_tilt_deg == 40);
   CHECK(r.envelope->predicted_deviation_uT == 0.75);
+  CHECK(r.envelope->per_sample_heading_sigma_deg == 2.0);
   CHECK(r.passed);
   REQUIRE(r.checks.size() == 2);
   CHECK(r.checks[1].name == "heading_span");
@@ -190,6 +192,8 @@ TEST_CASE("params: a minimal hand-made file", "[params]") {
       "old.json");
   REQUIRE(old_env.envelope);
   CHECK(old_env.envelope->predicted_deviation_uT == 0);
+  CHECK(old_env.envelope->per_sample_heading_sigma_deg == -1);  // absent: no expected σ per row
+  CHECK(old_env.envelope->expected_sigma_at(10) == -1);
 }
 
 TEST_CASE("params: written file matches docs/params.schema.json", "[params]") {
@@ -340,4 +344,24 @@ TEST_CASE("params: a subnormal soft iron and a huge format_version (found by fuz
   CHECK(params_error("params_version_huge.json", j.dump()) ==
         "params_version_huge.json: format_version 18446744073709551615 is not supported (this "
         "magcal reads 1 to 1)");
+}
+
+TEST_CASE("params: the envelope's heading sigma at a tilt", "[params]") {
+  EnvelopeDoc e;
+  CHECK(e.heading_sigma_at(10) == 0);  // no rings
+  e.tilt_deg = {0, 20, 40, 60};
+  e.heading_std_deg = {0.5, 0.8, 1.5, 2.5};
+  e.per_sample_heading_sigma_deg = 2.0;
+  CHECK(e.heading_sigma_at(0) == 0.5);
+  CHECK(e.heading_sigma_at(-5) == 0.5);
+  CHECK(e.heading_sigma_at(10) == Approx(0.65));  // linear between the rings
+  CHECK(e.heading_sigma_at(40) == Approx(1.5));
+  CHECK(e.heading_sigma_at(50) == Approx(2.0));
+  CHECK(e.heading_sigma_at(90) == Approx(4.0));  // beyond the envelope: the last segment's slope
+  CHECK(e.expected_sigma_at(50) == Approx(std::hypot(2.0, 2.0)));
+  e.heading_std_deg = {0.5, 0.8, 1.5, 1.2};  // a last ring below the one before: not extrapolated downwards
+  CHECK(e.heading_sigma_at(80) == Approx(1.2));
+  e.tilt_deg = {0};
+  e.heading_std_deg = {0.7};
+  CHECK(e.heading_sigma_at(30) == 0.7);
 }

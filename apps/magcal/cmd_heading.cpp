@@ -19,10 +19,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 namespace magcal::cli {
 
@@ -71,7 +73,7 @@ double HeadingErrorStats::rms_deg() const {
 
 std::string heading_trace_header() {
   return "time_s,heading_ref_deg,heading_raw_deg,heading_mag_deg,error_deg,raw_error_deg,pitch_deg,roll_deg,"
-         "in_stats";
+         "in_stats,tilt_deg,heading_sigma_deg,in_envelope";
 }
 
 void setup_heading(CLI::App& app) {
@@ -160,6 +162,12 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
 
   HeadingErrorStats cal_stats, raw_stats;
   long rows = 0, no_heading = 0, excluded_pitch = 0;
+  // The expected heading σ per row, from the calibration's envelope (tilt rings
+  // and the per-sample terms), where the params file holds them.
+  const std::optional<EnvelopeDoc>& env = doc.envelope;
+  const bool have_sigma = env && env->per_sample_heading_sigma_deg >= 0 && !env->tilt_deg.empty();
+  double sum_z2 = 0, sum_sigma2 = 0;
+  long n_sigma = 0, beyond_envelope = 0;
   {
     AtomicOutputFile trace(o.output);
     std::ostream& out = trace.stream();
@@ -193,6 +201,17 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
       const double roll_deg = rad_to_deg(e.roll_rad);
       const Eigen::Vector3d h_cal = cal.apply(s.mag_raw_uT);
       const HeadingComparison<double> c = compare_heading(h_cal, s.mag_raw_uT, s.q_nb, D);
+      // Tilt: the body z axis from down; the expected σ and the envelope there.
+      const double tilt_deg = rad_to_deg(std::acos(std::clamp(s.q_nb.normalized().toRotationMatrix()(2, 2), -1.0, 1.0)));
+      const double sigma_deg = have_sigma ? env->expected_sigma_at(tilt_deg) : -1.0;
+      const bool in_envelope = env && tilt_deg <= env->trusted_tilt_deg + 1e-9;
+      const auto tail = [&](bool in_stats) {
+        block += in_stats ? "1," : "0,";
+        num(tilt_deg, 4);
+        if (sigma_deg >= 0) num(sigma_deg, 4);
+        else block += ',';
+        end_row(!env ? "\n" : in_envelope ? "1\n" : "0\n");
+      };
       if (!s.has_reference_heading) {
         // Only the tilt is a reference: the magnetometer headings, no error.
         ++no_heading;
@@ -204,7 +223,7 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
         block += ",,";
         num(pitch_deg, 4);
         num(roll_deg, 4);
-        end_row("0\n");
+        tail(false);
         continue;
       }
       const double ref_deg = wrap_360_deg(rad_to_deg(c.reference_rad));
@@ -216,6 +235,12 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
       if (counted) {
         cal_stats.add(err_deg);
         raw_stats.add(raw_err_deg);
+        if (sigma_deg > 0 && std::isfinite(err_deg)) {
+          sum_z2 += (err_deg / sigma_deg) * (err_deg / sigma_deg);
+          sum_sigma2 += sigma_deg * sigma_deg;
+          ++n_sigma;
+        }
+        if (env && !in_envelope) ++beyond_envelope;
       } else {
         ++excluded_pitch;
       }
@@ -228,7 +253,7 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
       num(raw_err_deg, 4);
       num(pitch_deg, 4);
       num(roll_deg, 4);
-      end_row(counted ? "1\n" : "0\n");
+      tail(counted);
     }
     out.write(block.data(), static_cast<std::streamsize>(block.size()));
     shifted_dropped = reader.time_offset_dropped();
@@ -259,6 +284,17 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
       j["p95_resolution_deg"] = HeadingErrorHistogram::fine_width_deg;
       j["calibrated"] = stats_json(cal_stats);
       j["raw"] = stats_json(raw_stats);
+      if (n_sigma > 0) {
+        nlohmann::ordered_json e;
+        e["rows"] = n_sigma;
+        e["sigma_rms_deg"] = std::sqrt(sum_sigma2 / double(n_sigma));
+        e["normalized_error_rms"] = std::sqrt(sum_z2 / double(n_sigma));
+        j["expected_sigma"] = e;
+      }
+      if (env) {
+        j["trusted_tilt_deg"] = env->trusted_tilt_deg;
+        j["rows_beyond_trusted_tilt"] = beyond_envelope;
+      }
       AtomicOutputFile summary(o.summary);
       summary.write(j.dump(2) + "\n");
       trace.commit();
@@ -283,6 +319,19 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
   out << "              mean|e|      RMS      p95      max\n";
   print_stats(out, "calibrated", cal_stats);
   print_stats(out, "raw", raw_stats);
+  if (n_sigma > 0) {
+    char line[320];
+    std::snprintf(line, sizeof line,
+                  "expected heading sigma per row (the calibration's envelope at the row's tilt with the per-sample "
+                  "terms of its calibration data): RMS %.2f°; error / sigma RMS %.2f (about 1 when this log's "
+                  "errors are like the calibration data's)\n",
+                  std::sqrt(sum_sigma2 / double(n_sigma)), std::sqrt(sum_z2 / double(n_sigma)));
+    out << line;
+  }
+  if (env && beyond_envelope > 0)
+    out << beyond_envelope << " of " << cal_stats.count() << " rows beyond the tilt the calibration is trusted to ("
+        << (env->trusted_tilt_deg < 0 ? std::string("not even level") : fixed_deg(env->trusted_tilt_deg) + "°")
+        << "; in_envelope = 0 in the trace)\n";
   if (o.output != "-") out << "wrote " << o.output << (o.summary.empty() ? "" : " and " + o.summary) << "\n";
   if (!o.plot.empty()) out << "wrote plot: " << o.plot << "\n";
 }

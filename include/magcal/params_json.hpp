@@ -132,6 +132,31 @@ struct EnvelopeDoc {
   /// calibration's own uncertainty predicts in use (FitResult::predicted_deviation_sigma_uT);
   /// optional in the file (0 when absent: files written before it existed).
   double predicted_deviation_uT{0};
+  /// The per-sample part of the expected accuracy (deg, 1σ: reference, field, timing
+  /// and site terms of the calibration data, quality.hpp HeadingBudget::rms_deg());
+  /// optional in the file (-1 when absent: files written before it existed).
+  double per_sample_heading_sigma_deg{-1};
+
+  /// The calibration's own heading σ (deg, 1σ) at a device tilt `tilt` (deg from
+  /// level): linear between the rings; beyond the last ring (outside the envelope)
+  /// extrapolated linearly from the last two, never below the last; 0 without rings.
+  double heading_sigma_at(double tilt) const {
+    const std::size_t n = std::min(tilt_deg.size(), heading_std_deg.size());
+    if (n == 0) return 0.0;
+    if (n == 1 || !(tilt > tilt_deg[0])) return heading_std_deg[0];
+    std::size_t i = 1;
+    while (i + 1 < n && tilt > tilt_deg[i]) ++i;  // the segment [i-1, i], or the last one beyond it
+    const double a = tilt_deg[i - 1], b = tilt_deg[i];
+    const double w = b > a ? (tilt - a) / (b - a) : 1.0;
+    const double v = heading_std_deg[i - 1] + w * (heading_std_deg[i] - heading_std_deg[i - 1]);
+    return tilt > b ? std::max(v, heading_std_deg[i]) : v;
+  }
+  /// The expected per-sample heading error (deg, 1σ) at a device tilt: the
+  /// calibration's σ there (heading_sigma_at()) with the per-sample terms; -1 when
+  /// the file does not hold them (per_sample_heading_sigma_deg absent).
+  double expected_sigma_at(double tilt) const {
+    return per_sample_heading_sigma_deg < 0 ? -1.0 : std::hypot(heading_sigma_at(tilt), per_sample_heading_sigma_deg);
+  }
 };
 
 /// The magnetometer-to-reference time offset (include/magcal/time_offset.hpp: a
@@ -275,6 +300,7 @@ template <class Scalar> ParamsDoc params_doc_of(const CalibrationVerdict<Scalar>
     e.trusted_tilt_deg = v.envelope.trusted_tilt_deg;
     e.expected_heading_accuracy_deg = v.expected_heading_accuracy_deg();
     e.predicted_deviation_uT = double(r.predicted_deviation_sigma_uT);
+    e.per_sample_heading_sigma_deg = v.budget.rms_deg();
     doc.envelope = e;
   }
   if (r.local_field_estimated)
@@ -451,6 +477,9 @@ inline nlohmann::ordered_json params_to_json_object(const ParamsDoc& d) {
     o["expected_heading_accuracy_deg"] =
         params_finite(d.envelope->expected_heading_accuracy_deg, "envelope.expected_heading_accuracy_deg");
     o["predicted_deviation_uT"] = params_finite(d.envelope->predicted_deviation_uT, "envelope.predicted_deviation_uT");
+    if (d.envelope->per_sample_heading_sigma_deg >= 0)
+      o["per_sample_heading_sigma_deg"] =
+          params_finite(d.envelope->per_sample_heading_sigma_deg, "envelope.per_sample_heading_sigma_deg");
     j["envelope"] = o;
   }
   if (d.local_field_offset_ned_uT)
@@ -632,6 +661,10 @@ inline ParamsDoc params_from_json(const std::string& text, const std::string& fi
         r.need_number(o, "expected_heading_accuracy_deg", "envelope.");
     if (o.contains("predicted_deviation_uT"))
       e.predicted_deviation_uT = r.number(o["predicted_deviation_uT"], "envelope.predicted_deviation_uT");
+    if (o.contains("per_sample_heading_sigma_deg")) {
+      e.per_sample_heading_sigma_deg = r.number(o["per_sample_heading_sigma_deg"], "envelope.per_sample_heading_sigma_deg");
+      if (e.per_sample_heading_sigma_deg < 0) r.fail("key 'envelope.per_sample_heading_sigma_deg' must be >= 0");
+    }
     d.envelope = e;
   }
   if (j.contains("local_field_offset_ned_uT"))

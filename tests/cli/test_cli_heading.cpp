@@ -5,7 +5,9 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdlib>
+#include <cmath>
 #include <fstream>
+#include <regex>
 #include <sstream>
 
 namespace fs = std::filesystem;
@@ -43,14 +45,14 @@ TEST_CASE("magcal heading: trace columns, calibrated error much smaller than raw
   CHECK(header.rfind("time_s,heading_ref_deg,heading_raw_deg,heading_mag_deg,error_deg", 0) == 0);
   // Recompute the statistics from the trace and compare with the summary.
   std::string line;
-  double sum_abs = 0, max_abs = 0;
+  double sum_abs = 0, max_abs = 0, sum_z2 = 0;
   long n = 0;
   while (std::getline(f, line)) {
     std::vector<std::string> c;
     std::stringstream ss(line);
     std::string cell;
     while (std::getline(ss, cell, ',')) c.push_back(cell);
-    REQUIRE(c.size() == 9);
+    REQUIRE(c.size() == 12);
     const double ref = std::stod(c[1]), mag = std::stod(c[3]), err = std::stod(c[4]);
     double diff = mag - ref;
     while (diff > 180) diff -= 360;
@@ -58,9 +60,23 @@ TEST_CASE("magcal heading: trace columns, calibrated error much smaller than raw
     CHECK(diff == Approx(err).margin(2e-3));
     sum_abs += std::abs(err);
     max_abs = std::max(max_abs, std::abs(err));
+    // The tilt is that of the pitch and roll; the validation walk (±5°) is inside the envelope.
+    const double pitch = std::stod(c[6]) * M_PI / 180, roll = std::stod(c[7]) * M_PI / 180;
+    CHECK(std::stod(c[9]) == Approx(std::acos(std::cos(pitch) * std::cos(roll)) * 180 / M_PI).margin(2e-3));
+    const double sigma = std::stod(c[10]);
+    CHECK(sigma > 0.5);
+    CHECK(c[11] == "1");
+    sum_z2 += (err / sigma) * (err / sigma);
     ++n;
   }
   const auto s = nlohmann::json::parse(slurp(d / "summary.json"));
+  // The expected σ per row: its normalized error, from the trace and in the summary, near 1 on a
+  // simulated walk like the calibration's (the same noise).
+  const double z_rms = s["expected_sigma"]["normalized_error_rms"].get<double>();
+  CHECK(z_rms == Approx(std::sqrt(sum_z2 / double(n))).epsilon(2e-3));
+  CHECK(z_rms > 0.7);
+  CHECK(z_rms < 1.3);
+  CHECK(s["rows_beyond_trusted_tilt"] == 0);
   CHECK(s["calibrated"]["samples"] == n);
   CHECK(s["calibrated"]["mean_abs_deg"].get<double>() == Approx(sum_abs / double(n)).margin(1e-3));
   CHECK(s["calibrated"]["max_abs_deg"].get<double>() == Approx(max_abs).margin(1e-3));
@@ -83,7 +99,11 @@ TEST_CASE("magcal heading: --max-abs-pitch flags rows and leaves them out", "[cl
   const auto s = nlohmann::json::parse(slurp(d / "s.json"));
   CHECK(s["rows_excluded_pitch"].get<long>() > 0);
   CHECK(s["calibrated"]["samples"].get<long>() + s["rows_excluded_pitch"].get<long>() == s["rows"].get<long>());
-  CHECK(slurp(d / "t.csv").find(",0\n") != std::string::npos);
+  // Rows left out: in_stats 0. A hand-made params file without an envelope leaves the σ and
+  // envelope cells empty.
+  const std::string t = slurp(d / "t.csv");
+  CHECK(std::regex_search(t, std::regex(",0,[0-9.]+,,\n")));
+  CHECK_FALSE(s.contains("expected_sigma"));
 }
 
 TEST_CASE("magcal heading: a malformed params file is a located input error", "[cli][heading]") {
