@@ -21,10 +21,12 @@ int main() {
       std::printf("%6.2f s %-20s %s\n", e.time_s, to_string(e.kind), e.reason());
     if (calibrator.heading_trusted()) {
       const Eigen::Vector3d h_body_uT = calibrator.apply(s.mag_raw_uT);  // calibrated field, body (µT)
-      (void)h_body_uT;  // ... heading_from_field(h_body_uT, s.q_ref, declination_rad)
+      const double sigma_deg = calibrator.expected_heading_sigma_deg();  // its heading's 1σ, for the filter
+      (void)h_body_uT, (void)sigma_deg;  // ... heading_from_field(h_body_uT, s.q_ref, declination_rad)
     }
   }
-  std::printf("state %s, bias %.2f %.2f %.2f uT\n", to_string(calibrator.state()), calibrator.calibration().bias_uT.x(),
-              calibrator.calibration().bias_uT.y(), calibrator.calibration().bias_uT.z());
+  std::printf("state %s, bias %.2f %.2f %.2f uT, expected heading sigma %.2f deg\n", to_string(calibrator.state()),
+              calibrator.calibration().bias_uT.x(), calibrator.calibration().bias_uT.y(),
+              calibrator.calibration().bias_uT.z(), calibrator.expected_heading_sigma_deg());
   return calibrator.has_calibration() ? 0 : 1;
 }

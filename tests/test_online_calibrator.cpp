@@ -89,6 +89,10 @@ TEMPLATE_TEST_CASE("OnlineCalibrator: clean log calibrates once coverage allows,
   CHECK(mc.heading_noise_sigma_deg < 3.0);
   CHECK(mc.field_noise_uT > 0.0);
   CHECK(deviation_scale(mc) < 1.2);
+  // The expected per-sample heading σ: the calibration's own with the data's noise.
+  CHECK(oc.expected_heading_sigma_deg() == mc.heading_noise_sigma_deg);
+  CHECK(oc.expected_heading_sigma_deg() > oc.heading_sigma_deg());
+  CHECK(OnlineCalibrator<TestType>().expected_heading_sigma_deg() == 0);  // no calibration: unknown
   // The calibration inverts the simulated sensor errors.
   const Calibration<double> truth = log.truth_calibration();
   CHECK((oc.calibration().bias_uT.template cast<double>() - truth.bias_uT).norm() < 1.5);

@@ -118,7 +118,7 @@ std::string event_json_line(const OnlineEvent<double>& e, double applied_time_of
   return j.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
 }
 
-std::string trace_header() { return "time_s,status,heading_ref_deg,heading_mag_deg,error_deg"; }
+std::string trace_header() { return "time_s,status,heading_ref_deg,heading_mag_deg,error_deg,heading_sigma_deg"; }
 
 const char* trace_status(const OnlineCalibrator<double>& c) {
   if (!c.has_calibration()) return "uncalibrated";
@@ -140,7 +140,7 @@ void setup_monitor(CLI::App& app) {
                   "replaced from the first event on")
       ->required();
   sub->add_option("--trace", opt->trace,
-                  "heading trace CSV: time_s,status,heading_ref_deg,heading_mag_deg,error_deg (written "
+                  "heading trace CSV: time_s,status,heading_ref_deg,heading_mag_deg,error_deg,heading_sigma_deg (written "
                   "atomically at the end)");
   sub->add_option("--plot", opt->plot,
                   "SVG figure: heading deviation (calibrated and raw − reference) and the events on a time "
@@ -346,12 +346,16 @@ void run_monitor(const MonitorOptions& o) {
       const HeadingComparison<double> c = compare_heading(h, rec.mag_uT, rec.q_nb, decl);
       if (plot) plot->add(rec.time_s, c, rec.has_heading, oc->has_calibration(), oc->heading_trusted());
       if (!trace) return;
+      // The expected heading σ of the current calibration (empty when none or unknown).
+      char sigma[32] = "";
+      if (const double sg = oc->expected_heading_sigma_deg(); sg > 0) std::snprintf(sigma, sizeof sigma, "%.4f", sg);
       if (rec.has_heading)
-        std::snprintf(line, sizeof line, "%.6f,%s,%.4f,%.4f,%.4f\n", rec.time_s, trace_status(*oc),
-                      rad_to_deg(c.reference_rad), rad_to_deg(c.calibrated_rad), rad_to_deg(c.calibrated_error_rad));
+        std::snprintf(line, sizeof line, "%.6f,%s,%.4f,%.4f,%.4f,%s\n", rec.time_s, trace_status(*oc),
+                      rad_to_deg(c.reference_rad), rad_to_deg(c.calibrated_rad), rad_to_deg(c.calibrated_error_rad),
+                      sigma);
       else  // no reference heading: the magnetometer heading from tilt only, no error
-        std::snprintf(line, sizeof line, "%.6f,%s,,%.4f,\n", rec.time_s, trace_status(*oc),
-                      rad_to_deg(c.calibrated_rad));
+        std::snprintf(line, sizeof line, "%.6f,%s,,%.4f,,%s\n", rec.time_s, trace_status(*oc),
+                      rad_to_deg(c.calibrated_rad), sigma);
       trace->write(line);
     }
   };

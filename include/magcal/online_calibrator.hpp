@@ -227,6 +227,14 @@ template <class Scalar> class OnlineCalibrator {
   const Calibration<Scalar>& calibration() const { return cal_; }
   /// Predicted heading σ of the current calibration (°; 0 if unknown).
   Scalar heading_sigma_deg() const { return cal_sigma_deg_; }
+  /// Expected per-sample heading error (°, 1σ) with the current calibration at
+  /// hand-held tilts (up to 20°): its own σ with the per-sample terms (reference,
+  /// field, timing, site) of the data it was accepted on
+  /// (CalibrationVerdict::expected_heading_accuracy_deg()), or for a calibration
+  /// given to the constructor the monitor's MonitorConfig::heading_noise_sigma_deg
+  /// (e.g. a params file's envelope.expected_heading_accuracy_deg); 0 when unknown
+  /// or without a calibration. What a navigation filter weighs the heading by.
+  Scalar expected_heading_sigma_deg() const { return has_cal_ ? monitor_.config().heading_noise_sigma_deg : Scalar(0); }
   /// The magnetometer heading can be trusted now: state monitoring.
   bool heading_trusted() const { return state_ == OnlineState::monitoring; }
   /// The monitor (its state, current deviations).

@@ -227,7 +227,7 @@ TEST_CASE("magcal monitor: persistent change -> environment_changed, then recali
   std::ifstream t(tr);
   std::string line;
   std::getline(t, line);
-  CHECK(line == "time_s,status,heading_ref_deg,heading_mag_deg,error_deg");
+  CHECK(line == "time_s,status,heading_ref_deg,heading_mag_deg,error_deg,heading_sigma_deg");
   long rows = 0, unc = 0, ok_before = 0, dist = 0, ok_after = 0;
   while (std::getline(t, line)) {
     ++rows;
@@ -241,6 +241,10 @@ TEST_CASE("magcal monitor: persistent change -> environment_changed, then recali
     if (st == "disturbed" && time > 42 && time < again) ++dist;
     if (st == "ok" && time > again + 1) ++ok_after;
     CHECK((st == "ok" || st == "disturbed" || st == "uncalibrated"));
+    // The expected heading σ: with a calibration, a few degrees; without one, empty.
+    const std::string sigma = line.substr(line.rfind(',') + 1);
+    if (st == "uncalibrated") CHECK(sigma.empty());
+    else if (st == "ok") CHECK((!sigma.empty() && std::stod(sigma) > 0.5 && std::stod(sigma) < 10));
   }
   CHECK(rows == 90 * 25);
   CHECK(unc > 0);
@@ -303,7 +307,7 @@ Trusted trusted_rows(const fs::path& trace, double after_s = -1e300) {
     std::vector<std::string> f;
     std::stringstream ss(line);
     for (std::string c; std::getline(ss, c, ',');) f.push_back(c);
-    if (f.size() == 5 && f[1] == "ok" && !f[4].empty() && std::stod(f[0]) > after_s) {
+    if (f.size() >= 5 && f[1] == "ok" && !f[4].empty() && std::stod(f[0]) > after_s) {
       sum += std::abs(std::stod(f[4]));
       ++n;
     }
