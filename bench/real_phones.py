@@ -488,8 +488,9 @@ def main():
                 b = np.array(prm.get("bias_uT", prm.get("bias")), float)
                 cal[sel] = (r.mag[sel] - b) @ np.array(prm["soft_iron"], float).T
             out["first_s"] = None if first is None else first - r.t[0]
-            trace_status = np.genfromtxt(trp, delimiter=",", names=True, dtype=None, encoding="utf-8")["status"] \
-                if os.path.exists(trp) else np.array([])
+            trace = np.genfromtxt(trp, delimiter=",", names=True, dtype=None, encoding="utf-8") \
+                if os.path.exists(trp) else None
+            trace_status = trace["status"] if trace is not None else np.array([])
             out["calibrated_frac"] = float(np.mean(trace_status != "uncalibrated")) if len(trace_status) else 0.0
             out["trusted_frac"] = float(np.mean(trace_status == "ok")) if len(trace_status) else 0.0
             sel = np.isfinite(cal[:, 0])
@@ -502,6 +503,12 @@ def main():
                 for tag, st in (("trusted_err", "ok"), ("flagged_err", "disturbed")):
                     m = sel & (trace_status == st) if len(trace_status) == len(r.t) else np.zeros(len(r.t), bool)
                     out[tag] = float(np.mean(err[m])) if m.any() else None
+                # The monitor's expected heading σ per row (trace heading_sigma_deg) against this
+                # script's own error, over the trusted rows: RMS of error / σ (1 when honest).
+                if trace is not None and "heading_sigma_deg" in trace.dtype.names and len(trace_status) == len(r.t):
+                    sg = np.asarray(trace["heading_sigma_deg"], float)
+                    m = sel & (trace_status == "ok") & np.isfinite(sg) & (sg > 0) & np.isfinite(err)
+                    out["z_rms"] = float(np.sqrt(np.mean((err[m] / sg[m]) ** 2))) if m.any() else None
                 out["os"] = float(os_err[r.name][sel].mean()) if r.name in os_err else None
                 out["oracle"] = float(oracle_err[r.name][sel].mean()) if r.name in oracle_err else None
             return out
@@ -652,7 +659,7 @@ def main():
         r = o["rec"]
         o["auto"] = oa.get("magcal")
         if not o["ok"]:
-            orows.append([r.phone, r.motion, r.date, "refused: " + o["reason"][:90]] + ["—"] * 10)
+            orows.append([r.phone, r.motion, r.date, "refused: " + o["reason"][:90]] + ["—"] * 11)
             continue
         ev = ", ".join("%s %d" % kv for kv in sorted(o["events"].items())) or "none"
         toff = "—"
@@ -663,7 +670,7 @@ def main():
                 toff_diffs.append(o["toff"][0] - batch_toff[r.name][0])
         orows.append([r.phone, r.motion, r.date, fmt(o["first_s"], 1), "%.0f%%" % (100 * o["calibrated_frac"]),
                       "%.0f%%" % (100 * o["trusted_frac"]), fmt(o.get("magcal")), fmt(o.get("trusted_err")),
-                      fmt(o.get("os")), fmt(o.get("oracle")), toff, fmt(o.get("auto")), ev])
+                      fmt(o.get("os")), fmt(o.get("oracle")), toff, fmt(o.get("auto")), fmt(o.get("z_rms")), ev])
         if o.get("n"):
             ok_online.append(o)
     n_first = sum(1 for o in online if o.get("first_s") is not None and o["first_s"] <= FIRST_CAL_LIMIT_S)
@@ -672,17 +679,26 @@ def main():
                   fmt(mean([o["magcal"] for o in ok_online])), fmt(mean([o.get("trusted_err") for o in ok_online])),
                   fmt(mean([o["os"] for o in ok_online if o["os"] is not None])), fmt(mean([o["oracle"] for o in ok_online])),
                   "%d/%d reported" % (sum("toff" in o for o in online), len(online)),
-                  fmt(mean([o["auto"] for o in ok_online if o.get("auto") is not None])), ""])
+                  fmt(mean([o["auto"] for o in ok_online if o.get("auto") is not None])),
+                  "median %s" % fmt(float(np.median(zs))) if (zs := [o["z_rms"] for o in ok_online if o.get("z_rms") is not None]) else "—",
+                  ""])
     table("Online: `magcal monitor` from an uncalibrated start (heading error from the first accepted calibration on)",
           command, ["phone", "recording", "date", "first calibration (s)", "samples calibrated", "heading trusted",
                     "magcal (deg)", "magcal when trusted", "OS same samples", "oracle same samples",
-                    "time offset (ms): online event / batch", "magcal, --time-offset auto (deg)", "events"], orows)
+                    "time offset (ms): online event / batch", "magcal, --time-offset auto (deg)",
+                    "error / expected σ (RMS, trusted rows)", "events"], orows)
     print("\n\"heading trusted\": the trace's status ok (calibrated, and the environment monitor sees no "
           "deviation); \"magcal when trusted\": the heading error over those samples. \"time offset\": the "
           "monitor's `time_offset` event (estimate ± σ, and when it came) / `calibrate`'s estimate on the whole "
           "recording (`time_offset.estimated_s` of its params file, when determined). \"--time-offset auto\": the "
           "same run re-pairing the rows with the reported offset from that event on, evaluated with that pairing "
-          "(the reference attitude at t + offset).")
+          "(the reference attitude at t + offset). \"error / expected σ\": the RMS over the trusted rows of this "
+          "script's heading error over the trace's `heading_sigma_deg` (the expected heading error of the monitor's "
+          "calibration, `OnlineCalibrator::expected_heading_sigma_deg()`): 1 when that σ is honest.")
+    zs_all = [o["z_rms"] for o in ok_online if o.get("z_rms") is not None]
+    if zs_all:
+        print("Error / expected σ over %d recordings: median %.2f, range %.2f–%.2f."
+              % (len(zs_all), float(np.median(zs_all)), min(zs_all), max(zs_all)))
     if toff_diffs:
         print("Online minus batch time offset over %d recordings: mean %+.1f ms, largest |difference| %.1f ms."
               % (len(toff_diffs), float(np.mean(toff_diffs)), float(np.max(np.abs(toff_diffs)))))
