@@ -36,9 +36,9 @@ struct Condition {
   double sigma_ratio;     // its noise σ over the others' 0.3 µT
 };
 
-// RMS heading error (°) of `cal` over the hand-held attitudes, for the sensor `truth`.
+// RMS heading error (°) of `cal` over the hand-held attitudes, for the sensor `truth`
+// (coverage.hpp heading_difference()).
 double heading_rms_deg(const Calibration<double>& cal, const Calibration<double>& truth) {
-  const Eigen::Matrix3d distortion = truth.soft_iron.inverse();
   double s2 = 0;
   int n = 0;
   for (int h = 0; h < 360; h += 10)
@@ -46,9 +46,7 @@ double heading_rms_deg(const Calibration<double>& cal, const Calibration<double>
       for (int r = -20; r <= 20; r += 20) {
         const Quaternion<double> q = quaternion_from_euler(
             EulerAngles<double>{deg_to_rad(double(h)), deg_to_rad(double(p)), deg_to_rad(double(r))});
-        const Eigen::Vector3d raw = distortion * (q.conjugate() * kField) + truth.bias_uT;
-        const Eigen::Vector3d ned = q * cal.apply(raw);
-        const double e = std::remainder(std::atan2(ned.y(), ned.x()) - std::atan2(kField.y(), kField.x()), 2 * M_PI);
+        const double e = heading_difference(cal, truth, q, Vector3<double>(kField));
         s2 += e * e;
         ++n;
       }

@@ -201,8 +201,8 @@ void run_heading(const HeadingOptions& o, std::ostream& report) {
       const double roll_deg = rad_to_deg(e.roll_rad);
       const Eigen::Vector3d h_cal = cal.apply(s.mag_raw_uT);
       const HeadingComparison<double> c = compare_heading(h_cal, s.mag_raw_uT, s.q_nb, D);
-      // Tilt: the body z axis from down; the expected σ and the envelope there.
-      const double tilt_deg = rad_to_deg(std::acos(std::clamp(s.q_nb.normalized().toRotationMatrix()(2, 2), -1.0, 1.0)));
+      // Tilt: the body z axis from down (cos = cos pitch · cos roll); the expected σ and the envelope there.
+      const double tilt_deg = rad_to_deg(std::acos(std::clamp(std::cos(e.pitch_rad) * std::cos(e.roll_rad), -1.0, 1.0)));
       const double sigma_deg = have_sigma ? env->expected_sigma_at(tilt_deg) : -1.0;
       const bool in_envelope = env && tilt_deg <= env->trusted_tilt_deg + 1e-9;
       const auto tail = [&](bool in_stats) {

@@ -275,7 +275,7 @@ template <class Scalar> class OnlineCalibrator {
       start_time_offset();
     } else {
       restart_collection();
-      start_precalibration_time_offset();
+      start_time_offset(true);
     }
   }
 
@@ -487,28 +487,20 @@ template <class Scalar> class OnlineCalibrator {
   }
 
   // ---- time offset -----------------------------------------------------------
-  void start_time_offset() {
-    toff_on_ = cfg_.estimate_time_offset;
-    if (!toff_on_) return;
-    toff_ = TimeOffsetAccumulator<Scalar>(cal_, cfg_.time_offset);
-    toff_reported_ = false;
-    toff_last_info_ = 0;
-    toff_have_last_ = false;
-    toff_precal_ = toff_joint_ = false;
-  }
-  /// Before any calibration: a first pass (the joint fit of calibration and
+  /// (Re)starts the estimate with the current calibration; or, before any
+  /// calibration (precalibration), a first pass (the joint fit of calibration and
   /// offset) on every sample until it solves, then a pass with its calibration
   /// for the block standard error (docs/design/time_offset.md, "Online estimate").
-  void start_precalibration_time_offset() {
+  void start_time_offset(bool precalibration = false) {
     toff_on_ = cfg_.estimate_time_offset;
     if (!toff_on_) return;
-    toff_ = TimeOffsetAccumulator<Scalar>(cfg_.time_offset);
+    toff_ = precalibration ? TimeOffsetAccumulator<Scalar>(cfg_.time_offset)
+                           : TimeOffsetAccumulator<Scalar>(cal_, cfg_.time_offset);
     toff_reported_ = false;
     toff_last_info_ = 0;
     toff_have_last_ = false;
-    toff_precal_ = toff_joint_ = true;
+    toff_precal_ = toff_joint_ = precalibration;
   }
-
   /// Feeds a trusted sample; solves at most once per block_s and only once the
   /// information about δ grew by a quarter since the last solve (a device held
   /// still adds none: no solve, no allocation), until it is determined.
@@ -691,7 +683,7 @@ OnlineCalibrator<Scalar>::OnlineCalibrator(const OnlineConfig<Scalar>& config) :
   np_ = static_cast<int>(std::lround(Scalar(180) / cfg_.bin_deg));
   bins_.assign(static_cast<std::size_t>(nh_) * static_cast<std::size_t>(np_) * static_cast<std::size_t>(nh_), 0);
   store_.reserve(cfg_.store_capacity);
-  start_precalibration_time_offset();
+  start_time_offset(true);
 }
 
 /// This header's explicit instances for the scalar S (EXTERN: extern or empty; precompiled.hpp).
