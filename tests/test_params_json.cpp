@@ -259,6 +259,10 @@ TEST_CASE("params: missing and ill-typed keys name the key", "[params]") {
         "params_tilt_source.json: key 'reference_noise.tilt_source' must be \"stated\", \"estimated\" or "
         "\"none\", got \"guessed\"");
   j = nlohmann::json::parse(params_to_json(full_doc()));
+  j["envelope"]["per_sample_heading_sigma_deg"] = -1;
+  CHECK(params_error("params_per_sample.json", j.dump()) ==
+        "params_per_sample.json: key 'envelope.per_sample_heading_sigma_deg' must be >= 0");
+  j = nlohmann::json::parse(params_to_json(full_doc()));
   j["reference_noise"]["tilt_sigma_deg"] = -0.5;
   CHECK(params_error("params_tilt_sigma.json", j.dump()) ==
         "params_tilt_sigma.json: keys 'reference_noise.heading_sigma_deg' and 'reference_noise.tilt_sigma_deg' "
